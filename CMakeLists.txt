@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.25)
+project(skyforge VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: speed is part of correctness here.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(SKYFORGE_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+option(SKYFORGE_BUILD_TESTS "Build the test suite" ON)
+option(SKYFORGE_BUILD_BENCHMARKS "Build the Google Benchmark executables" ON)
+set(SKYFORGE_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'thread'")
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(SkyforgeTargets)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Protobuf REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+if(SKYFORGE_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+endif()
+if(SKYFORGE_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+
+add_subdirectory(common)
+add_subdirectory(sim)
+add_subdirectory(replay)
+add_subdirectory(actor)
+add_subdirectory(learner)
+if(SKYFORGE_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

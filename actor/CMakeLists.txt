@@ -1,0 +1,3 @@
+# actor: the actor core (policy inference with its normaliser, exploration noise). The actor
+# process (issue 4) wraps it with the simulator and DDS.
+skyforge_library(actor_core SOURCES src/policy.cpp src/snapshot.cpp DEPS skyforge::common)

@@ -1,0 +1,25 @@
+// Saving and loading trained policies (PolicySnapshot protobuf, binary). Writes are atomic:
+// temporary file, fsync, rename. Loading validates everything and throws std::runtime_error
+// naming the problem.
+#pragma once
+
+#include <string>
+
+#include "skyforge/actor/policy.h"
+#include "skyforge/config/policy.pb.h"
+
+namespace skyforge::actor {
+
+inline constexpr std::uint32_t kPolicySchemaVersion = 1;
+
+config::PolicySnapshot make_snapshot(const nn::Mlp& actor, std::span<const double> mean, std::span<const double> std);
+// Checks sizes, finiteness and schema version; throws std::runtime_error otherwise.
+Policy policy_from_snapshot(const config::PolicySnapshot& s);
+
+void save_snapshot(const std::string& path, const config::PolicySnapshot& s);
+config::PolicySnapshot load_snapshot(const std::string& path);
+
+// Writes `bytes` to `path` atomically (tmp + fsync + rename). Throws std::runtime_error.
+void write_file_atomic(const std::string& path, const std::string& bytes);
+
+}  // namespace skyforge::actor

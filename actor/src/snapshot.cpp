@@ -1,0 +1,93 @@
+#include "skyforge/actor/snapshot.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace skyforge::actor {
+
+config::PolicySnapshot make_snapshot(const nn::Mlp& actor, std::span<const double> mean, std::span<const double> std) {
+  config::PolicySnapshot s;
+  s.set_schema_version(kPolicySchemaVersion);
+  const nn::MlpSpec& sp = actor.spec();
+  s.add_layer_sizes(sp.inputs);
+  for (int h : sp.hidden) s.add_layer_sizes(h);
+  s.add_layer_sizes(sp.outputs);
+  s.set_output(sp.output == nn::Output::kTanh ? "tanh" : "linear");
+  s.mutable_params()->Add(actor.params().begin(), actor.params().end());
+  s.mutable_norm_mean()->Add(mean.begin(), mean.end());
+  s.mutable_norm_std()->Add(std.begin(), std.end());
+  return s;
+}
+
+Policy policy_from_snapshot(const config::PolicySnapshot& s) {
+  auto fail = [](const std::string& why) { throw std::runtime_error("invalid policy snapshot: " + why); };
+  if (s.schema_version() != kPolicySchemaVersion)
+    fail("schema_version " + std::to_string(s.schema_version()) + ", expected " + std::to_string(kPolicySchemaVersion));
+  if (s.layer_sizes_size() < 2) fail("needs at least input and output sizes");
+  for (int v : s.layer_sizes())
+    if (v <= 0 || v > 65536) fail("layer size " + std::to_string(v) + " out of range");
+  nn::MlpSpec spec;
+  spec.inputs = s.layer_sizes(0);
+  spec.outputs = s.layer_sizes(s.layer_sizes_size() - 1);
+  for (int i = 1; i + 1 < s.layer_sizes_size(); ++i) spec.hidden.push_back(s.layer_sizes(i));
+  if (s.output() == "tanh") spec.output = nn::Output::kTanh;
+  else if (s.output() == "linear") spec.output = nn::Output::kLinear;
+  else fail("unknown output activation '" + s.output() + "'");
+  nn::Mlp net(spec);
+  if (static_cast<std::size_t>(s.params_size()) != net.num_params())
+    fail(std::to_string(s.params_size()) + " parameters, the architecture needs " + std::to_string(net.num_params()));
+  for (float p : s.params())
+    if (!std::isfinite(p)) fail("non-finite parameter");
+  if (s.norm_mean_size() != spec.inputs || s.norm_std_size() != spec.inputs) fail("normaliser size does not match the inputs");
+  for (int i = 0; i < spec.inputs; ++i)
+    if (!std::isfinite(s.norm_mean(i)) || !(s.norm_std(i) > 0) || !std::isfinite(s.norm_std(i)))
+      fail("normaliser entry " + std::to_string(i) + " invalid");
+  std::copy(s.params().begin(), s.params().end(), net.params().begin());
+  return Policy(std::move(net), {s.norm_mean().begin(), s.norm_mean().end()}, {s.norm_std().begin(), s.norm_std().end()});
+}
+
+void write_file_atomic(const std::string& path, const std::string& bytes) {
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot write '" + tmp + "': " + std::strerror(errno));
+  std::size_t off = 0;
+  while (off < bytes.size()) {
+    const ssize_t w = ::write(fd, bytes.data() + off, bytes.size() - off);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      const std::string err = std::strerror(errno);
+      ::close(fd);
+      throw std::runtime_error("cannot write '" + tmp + "': " + err);
+    }
+    off += static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0 || ::close(fd) != 0) throw std::runtime_error("cannot flush '" + tmp + "'");
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw std::runtime_error("cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(errno));
+}
+
+void save_snapshot(const std::string& path, const config::PolicySnapshot& s) {
+  std::string bytes;
+  if (!s.SerializeToString(&bytes)) throw std::runtime_error("cannot serialise policy snapshot");
+  write_file_atomic(path, bytes);
+}
+
+config::PolicySnapshot load_snapshot(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot open policy '" + path + "'");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  config::PolicySnapshot s;
+  if (!s.ParseFromString(ss.str())) throw std::runtime_error("'" + path + "' is not a policy snapshot (parse failed)");
+  policy_from_snapshot(s);  // validate
+  return s;
+}
+
+}  // namespace skyforge::actor

@@ -1,0 +1,322 @@
+#include "skyforge/common/config.h"
+
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/io/tokenizer.h>
+#include <google/protobuf/text_format.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "skyforge/config/options.pb.h"
+
+namespace skyforge {
+namespace embedded {
+extern const char* const default_experiment_pbtxt;
+extern const char* const airframe_paper_100g_pbtxt;
+extern const char* const airframe_crazyflie2_pbtxt;
+}  // namespace embedded
+
+namespace pb = google::protobuf;
+
+namespace {
+
+class CollectErrors : public pb::io::ErrorCollector {
+ public:
+  explicit CollectErrors(std::string_view origin) : origin_(origin) {}
+  void AddError(int line, pb::io::ColumnNumber column, const std::string& message) override {
+    if (!text_.empty()) text_ += "\n";
+    text_ += origin_ + ":" + std::to_string(line + 1) + ":" + std::to_string(column + 1) + ": " + message;
+  }
+  void AddWarning(int line, pb::io::ColumnNumber column, const std::string& message) override {
+    AddError(line, column, "warning: " + message);
+  }
+  const std::string& text() const { return text_; }
+
+ private:
+  std::string origin_;
+  std::string text_;
+};
+
+struct Preset {
+  const char* name;
+  const char* const* text;
+};
+constexpr Preset kPresets[] = {
+    {"paper_100g", &embedded::airframe_paper_100g_pbtxt},
+    {"crazyflie2", &embedded::airframe_crazyflie2_pbtxt},
+};
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError("cannot open config file '" + path + "'");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw ConfigError("cannot read config file '" + path + "'");
+  return ss.str();
+}
+
+std::string fmt_double(double v) {
+  std::ostringstream ss;
+  ss.precision(10);
+  ss << v;
+  return ss.str();
+}
+
+// Generic checks from the field options in options.proto, recursing into sub-messages.
+void validate_fields(const pb::Message& m, const std::string& prefix, std::vector<std::string>& errors) {
+  const pb::Descriptor* d = m.GetDescriptor();
+  const pb::Reflection* r = m.GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const pb::FieldDescriptor* f = d->field(i);
+    const std::string path = prefix.empty() ? f->name() : prefix + "." + f->name();
+    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+      if (f->is_repeated()) {
+        for (int k = 0; k < r->FieldSize(m, f); ++k)
+          validate_fields(r->GetRepeatedMessage(m, f, k), path + "[" + std::to_string(k) + "]", errors);
+      } else {
+        validate_fields(r->GetMessage(m, f), path, errors);
+      }
+      continue;
+    }
+    const pb::FieldOptions& o = f->options();
+    const bool has_rule = o.HasExtension(config::min) || o.HasExtension(config::max) ||
+                          o.HasExtension(config::positive);
+    auto numeric = [&](int k) -> double {
+      switch (f->cpp_type()) {
+        case pb::FieldDescriptor::CPPTYPE_DOUBLE:
+          return k < 0 ? r->GetDouble(m, f) : r->GetRepeatedDouble(m, f, k);
+        case pb::FieldDescriptor::CPPTYPE_FLOAT:
+          return k < 0 ? r->GetFloat(m, f) : r->GetRepeatedFloat(m, f, k);
+        case pb::FieldDescriptor::CPPTYPE_INT32:
+          return k < 0 ? r->GetInt32(m, f) : r->GetRepeatedInt32(m, f, k);
+        case pb::FieldDescriptor::CPPTYPE_UINT32:
+          return k < 0 ? r->GetUInt32(m, f) : r->GetRepeatedUInt32(m, f, k);
+        case pb::FieldDescriptor::CPPTYPE_INT64:
+          return static_cast<double>(k < 0 ? r->GetInt64(m, f) : r->GetRepeatedInt64(m, f, k));
+        case pb::FieldDescriptor::CPPTYPE_UINT64:
+          return static_cast<double>(k < 0 ? r->GetUInt64(m, f) : r->GetRepeatedUInt64(m, f, k));
+        default:
+          return 0.0;
+      }
+    };
+    const bool is_numeric = f->cpp_type() == pb::FieldDescriptor::CPPTYPE_DOUBLE ||
+                            f->cpp_type() == pb::FieldDescriptor::CPPTYPE_FLOAT ||
+                            f->cpp_type() == pb::FieldDescriptor::CPPTYPE_INT32 ||
+                            f->cpp_type() == pb::FieldDescriptor::CPPTYPE_UINT32 ||
+                            f->cpp_type() == pb::FieldDescriptor::CPPTYPE_INT64 ||
+                            f->cpp_type() == pb::FieldDescriptor::CPPTYPE_UINT64;
+    if (!is_numeric) continue;
+    const int n = f->is_repeated() ? r->FieldSize(m, f) : 1;
+    for (int k = 0; k < n; ++k) {
+      const double v = numeric(f->is_repeated() ? k : -1);
+      const std::string where = f->is_repeated() ? path + "[" + std::to_string(k) + "]" : path;
+      if (!std::isfinite(v)) {
+        errors.push_back(where + ": must be finite (got " + fmt_double(v) + ")");
+        continue;
+      }
+      if (!has_rule) continue;
+      if (o.GetExtension(config::positive) && !(v > 0))
+        errors.push_back(where + ": must be > 0 (got " + fmt_double(v) + ")");
+      if (o.HasExtension(config::min) && v < o.GetExtension(config::min))
+        errors.push_back(where + ": must be >= " + fmt_double(o.GetExtension(config::min)) + " (got " +
+                         fmt_double(v) + ")");
+      if (o.HasExtension(config::max) && v > o.GetExtension(config::max))
+        errors.push_back(where + ": must be <= " + fmt_double(o.GetExtension(config::max)) + " (got " +
+                         fmt_double(v) + ")");
+    }
+  }
+  // Every Range must be ordered.
+  if (d == config::Range::descriptor()) {
+    const auto& range = static_cast<const config::Range&>(m);
+    if (range.lo() > range.hi())
+      errors.push_back(prefix + ": lo must be <= hi (got lo=" + fmt_double(range.lo()) + ", hi=" +
+                       fmt_double(range.hi()) + ")");
+  }
+}
+
+void apply_preset(config::Experiment& e, const config::Airframe& user_airframe) {
+  config::Airframe resolved = airframe_preset(e.sim().airframe().preset());
+  overlay_message(resolved, user_airframe);
+  *e.mutable_sim()->mutable_airframe() = resolved;
+}
+
+}  // namespace
+
+void parse_text_config(std::string_view text, std::string_view origin, pb::Message& out) {
+  out.Clear();
+  CollectErrors errors(origin);
+  pb::TextFormat::Parser parser;
+  parser.RecordErrorsTo(&errors);
+  if (!parser.ParseFromString(std::string(text), &out))
+    throw ConfigError(errors.text().empty() ? std::string(origin) + ": cannot parse config" : errors.text());
+}
+
+void overlay_message(pb::Message& base, const pb::Message& overlay) {
+  if (base.GetDescriptor() != overlay.GetDescriptor())
+    throw ConfigError("overlay of " + overlay.GetTypeName() + " onto " + base.GetTypeName());
+  const pb::Reflection* r = overlay.GetReflection();
+  std::vector<const pb::FieldDescriptor*> fields;
+  r->ListFields(overlay, &fields);
+  for (const pb::FieldDescriptor* f : fields) {
+    if (f->is_repeated()) {
+      base.GetReflection()->ClearField(&base, f);
+      for (int k = 0; k < r->FieldSize(overlay, f); ++k) {
+        // Copy one element through a temporary single-field message merge.
+        switch (f->cpp_type()) {
+#define SKYFORGE_COPY(CPPTYPE, Get, Add) \
+  case pb::FieldDescriptor::CPPTYPE:     \
+    base.GetReflection()->Add(&base, f, r->Get(overlay, f, k)); \
+    break;
+          SKYFORGE_COPY(CPPTYPE_DOUBLE, GetRepeatedDouble, AddDouble)
+          SKYFORGE_COPY(CPPTYPE_FLOAT, GetRepeatedFloat, AddFloat)
+          SKYFORGE_COPY(CPPTYPE_INT32, GetRepeatedInt32, AddInt32)
+          SKYFORGE_COPY(CPPTYPE_UINT32, GetRepeatedUInt32, AddUInt32)
+          SKYFORGE_COPY(CPPTYPE_INT64, GetRepeatedInt64, AddInt64)
+          SKYFORGE_COPY(CPPTYPE_UINT64, GetRepeatedUInt64, AddUInt64)
+          SKYFORGE_COPY(CPPTYPE_BOOL, GetRepeatedBool, AddBool)
+          SKYFORGE_COPY(CPPTYPE_STRING, GetRepeatedString, AddString)
+          SKYFORGE_COPY(CPPTYPE_ENUM, GetRepeatedEnum, AddEnum)
+#undef SKYFORGE_COPY
+          case pb::FieldDescriptor::CPPTYPE_MESSAGE:
+            base.GetReflection()->AddMessage(&base, f)->CopyFrom(r->GetRepeatedMessage(overlay, f, k));
+            break;
+        }
+      }
+    } else if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+      overlay_message(*base.GetReflection()->MutableMessage(&base, f), r->GetMessage(overlay, f));
+    } else {
+      switch (f->cpp_type()) {
+#define SKYFORGE_SET(CPPTYPE, Get, Set) \
+  case pb::FieldDescriptor::CPPTYPE:    \
+    base.GetReflection()->Set(&base, f, r->Get(overlay, f)); \
+    break;
+        SKYFORGE_SET(CPPTYPE_DOUBLE, GetDouble, SetDouble)
+        SKYFORGE_SET(CPPTYPE_FLOAT, GetFloat, SetFloat)
+        SKYFORGE_SET(CPPTYPE_INT32, GetInt32, SetInt32)
+        SKYFORGE_SET(CPPTYPE_UINT32, GetUInt32, SetUInt32)
+        SKYFORGE_SET(CPPTYPE_INT64, GetInt64, SetInt64)
+        SKYFORGE_SET(CPPTYPE_UINT64, GetUInt64, SetUInt64)
+        SKYFORGE_SET(CPPTYPE_BOOL, GetBool, SetBool)
+        SKYFORGE_SET(CPPTYPE_STRING, GetString, SetString)
+        SKYFORGE_SET(CPPTYPE_ENUM, GetEnum, SetEnum)
+#undef SKYFORGE_SET
+        case pb::FieldDescriptor::CPPTYPE_MESSAGE:
+          break;  // handled above
+      }
+    }
+  }
+}
+
+config::Airframe airframe_preset(const std::string& name) {
+  for (const Preset& p : kPresets) {
+    if (name == p.name) {
+      config::Airframe a;
+      parse_text_config(*p.text, "airframe preset " + name, a);
+      a.set_preset(name);
+      return a;
+    }
+  }
+  std::string known;
+  for (const Preset& p : kPresets) known += std::string(known.empty() ? "" : ", ") + p.name;
+  throw ConfigError("sim.airframe.preset: unknown preset '" + name + "' (known: " + known + ")");
+}
+
+std::vector<std::string> airframe_preset_names() {
+  std::vector<std::string> names;
+  for (const Preset& p : kPresets) names.emplace_back(p.name);
+  return names;
+}
+
+config::Experiment default_experiment() { return resolve_experiment("", "defaults"); }
+
+config::Experiment resolve_experiment(std::string_view text, std::string_view origin,
+                                      const std::vector<std::string>& set_snippets) {
+  config::Experiment e;
+  parse_text_config(embedded::default_experiment_pbtxt, "built-in defaults", e);
+  config::Experiment user;
+  parse_text_config(text, origin, user);
+  config::Airframe user_airframe = user.sim().airframe();
+  overlay_message(e, user);
+  for (std::size_t i = 0; i < set_snippets.size(); ++i) {
+    config::Experiment snippet;
+    parse_text_config(set_snippets[i], "--set #" + std::to_string(i + 1), snippet);
+    overlay_message(e, snippet);
+    overlay_message(user_airframe, snippet.sim().airframe());
+  }
+  apply_preset(e, user_airframe);
+  const std::vector<std::string> errors = validate_experiment(e);
+  if (!errors.empty()) {
+    std::string msg = "invalid configuration (" + std::string(origin) + "):";
+    for (const auto& err : errors) msg += "\n  " + err;
+    throw ConfigError(msg);
+  }
+  return e;
+}
+
+config::Experiment load_experiment(const std::string& path, const std::vector<std::string>& set_snippets) {
+  if (path.empty()) return resolve_experiment("", "defaults", set_snippets);
+  return resolve_experiment(read_file(path), path, set_snippets);
+}
+
+std::vector<std::string> validate_experiment(const config::Experiment& e) {
+  std::vector<std::string> errors;
+  validate_fields(e, "", errors);
+  const auto& rotor = e.sim().airframe().rotor();
+  if (rotor.omega_min() >= rotor.omega_max())
+    errors.push_back("sim.airframe.rotor.omega_min: must be < omega_max");
+  const auto& cur = e.curriculum();
+  if (cur.stage_size() == 0) errors.push_back("curriculum.stage: at least one stage is required");
+  if (cur.start_stage() >= static_cast<unsigned>(std::max(1, cur.stage_size())))
+    errors.push_back("curriculum.start_stage: must be < the number of stages (" +
+                     std::to_string(cur.stage_size()) + ")");
+  for (int i = 0; i < cur.stage_size(); ++i) {
+    const auto& s = cur.stage(i);
+    const std::string p = "curriculum.stage[" + std::to_string(i) + "]";
+    if (s.min_waypoints() > s.max_waypoints()) errors.push_back(p + ".min_waypoints: must be <= max_waypoints");
+    if (s.payload().lo() < 0) errors.push_back(p + ".payload.lo: must be >= 0");
+    if (s.extrude_start().lo() < 0 || s.extrude_start().hi() > 1)
+      errors.push_back(p + ".extrude_start: must lie within [0, 1]");
+    if (s.wind().steady_speed().lo() < 0) errors.push_back(p + ".wind.steady_speed.lo: must be >= 0");
+  }
+  const auto& agent = e.agent();
+  if (agent.actor_hidden_size() == 0) errors.push_back("agent.actor_hidden: at least one hidden layer is required");
+  if (agent.critic_hidden_size() == 0) errors.push_back("agent.critic_hidden: at least one hidden layer is required");
+  for (int i = 0; i < agent.actor_hidden_size(); ++i)
+    if (agent.actor_hidden(i) <= 0 || agent.actor_hidden(i) > 65536)
+      errors.push_back("agent.actor_hidden[" + std::to_string(i) + "]: must be in [1, 65536]");
+  for (int i = 0; i < agent.critic_hidden_size(); ++i)
+    if (agent.critic_hidden(i) <= 0 || agent.critic_hidden(i) > 65536)
+      errors.push_back("agent.critic_hidden[" + std::to_string(i) + "]: must be in [1, 65536]");
+  if (e.replay().min_size_to_sample() > e.replay().capacity())
+    errors.push_back("replay.min_size_to_sample: must be <= replay.capacity");
+  if (e.trainer().eval_stage() >= cur.stage_size())
+    errors.push_back("trainer.eval_stage: must be -1 or a stage index < " + std::to_string(cur.stage_size()));
+  if (e.trainer().eval_stage() < -1) errors.push_back("trainer.eval_stage: must be >= -1");
+  const auto& norm = e.env().normalizer();
+  const int obs_dim = e.env().observe_acceleration() ? 13 : 10;
+  if (norm.mean_size() != 0 || norm.std_size() != 0) {
+    if (norm.mean_size() != obs_dim || norm.std_size() != obs_dim)
+      errors.push_back("env.normalizer: mean and std must have " + std::to_string(obs_dim) +
+                       " entries each (got " + std::to_string(norm.mean_size()) + " and " +
+                       std::to_string(norm.std_size()) + ")");
+    for (int i = 0; i < norm.std_size(); ++i)
+      if (!(norm.std(i) > 0)) errors.push_back("env.normalizer.std[" + std::to_string(i) + "]: must be > 0");
+  }
+  const auto& task = e.env().task();
+  if (task.crash_height() >= task.fixed_start().z())
+    errors.push_back("env.task.fixed_start.z: must be above env.task.crash_height");
+  if (task.start_box().z().lo() <= task.crash_height())
+    errors.push_back("env.task.start_box.z.lo: must be above env.task.crash_height");
+  if (task.waypoint_box().z().lo() <= task.crash_height())
+    errors.push_back("env.task.waypoint_box.z.lo: must be above env.task.crash_height");
+  return errors;
+}
+
+std::string to_text(const pb::Message& m) {
+  std::string out;
+  pb::TextFormat::PrintToString(m, &out);
+  return out;
+}
+
+}  // namespace skyforge

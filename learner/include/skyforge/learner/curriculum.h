@@ -1,0 +1,38 @@
+// Curriculum controller (paper III-B): promotes C1 -> C2 -> ... when the success rate over the
+// last `window` training episodes of the current stage reaches `promote_success_rate`. Pure.
+#pragma once
+
+#include <cstddef>
+#include <deque>
+
+#include "skyforge/config/config.pb.h"
+
+namespace skyforge::learner {
+
+class CurriculumController {
+ public:
+  explicit CurriculumController(const config::Curriculum& cfg);
+
+  int stage() const { return stage_; }
+  int num_stages() const { return num_stages_; }
+  bool at_last_stage() const { return stage_ == num_stages_ - 1; }
+  // Records a finished training episode that ran at `episode_stage` (episodes that started
+  // before a promotion are ignored). Returns true when this episode triggered a promotion.
+  bool record(int episode_stage, bool success);
+  double success_rate() const;
+  std::size_t window_fill() const { return window_.size(); }
+  const std::deque<bool>& window() const { return window_; }
+  // For checkpoints.
+  void restore(int stage, const std::deque<bool>& window);
+
+ private:
+  bool enabled_;
+  std::size_t window_size_;
+  double threshold_;
+  int num_stages_;
+  int stage_;
+  std::deque<bool> window_;
+  std::size_t successes_ = 0;
+};
+
+}  // namespace skyforge::learner

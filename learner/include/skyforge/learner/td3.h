@@ -1,0 +1,75 @@
+// TD3 (Fujimoto et al. 2018) and DDPG (Lillicrap et al. 2016) on flat-buffer Eigen networks.
+// One class: DDPG is the single-critic, no-smoothing, no-delay special case, so both share
+// every line of plumbing.
+//
+// update() takes a batch whose observations are already normalised (see normalize_batch) and:
+//   a'  = clip(mu_targ(s') + clip(N(0, target_noise_std), -clip, clip), -1, 1)   (TD3; DDPG: mu_targ(s'))
+//   y   = r + gamma (1 - done) min_i Q_i,targ(s', a')                          (DDPG: one critic)
+//   critic loss  L_i = 1/2 mean_b w_b (Q_i(s, a) - y)^2   (w: importance weights, 1 if uniform)
+//   every policy_delay updates: actor loss = -mean_b Q_1(s, mu(s)), then soft target updates
+// Gradients are clipped per network to L2 norm grad_clip (the paper's gradient threshold).
+// Pure: no threads, no clock; the only randomness (target smoothing) comes from its own Rng.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "skyforge/common/rng.h"
+#include "skyforge/config/config.pb.h"
+#include "skyforge/nn/mlp.h"
+#include "skyforge/replay/replay.h"
+
+namespace skyforge::learner {
+
+struct UpdateStats {
+  double critic_loss = 0.0;   // mean over critics
+  double actor_loss = 0.0;    // -mean Q (only when the actor was updated)
+  double mean_q = 0.0;        // mean Q_1(s, a) over the batch
+  double mean_target = 0.0;   // mean y
+  double critic_grad_norm = 0.0;  // before clipping (first critic)
+  double actor_grad_norm = 0.0;
+  bool actor_updated = false;
+};
+
+class Td3 {
+ public:
+  Td3(const config::Agent& cfg, int obs_dim, int action_dim, std::uint64_t seed);
+
+  // One gradient update on a normalised batch. td_error (optional, batch size) receives
+  // |y - Q_1(s, a)| for prioritized replay.
+  UpdateStats update(const replay::Batch& batch, std::vector<double>* td_error = nullptr);
+
+  bool is_td3() const { return twin_; }
+  std::int64_t updates() const { return updates_; }
+  std::int64_t actor_updates() const { return actor_updates_; }
+  const nn::Mlp& actor() const { return actor_; }
+  const nn::Mlp& actor_target() const { return actor_target_; }
+  int num_critics() const { return static_cast<int>(critics_.size()); }
+  const nn::Mlp& critic(int i) const { return critics_[static_cast<std::size_t>(i)]; }
+  const nn::Mlp& critic_target(int i) const { return critic_targets_[static_cast<std::size_t>(i)]; }
+  // Q_1(s, a) for a normalised batch (diagnostics and tests).
+  std::vector<float> q_values(const replay::Batch& batch);
+
+ private:
+  void build_critic_input(std::span<const float> obs, const nn::Matrix& actions, std::size_t n, nn::Matrix& out) const;
+
+  config::Agent cfg_;
+  int obs_dim_, action_dim_;
+  bool twin_;
+  Rng rng_;
+  nn::Mlp actor_, actor_target_;
+  std::vector<nn::Mlp> critics_, critic_targets_;
+  nn::Adam actor_opt_;
+  std::vector<nn::Adam> critic_opts_;
+  std::int64_t updates_ = 0, actor_updates_ = 0;
+  // Scratch, reused between updates.
+  nn::Workspace ws_actor_, ws_actor_target_, ws_critic_, ws_critic_target_;
+  nn::Matrix obs_, next_obs_, act_, next_act_, q_in_, dq_, dx_, y_;
+  std::vector<float> grad_;
+};
+
+// Normalises batch.obs and batch.next_obs in place with (mean, std).
+void normalize_batch(replay::Batch& batch, std::span<const double> mean, std::span<const double> std);
+
+}  // namespace skyforge::learner

@@ -1,0 +1,93 @@
+// Single-process trainer: the simulator's BatchEnv, exploration, replay, the TD3/DDPG learner
+// and the curriculum controller in one loop. The distributed system reuses every piece; only
+// the transport differs. Pure apart from the replay core's mutex: no clock, no files here
+// (skyforge_train adds progress, metrics, checkpoints around it).
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <vector>
+
+#include "skyforge/actor/policy.h"
+#include "skyforge/config/config.pb.h"
+#include "skyforge/config/policy.pb.h"
+#include "skyforge/learner/curriculum.h"
+#include "skyforge/learner/td3.h"
+#include "skyforge/nn/mlp.h"
+#include "skyforge/replay/replay.h"
+#include "skyforge/sim/batch_env.h"
+
+namespace skyforge::learner {
+
+struct EvalResult {
+  int stage = 0;
+  int episodes = 0;
+  double success_rate = 0.0;
+  double mean_return = 0.0, std_return = 0.0;
+  double mean_error = 0.0, std_error = 0.0;  // final distance to the target, m
+  int crashes = 0;
+  double mean_time = 0.0;                    // s
+};
+
+struct TrainerCounters {
+  std::uint64_t env_steps = 0;   // environment steps over all envs
+  std::uint64_t episodes = 0;
+  std::uint64_t updates = 0;
+  int stage = 0;
+  std::uint64_t promotions = 0;
+  // Means over the last 100 finished episodes.
+  double recent_return = 0.0;
+  double recent_success = 0.0;
+  double recent_error = 0.0;
+  UpdateStats last_update;
+  std::size_t replay_size = 0;
+};
+
+class Trainer {
+ public:
+  explicit Trainer(const config::Experiment& cfg);
+
+  // One environment step of every env, then the updates the schedule asks for.
+  void iterate();
+  bool done() const { return counters_.env_steps >= cfg_.trainer().total_steps(); }
+  const TrainerCounters& counters() const { return counters_; }
+  // Finished training episodes since the last call (for per-episode logs).
+  std::vector<sim::EpisodeSummary> take_finished();
+
+  // The paper's test protocol on `episodes` trials at `stage`: fixed stationary start, a
+  // different seeded waypoint per trial, no exploration noise.
+  EvalResult evaluate(int stage, int episodes, std::uint64_t seed);
+
+  const Td3& agent() const { return *agent_; }
+  const nn::RunningNormalizer& normalizer() const { return normalizer_; }
+  std::vector<double> norm_mean() const;
+  std::vector<double> norm_std() const;
+  config::PolicySnapshot snapshot() const;
+  const config::Experiment& config() const { return cfg_; }
+
+ private:
+  void run_updates(std::uint64_t n);
+  void sync_policy();
+
+  config::Experiment cfg_;
+  sim::BatchEnv env_;
+  std::unique_ptr<Td3> agent_;
+  replay::ReplayBuffer replay_;
+  CurriculumController curriculum_;
+  nn::RunningNormalizer normalizer_;
+  std::vector<double> static_mean_, static_std_;
+  actor::Policy policy_;
+  actor::ExplorationNoise noise_;
+  Rng explore_rng_, sample_rng_;
+  sim::BatchStep step_;
+  std::vector<float> obs_, actions_, terminal_;
+  replay::Batch batch_;
+  std::vector<double> td_error_;
+  double pending_updates_ = 0.0;
+  TrainerCounters counters_;
+  std::deque<sim::EpisodeSummary> recent_;
+  std::vector<sim::EpisodeSummary> finished_;
+};
+
+}  // namespace skyforge::learner

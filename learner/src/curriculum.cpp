@@ -1,0 +1,44 @@
+#include "skyforge/learner/curriculum.h"
+
+#include <stdexcept>
+
+namespace skyforge::learner {
+
+CurriculumController::CurriculumController(const config::Curriculum& cfg)
+    : enabled_(cfg.enabled()),
+      window_size_(cfg.window()),
+      threshold_(cfg.promote_success_rate()),
+      num_stages_(cfg.stage_size()),
+      stage_(static_cast<int>(cfg.start_stage())) {
+  if (num_stages_ == 0) throw std::invalid_argument("CurriculumController: no stages");
+  if (stage_ >= num_stages_) throw std::invalid_argument("CurriculumController: start_stage out of range");
+}
+
+bool CurriculumController::record(int episode_stage, bool success) {
+  if (episode_stage != stage_) return false;
+  window_.push_back(success);
+  successes_ += success;
+  if (window_.size() > window_size_) {
+    successes_ -= window_.front();
+    window_.pop_front();
+  }
+  if (!enabled_ || at_last_stage() || window_.size() < window_size_ || success_rate() < threshold_) return false;
+  ++stage_;
+  window_.clear();
+  successes_ = 0;
+  return true;
+}
+
+double CurriculumController::success_rate() const {
+  return window_.empty() ? 0.0 : static_cast<double>(successes_) / static_cast<double>(window_.size());
+}
+
+void CurriculumController::restore(int stage, const std::deque<bool>& window) {
+  if (stage < 0 || stage >= num_stages_) throw std::invalid_argument("CurriculumController::restore: bad stage");
+  stage_ = stage;
+  window_ = window;
+  successes_ = 0;
+  for (bool s : window_) successes_ += s;
+}
+
+}  // namespace skyforge::learner

@@ -1,0 +1,162 @@
+#include "skyforge/learner/td3.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace skyforge::learner {
+namespace {
+
+nn::MlpSpec spec(int in, const google::protobuf::RepeatedField<std::int32_t>& hidden, int out, nn::Output o) {
+  nn::MlpSpec s;
+  s.inputs = in;
+  s.hidden.assign(hidden.begin(), hidden.end());
+  s.outputs = out;
+  s.output = o;
+  return s;
+}
+
+nn::AdamConfig adam(double lr) {
+  nn::AdamConfig c;
+  c.lr = static_cast<float>(lr);
+  return c;
+}
+
+}  // namespace
+
+Td3::Td3(const config::Agent& cfg, int obs_dim, int action_dim, std::uint64_t seed)
+    : cfg_(cfg),
+      obs_dim_(obs_dim),
+      action_dim_(action_dim),
+      twin_(cfg.algorithm() == config::Agent::TD3),
+      rng_(derive_seed(seed, 0)),
+      actor_(spec(obs_dim, cfg.actor_hidden(), action_dim, nn::Output::kTanh)) {
+  if (obs_dim <= 0 || action_dim <= 0) throw std::invalid_argument("Td3: dimensions must be positive");
+  const auto scale = static_cast<float>(cfg.init_scale());
+  Rng actor_rng(derive_seed(seed, 1));
+  actor_.init(actor_rng, scale, cfg.init_bias(), static_cast<float>(cfg.actor_output_init_scale()));
+  actor_target_ = actor_;
+  actor_opt_ = nn::Adam(actor_.num_params(), adam(cfg.actor_lr()));
+  const int n_critics = twin_ ? 2 : 1;
+  for (int i = 0; i < n_critics; ++i) {
+    nn::Mlp c(spec(obs_dim + action_dim, cfg.critic_hidden(), 1, nn::Output::kLinear));
+    Rng critic_rng(derive_seed(seed, 2 + static_cast<std::uint64_t>(i)));
+    c.init(critic_rng, scale, cfg.init_bias());
+    critic_targets_.push_back(c);
+    critic_opts_.emplace_back(c.num_params(), adam(cfg.critic_lr()));
+    critics_.push_back(std::move(c));
+  }
+}
+
+void Td3::build_critic_input(std::span<const float> obs, const nn::Matrix& actions, std::size_t n, nn::Matrix& out) const {
+  const auto cols = static_cast<Eigen::Index>(n);
+  out.resize(obs_dim_ + action_dim_, cols);
+  out.topRows(obs_dim_) = nn::ConstMatrixMap(obs.data(), obs_dim_, cols);
+  out.bottomRows(action_dim_) = actions;
+}
+
+UpdateStats Td3::update(const replay::Batch& b, std::vector<double>* td_error) {
+  if (b.obs_dim != obs_dim_ || b.action_dim != action_dim_ || b.size == 0)
+    throw std::invalid_argument("Td3::update: batch dimensions do not match the agent");
+  const std::size_t n = b.size;
+  const auto cols = static_cast<Eigen::Index>(n);
+  const float inv_n = 1.0f / static_cast<float>(n);
+  UpdateStats st;
+
+  // Targets: y = r + gamma (1 - done) min_i Q_i,targ(s', a').
+  actor_target_.forward(nn::ConstMatrixMap(b.next_obs.data(), obs_dim_, cols), ws_actor_target_);
+  next_act_ = ws_actor_target_.output();
+  if (twin_ && cfg_.target_noise_std() > 0) {
+    const double clip = cfg_.target_noise_clip();
+    for (Eigen::Index k = 0; k < next_act_.size(); ++k) {
+      const double e = std::clamp(cfg_.target_noise_std() * rng_.normal(), -clip, clip);
+      next_act_.data()[k] = static_cast<float>(std::clamp(static_cast<double>(next_act_.data()[k]) + e, -1.0, 1.0));
+    }
+  }
+  build_critic_input(b.next_obs, next_act_, n, q_in_);
+  for (std::size_t i = 0; i < critic_targets_.size(); ++i) {
+    critic_targets_[i].forward(q_in_, ws_critic_target_);
+    if (i == 0) y_ = ws_critic_target_.output();
+    else y_ = y_.cwiseMin(ws_critic_target_.output());
+  }
+  const auto gamma = static_cast<float>(cfg_.gamma());
+  for (Eigen::Index j = 0; j < cols; ++j) {
+    const auto k = static_cast<std::size_t>(j);
+    y_(0, j) = b.reward[k] + gamma * (1.0f - b.done[k]) * y_(0, j);
+  }
+  st.mean_target = static_cast<double>(y_.mean());
+
+  // Critic regression.
+  act_ = nn::ConstMatrixMap(b.action.data(), action_dim_, cols);
+  build_critic_input(b.obs, act_, n, q_in_);
+  const bool weighted = b.weight.size() == n;
+  for (std::size_t i = 0; i < critics_.size(); ++i) {
+    nn::Mlp& critic = critics_[i];
+    critic.forward(q_in_, ws_critic_);
+    dq_ = ws_critic_.output() - y_;  // Q - y
+    if (i == 0) {
+      st.mean_q = static_cast<double>(ws_critic_.output().mean());
+      if (td_error) {
+        td_error->resize(n);
+        for (std::size_t k = 0; k < n; ++k) (*td_error)[k] = std::abs(static_cast<double>(dq_(0, static_cast<Eigen::Index>(k))));
+      }
+    }
+    double loss = 0.0;
+    for (Eigen::Index j = 0; j < cols; ++j) {
+      const float w = weighted ? b.weight[static_cast<std::size_t>(j)] : 1.0f;
+      loss += 0.5 * static_cast<double>(w) * static_cast<double>(dq_(0, j)) * static_cast<double>(dq_(0, j));
+      dq_(0, j) *= w * inv_n;
+    }
+    st.critic_loss += loss / static_cast<double>(n) / static_cast<double>(critics_.size());
+    grad_.assign(critic.num_params(), 0.0f);
+    critic.backward(ws_critic_, dq_, grad_, nullptr);
+    const double norm = nn::clip_grad_norm(grad_, static_cast<float>(cfg_.grad_clip()));
+    if (i == 0) st.critic_grad_norm = norm;
+    critic_opts_[i].step(critic.params(), grad_);
+  }
+  ++updates_;
+
+  // Delayed policy update and soft target updates.
+  if ((updates_ - 1) % static_cast<std::int64_t>(cfg_.policy_delay()) == 0) {
+    st.actor_updated = true;
+    actor_.forward(nn::ConstMatrixMap(b.obs.data(), obs_dim_, cols), ws_actor_);
+    build_critic_input(b.obs, ws_actor_.output(), n, q_in_);
+    critics_[0].forward(q_in_, ws_critic_);
+    st.actor_loss = -static_cast<double>(ws_critic_.output().mean());
+    dq_.setConstant(1, cols, -inv_n);  // d(-mean Q)/dQ
+    grad_.assign(critics_[0].num_params(), 0.0f);  // critic gradient is discarded
+    critics_[0].backward(ws_critic_, dq_, grad_, &dx_);
+    grad_.assign(actor_.num_params(), 0.0f);
+    actor_.backward(ws_actor_, dx_.bottomRows(action_dim_), grad_, nullptr);
+    st.actor_grad_norm = nn::clip_grad_norm(grad_, static_cast<float>(cfg_.grad_clip()));
+    actor_opt_.step(actor_.params(), grad_);
+    ++actor_updates_;
+    if ((actor_updates_ - 1) % static_cast<std::int64_t>(cfg_.target_update_interval()) == 0) {
+      const auto tau = static_cast<float>(cfg_.tau());
+      nn::soft_update(actor_target_.params(), actor_.params(), tau);
+      for (std::size_t i = 0; i < critics_.size(); ++i)
+        nn::soft_update(critic_targets_[i].params(), critics_[i].params(), tau);
+    }
+  }
+  return st;
+}
+
+std::vector<float> Td3::q_values(const replay::Batch& b) {
+  act_ = nn::ConstMatrixMap(b.action.data(), action_dim_, static_cast<Eigen::Index>(b.size));
+  build_critic_input(b.obs, act_, b.size, q_in_);
+  critics_[0].forward(q_in_, ws_critic_);
+  return {ws_critic_.output().data(), ws_critic_.output().data() + ws_critic_.output().size()};
+}
+
+void normalize_batch(replay::Batch& b, std::span<const double> mean, std::span<const double> std) {
+  const auto d = static_cast<std::size_t>(b.obs_dim);
+  if (mean.size() != d || std.size() != d) throw std::invalid_argument("normalize_batch: normaliser size mismatch");
+  for (std::size_t k = 0; k < b.size; ++k) {
+    for (std::size_t i = 0; i < d; ++i) {
+      b.obs[k * d + i] = static_cast<float>((b.obs[k * d + i] - mean[i]) / std[i]);
+      b.next_obs[k * d + i] = static_cast<float>((b.next_obs[k * d + i] - mean[i]) / std[i]);
+    }
+  }
+}
+
+}  // namespace skyforge::learner

@@ -1,0 +1,205 @@
+#include "skyforge/learner/trainer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "skyforge/actor/snapshot.h"
+
+namespace skyforge::learner {
+namespace {
+
+replay::ReplayConfig replay_config(const config::Experiment& cfg, int obs_dim) {
+  replay::ReplayConfig r;
+  r.capacity = cfg.replay().capacity();
+  r.obs_dim = obs_dim;
+  r.action_dim = sim::kActionDim;
+  r.prioritized = cfg.replay().prioritized();
+  r.priority_exponent = cfg.replay().priority_exponent();
+  r.importance_exponent = cfg.replay().importance_exponent();
+  r.min_size_to_sample = cfg.replay().min_size_to_sample();
+  r.samples_per_insert = cfg.replay().samples_per_insert();
+  r.error_buffer = cfg.replay().error_buffer();
+  return r;
+}
+
+constexpr std::chrono::milliseconds kNoWait{0};
+
+}  // namespace
+
+Trainer::Trainer(const config::Experiment& cfg)
+    : cfg_(cfg),
+      env_(cfg, cfg.trainer().num_envs(), derive_seed(cfg.seed(), 100)),
+      agent_(std::make_unique<Td3>(cfg.agent(), env_.obs_dim(), sim::kActionDim, derive_seed(cfg.seed(), 200))),
+      replay_(replay_config(cfg, env_.obs_dim())),
+      curriculum_(cfg.curriculum()),
+      static_mean_(env_.model().norm_mean().begin(), env_.model().norm_mean().end()),
+      static_std_(env_.model().norm_std().begin(), env_.model().norm_std().end()),
+      noise_(actor::resolve_exploration(cfg.agent()), cfg.trainer().num_envs(), sim::kActionDim, env_.model().dt()),
+      explore_rng_(derive_seed(cfg.seed(), 300)),
+      sample_rng_(derive_seed(cfg.seed(), 400)) {
+  normalizer_ = nn::RunningNormalizer(static_mean_, static_std_, cfg.normalization().prior_count());
+  policy_ = actor::Policy(agent_->actor(), norm_mean(), norm_std());
+  env_.set_stage(curriculum_.stage());
+  env_.reset_all();
+  counters_.stage = curriculum_.stage();
+}
+
+std::vector<double> Trainer::norm_mean() const {
+  if (cfg_.normalization().mode() == config::Normalization::STATIC) return static_mean_;
+  return {normalizer_.mean().begin(), normalizer_.mean().end()};
+}
+
+std::vector<double> Trainer::norm_std() const {
+  if (cfg_.normalization().mode() == config::Normalization::STATIC) return static_std_;
+  return normalizer_.stddev();
+}
+
+void Trainer::sync_policy() { policy_.set(agent_->actor().params(), norm_mean(), norm_std()); }
+
+void Trainer::iterate() {
+  const std::size_t n = env_.size();
+  obs_.assign(env_.observations().begin(), env_.observations().end());
+  actions_.resize(n * sim::kActionDim);
+  if (counters_.env_steps < cfg_.schedule().warmup_steps()) {
+    for (float& a : actions_) a = static_cast<float>(explore_rng_.uniform(-1.0, 1.0));
+  } else {
+    policy_.act(obs_, n, actions_);
+    noise_.apply(actions_, explore_rng_);
+  }
+  env_.step(actions_, step_);
+
+  // Transitions: done = terminated only (a time-limit truncation still bootstraps).
+  terminal_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) terminal_[i] = step_.terminated[i] ? 1.0f : 0.0f;
+  if (replay_.insert(n, obs_, actions_, step_.reward, step_.next_obs, terminal_, kNoWait) != replay::Status::kOk)
+    throw std::logic_error("Trainer: replay insert refused (single-process runs need samples_per_insert limits "
+                           "that the schedule satisfies)");
+  if (cfg_.normalization().mode() == config::Normalization::RUNNING &&
+      (cfg_.normalization().freeze_after() == 0 || normalizer_.count() < static_cast<double>(cfg_.normalization().freeze_after())))
+    normalizer_.update(obs_, n);
+  counters_.env_steps += n;
+
+  std::uint64_t updates_now = 0;
+  for (const sim::EpisodeSummary& e : step_.finished) {
+    ++counters_.episodes;
+    noise_.reset(e.env);
+    recent_.push_back(e);
+    if (recent_.size() > 100) recent_.pop_front();
+    finished_.push_back(e);
+    if (curriculum_.record(e.stage, e.end == sim::EpisodeEnd::kSuccess)) {
+      ++counters_.promotions;
+      env_.set_stage(curriculum_.stage());
+      counters_.stage = curriculum_.stage();
+    }
+    if (cfg_.schedule().mode() == config::Schedule::PER_EPISODE) {
+      const std::uint64_t per_epoch = std::clamp<std::uint64_t>(replay_.size() / cfg_.agent().batch_size(), 1,
+                                                                cfg_.schedule().max_minibatches());
+      updates_now += cfg_.schedule().epochs() * per_epoch;
+    }
+  }
+  if (cfg_.schedule().mode() == config::Schedule::PER_STEP) {
+    pending_updates_ += cfg_.schedule().updates_per_step() * static_cast<double>(n);
+    updates_now = static_cast<std::uint64_t>(pending_updates_);
+    pending_updates_ -= static_cast<double>(updates_now);
+  }
+  if (updates_now > 0 && replay_.size() >= cfg_.replay().min_size_to_sample()) run_updates(updates_now);
+
+  double ret = 0, succ = 0, err = 0;
+  for (const auto& e : recent_) {
+    ret += e.episode_return;
+    succ += e.end == sim::EpisodeEnd::kSuccess;
+    err += e.final_distance;
+  }
+  if (!recent_.empty()) {
+    const auto k = static_cast<double>(recent_.size());
+    counters_.recent_return = ret / k;
+    counters_.recent_success = succ / k;
+    counters_.recent_error = err / k;
+  }
+  counters_.replay_size = replay_.size();
+}
+
+void Trainer::run_updates(std::uint64_t n) {
+  const bool prioritized = cfg_.replay().prioritized();
+  const auto mean = norm_mean();
+  const auto std = norm_std();
+  for (std::uint64_t k = 0; k < n; ++k) {
+    if (replay_.sample(cfg_.agent().batch_size(), sample_rng_, batch_, kNoWait) != replay::Status::kOk) break;
+    normalize_batch(batch_, mean, std);
+    counters_.last_update = agent_->update(batch_, prioritized ? &td_error_ : nullptr);
+    if (prioritized) {
+      for (double& e : td_error_) e += 1e-6;
+      replay_.update_priorities(batch_.index, td_error_);
+    }
+    ++counters_.updates;
+  }
+  sync_policy();
+}
+
+std::vector<sim::EpisodeSummary> Trainer::take_finished() {
+  std::vector<sim::EpisodeSummary> out;
+  out.swap(finished_);
+  return out;
+}
+
+EvalResult Trainer::evaluate(int stage, int episodes, std::uint64_t seed) {
+  sim::BatchEnv env(cfg_, static_cast<std::size_t>(episodes), seed);
+  sim::ResetOptions opt;
+  opt.test_mode = true;
+  env.set_stage(stage);
+  env.set_reset_options(opt);
+  env.reset_all();
+  actor::Policy policy(agent_->actor(), norm_mean(), norm_std());
+  const std::size_t n = env.size();
+  std::vector<char> finished(n, 0);
+  std::vector<sim::EpisodeSummary> results;
+  std::vector<float> obs, act(n * sim::kActionDim);
+  sim::BatchStep out;
+  while (results.size() < n) {
+    obs.assign(env.observations().begin(), env.observations().end());
+    policy.act(obs, n, act);
+    env.step(act, out);
+    for (const auto& e : out.finished)
+      if (!finished[e.env]) {
+        finished[e.env] = 1;
+        results.push_back(e);
+      }
+  }
+  EvalResult r;
+  r.stage = stage;
+  r.episodes = episodes;
+  for (const auto& e : results) {
+    r.success_rate += e.end == sim::EpisodeEnd::kSuccess;
+    r.mean_return += e.episode_return;
+    r.mean_error += e.final_distance;
+    r.crashes += e.end == sim::EpisodeEnd::kCrash;
+    r.mean_time += e.steps * env.model().dt();
+  }
+  const double k = static_cast<double>(results.size());
+  r.success_rate /= k;
+  r.mean_return /= k;
+  r.mean_error /= k;
+  r.mean_time /= k;
+  for (const auto& e : results) {
+    r.std_return += (e.episode_return - r.mean_return) * (e.episode_return - r.mean_return);
+    r.std_error += (e.final_distance - r.mean_error) * (e.final_distance - r.mean_error);
+  }
+  r.std_return = std::sqrt(r.std_return / k);
+  r.std_error = std::sqrt(r.std_error / k);
+  return r;
+}
+
+config::PolicySnapshot Trainer::snapshot() const {
+  const auto mean = norm_mean(), std = norm_std();
+  config::PolicySnapshot s = actor::make_snapshot(agent_->actor(), mean, std);
+  s.set_algorithm(agent_->is_td3() ? "TD3" : "DDPG");
+  s.set_version(static_cast<std::uint64_t>(agent_->actor_updates()));
+  s.set_env_steps(counters_.env_steps);
+  s.set_stage(counters_.stage);
+  s.set_observe_acceleration(cfg_.env().observe_acceleration());
+  s.set_experiment(cfg_.name());
+  return s;
+}
+
+}  // namespace skyforge::learner

@@ -1,0 +1,119 @@
+// Replay core: a fixed-capacity ring buffer of transitions with uniform or prioritized
+// (sum-tree, as in Ape-X / PER) sampling, and a samples-per-insert rate limiter with a
+// minimum size before sampling starts (as Reverb's RateLimiter), so a fast actor can neither
+// starve nor flood the learner. Thread-safe (one mutex; blocking calls wait on condition
+// variables and always take a timeout). No DDS inside.
+//
+// Storage is struct-of-arrays in float32: obs, action, reward, next_obs, done (terminated,
+// not truncated: a truncated transition still bootstraps) laid out contiguously, capacity x dim.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+#include <span>
+#include <vector>
+
+#include "skyforge/common/rng.h"
+
+namespace skyforge::replay {
+
+struct ReplayConfig {
+  std::size_t capacity = 1'000'000;  // paper: experience buffer length 1e6
+  int obs_dim = 13;
+  int action_dim = 3;
+  bool prioritized = false;
+  double priority_exponent = 0.6;        // alpha
+  double importance_exponent = 0.4;      // beta (importance-sampling weight correction)
+  double initial_priority = 1.0;         // priority of new items (max seen so far if larger)
+  // Rate limiter (Reverb's SampleToInsertRatio, counted in transitions). With
+  // diff = samples_per_insert * inserted - sampled and centre = samples_per_insert * min_size:
+  //   a sample of n is allowed when size >= min_size_to_sample and
+  //     diff - n >= centre - error_buffer   (the learner is not ahead of the actors);
+  //   an insert of n is allowed when diff + samples_per_insert * n <= centre + error_buffer
+  //     (the actors are not ahead of the learner); an insert while size < min_size always is.
+  // samples_per_insert <= 0 disables the ratio (only the minimum size applies).
+  std::size_t min_size_to_sample = 1000;
+  double samples_per_insert = 0.0;
+  double error_buffer = 1000.0;
+};
+
+// A batch of transitions as flat arrays (rows = transitions).
+struct Batch {
+  std::size_t size = 0;
+  int obs_dim = 0, action_dim = 0;
+  std::vector<float> obs;       // size * obs_dim
+  std::vector<float> action;    // size * action_dim
+  std::vector<float> reward;    // size
+  std::vector<float> next_obs;  // size * obs_dim
+  std::vector<float> done;      // size, 1 = terminal (no bootstrap)
+  std::vector<float> weight;    // size, importance-sampling weight (1 for uniform)
+  std::vector<std::uint64_t> index;  // slot of each sample, for update_priorities
+  void resize(std::size_t n, int obs_d, int act_d);
+};
+
+// Sum-tree over `capacity` leaves: set a leaf's priority, find the leaf by prefix sum, total.
+class SumTree {
+ public:
+  explicit SumTree(std::size_t capacity = 1);
+  void set(std::size_t i, double p);
+  double get(std::size_t i) const;
+  double total() const { return tree_[1]; }
+  // Smallest leaf index whose inclusive prefix sum exceeds u, for u in [0, total()).
+  std::size_t find(double u) const;
+  std::size_t capacity() const { return capacity_; }
+
+ private:
+  std::size_t capacity_;
+  std::size_t leaves_;          // power of two >= capacity
+  std::vector<double> tree_;    // 1-based heap layout, size 2 * leaves_
+};
+
+enum class Status { kOk, kTimeout, kClosed };
+
+struct ReplayStats {
+  std::uint64_t inserted = 0;
+  std::uint64_t sampled = 0;   // transitions sampled
+  std::size_t size = 0;
+  std::uint64_t insert_waits = 0;  // insert calls that had to wait for the rate limiter
+  std::uint64_t sample_waits = 0;  // sample calls that had to wait
+};
+
+class ReplayBuffer {
+ public:
+  explicit ReplayBuffer(const ReplayConfig& cfg);
+
+  // Inserts n transitions (arrays laid out as in Batch). Blocks while the rate limiter says the
+  // learner is too far behind, up to `timeout`; kTimeout inserts nothing.
+  Status insert(std::size_t n, std::span<const float> obs, std::span<const float> action,
+                std::span<const float> reward, std::span<const float> next_obs, std::span<const float> done,
+                std::chrono::milliseconds timeout);
+  // Samples `n` transitions with the generator `rng` (uniform with replacement, or by priority).
+  // Blocks until the minimum size and the rate limiter allow it, up to `timeout`.
+  Status sample(std::size_t n, Rng& rng, Batch& out, std::chrono::milliseconds timeout);
+  // Sets new priorities (e.g. |TD error| + eps) for sampled slots; ignored when uniform.
+  void update_priorities(std::span<const std::uint64_t> index, std::span<const double> priority);
+  // Wakes every waiter with kClosed; later calls return kClosed.
+  void close();
+
+  std::size_t size() const;
+  ReplayStats stats() const;
+  const ReplayConfig& config() const { return cfg_; }
+
+ private:
+  bool can_insert_locked(std::size_t n) const;
+  bool can_sample_locked(std::size_t n) const;
+
+  ReplayConfig cfg_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<float> obs_, action_, reward_, next_obs_, done_;
+  SumTree tree_;
+  double max_priority_;
+  std::size_t next_ = 0, size_ = 0;
+  ReplayStats stats_;
+  bool closed_ = false;
+};
+
+}  // namespace skyforge::replay

@@ -1,0 +1,359 @@
+// Replay core: ring buffer (struct-of-arrays float32), uniform / prioritized (sum-tree)
+// sampling and a samples-per-insert rate limiter. See replay.h for the semantics.
+#include "skyforge/replay/replay.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+namespace skyforge::replay {
+
+// ----------------------------------------------------------------------------------- Batch
+
+void Batch::resize(std::size_t n, int obs_d, int act_d) {
+  const auto od = static_cast<std::size_t>(std::max(obs_d, 0));
+  const auto ad = static_cast<std::size_t>(std::max(act_d, 0));
+  size = n;
+  obs_dim = obs_d;
+  action_dim = act_d;
+  // std::vector::resize to the current size (or smaller) never reallocates.
+  obs.resize(n * od);
+  action.resize(n * ad);
+  reward.resize(n);
+  next_obs.resize(n * od);
+  done.resize(n);
+  weight.resize(n);
+  index.resize(n);
+}
+
+// --------------------------------------------------------------------------------- SumTree
+
+SumTree::SumTree(std::size_t capacity) : capacity_(capacity), leaves_(0) {
+  if (capacity == 0) throw std::invalid_argument("SumTree: capacity must be > 0");
+  leaves_ = std::bit_ceil(capacity);
+  tree_.assign(2 * leaves_, 0.0);
+}
+
+void SumTree::set(std::size_t i, double p) {
+  if (i >= capacity_) {
+    throw std::out_of_range("SumTree::set: index " + std::to_string(i) + " >= capacity " +
+                            std::to_string(capacity_));
+  }
+  if (!(p >= 0.0) || !std::isfinite(p)) {
+    throw std::invalid_argument("SumTree::set: priority must be finite and >= 0");
+  }
+  std::size_t node = leaves_ + i;
+  tree_[node] = p;
+  // Recompute each ancestor as the sum of its two children (rather than adding a delta), so
+  // no rounding error accumulates over many updates: a node is exactly 0 iff its subtree is.
+  for (node >>= 1; node >= 1; node >>= 1) tree_[node] = tree_[2 * node] + tree_[2 * node + 1];
+}
+
+double SumTree::get(std::size_t i) const {
+  if (i >= capacity_) {
+    throw std::out_of_range("SumTree::get: index " + std::to_string(i) + " >= capacity " +
+                            std::to_string(capacity_));
+  }
+  return tree_[leaves_ + i];
+}
+
+std::size_t SumTree::find(double u) const {
+  const double total = tree_[1];
+  if (!(total > 0.0)) return 0;  // empty tree: no meaningful answer
+  // Clamp u into [0, total) (NaN -> 0).
+  if (!(u >= 0.0)) u = 0.0;
+  if (u >= total) u = std::nextafter(total, 0.0);
+  std::size_t node = 1;
+  const double* tree = tree_.data();
+  while (node < leaves_) {
+    // The 8 great-grandchildren of `node` are contiguous: fetch them now, whichever way the
+    // descent goes, so that the cache misses of successive levels overlap.
+    if (8 * node + 7 < 2 * leaves_) {
+      __builtin_prefetch(tree + 8 * node);
+      __builtin_prefetch(tree + 8 * node + 7);
+    }
+    const std::size_t left = 2 * node;
+    const double lsum = tree_[left];
+    if (u < lsum) {
+      node = left;
+    } else if (tree_[left + 1] > 0.0) {
+      u -= lsum;
+      node = left + 1;
+    } else {
+      // Floating-point drift: u >= left sum but the right subtree is empty. The left one is
+      // then positive (the parent is > 0 and exactly the sum of its children): stay left,
+      // at the far end of it.
+      u = std::nextafter(lsum, 0.0);
+      node = left;
+    }
+  }
+  return node - leaves_;
+}
+
+// ---------------------------------------------------------------------------- ReplayBuffer
+
+namespace {
+
+[[noreturn]] void bad_config(const std::string& field, const std::string& what) {
+  throw std::invalid_argument("ReplayConfig." + field + " " + what);
+}
+
+const ReplayConfig& validated(const ReplayConfig& c) {
+  if (c.capacity == 0) bad_config("capacity", "must be > 0");
+  if (c.obs_dim <= 0) bad_config("obs_dim", "must be > 0, got " + std::to_string(c.obs_dim));
+  if (c.action_dim <= 0) bad_config("action_dim", "must be > 0, got " + std::to_string(c.action_dim));
+  if (!(c.priority_exponent >= 0.0) || !std::isfinite(c.priority_exponent)) {
+    bad_config("priority_exponent", "must be finite and >= 0");
+  }
+  if (!(c.importance_exponent >= 0.0) || !std::isfinite(c.importance_exponent)) {
+    bad_config("importance_exponent", "must be finite and >= 0");
+  }
+  if (!(c.initial_priority > 0.0) || !std::isfinite(c.initial_priority)) {
+    bad_config("initial_priority", "must be finite and > 0");
+  }
+  if (c.min_size_to_sample > c.capacity) {
+    bad_config("min_size_to_sample", "must be <= capacity (" + std::to_string(c.min_size_to_sample) + " > " +
+                                         std::to_string(c.capacity) + ")");
+  }
+  if (std::isnan(c.samples_per_insert) || std::isinf(c.samples_per_insert)) {
+    bad_config("samples_per_insert", "must be finite");
+  }
+  if (!(c.error_buffer >= 0.0) || !std::isfinite(c.error_buffer)) {
+    bad_config("error_buffer", "must be finite and >= 0");
+  }
+  return c;
+}
+
+void check_span(const char* name, std::size_t got, std::size_t want) {
+  if (got != want) {
+    throw std::invalid_argument(std::string("ReplayBuffer::insert: ") + name + " has " + std::to_string(got) +
+                                " floats, expected " + std::to_string(want));
+  }
+}
+
+// Copies `rows` rows of `dim` floats from src (starting at row `src_row`) into the ring array
+// `dst` at slot `slot`, wrapping at `capacity`: at most two memcpy.
+void copy_rows_wrapped(std::vector<float>& dst, std::span<const float> src, std::size_t src_row, std::size_t rows,
+                       std::size_t slot, std::size_t capacity, std::size_t dim) {
+  const std::size_t first = std::min(rows, capacity - slot);
+  const float* s = src.data() + src_row * dim;
+  std::memcpy(dst.data() + slot * dim, s, first * dim * sizeof(float));
+  if (rows > first) std::memcpy(dst.data(), s + first * dim, (rows - first) * dim * sizeof(float));
+}
+
+// now + timeout, with the timeout clamped so that "wait forever" values cannot overflow.
+std::chrono::steady_clock::time_point deadline_after(std::chrono::milliseconds timeout) {
+  constexpr std::chrono::milliseconds kMax = std::chrono::hours(24 * 365);
+  return std::chrono::steady_clock::now() + std::min(timeout, kMax);
+}
+
+}  // namespace
+
+ReplayBuffer::ReplayBuffer(const ReplayConfig& cfg)
+    : cfg_(validated(cfg)),
+      obs_(cfg.capacity * static_cast<std::size_t>(cfg.obs_dim)),
+      action_(cfg.capacity * static_cast<std::size_t>(cfg.action_dim)),
+      reward_(cfg.capacity),
+      next_obs_(cfg.capacity * static_cast<std::size_t>(cfg.obs_dim)),
+      done_(cfg.capacity),
+      tree_(cfg.prioritized ? cfg.capacity : 1),  // one leaf only when uniform
+      max_priority_(cfg.initial_priority) {}
+
+bool ReplayBuffer::can_insert_locked(std::size_t n) const {
+  const double spi = cfg_.samples_per_insert;
+  if (spi <= 0.0) return true;
+  if (size_ < cfg_.min_size_to_sample) return true;
+  const double diff = spi * static_cast<double>(stats_.inserted) - static_cast<double>(stats_.sampled);
+  const double centre = spi * static_cast<double>(cfg_.min_size_to_sample);
+  return diff + spi * static_cast<double>(n) <= centre + cfg_.error_buffer;
+}
+
+bool ReplayBuffer::can_sample_locked(std::size_t n) const {
+  if (size_ == 0 || size_ < cfg_.min_size_to_sample) return false;
+  const double spi = cfg_.samples_per_insert;
+  if (spi <= 0.0) return true;
+  const double diff = spi * static_cast<double>(stats_.inserted) - static_cast<double>(stats_.sampled);
+  const double centre = spi * static_cast<double>(cfg_.min_size_to_sample);
+  return diff - static_cast<double>(n) >= centre - cfg_.error_buffer;
+}
+
+Status ReplayBuffer::insert(std::size_t n, std::span<const float> obs, std::span<const float> action,
+                            std::span<const float> reward, std::span<const float> next_obs,
+                            std::span<const float> done, std::chrono::milliseconds timeout) {
+  const auto od = static_cast<std::size_t>(cfg_.obs_dim);
+  const auto ad = static_cast<std::size_t>(cfg_.action_dim);
+  check_span("obs", obs.size(), n * od);
+  check_span("action", action.size(), n * ad);
+  check_span("reward", reward.size(), n);
+  check_span("next_obs", next_obs.size(), n * od);
+  check_span("done", done.size(), n);
+
+  const auto deadline = deadline_after(timeout);
+  std::unique_lock lock(mu_);
+  if (closed_) return Status::kClosed;
+  if (n == 0) return Status::kOk;
+  if (!can_insert_locked(n)) {
+    ++stats_.insert_waits;
+    if (!cv_.wait_until(lock, deadline, [&] { return closed_ || can_insert_locked(n); })) return Status::kTimeout;
+  }
+  if (closed_) return Status::kClosed;
+
+  const std::size_t cap = cfg_.capacity;
+  // More rows than the capacity: only the last `cap` survive; the slots advance as if all were written.
+  const std::size_t skip = n > cap ? n - cap : 0;
+  const std::size_t rows = n - skip;
+  const std::size_t slot = (next_ + skip % cap) % cap;
+  copy_rows_wrapped(obs_, obs, skip, rows, slot, cap, od);
+  copy_rows_wrapped(action_, action, skip, rows, slot, cap, ad);
+  copy_rows_wrapped(reward_, reward, skip, rows, slot, cap, 1);
+  copy_rows_wrapped(next_obs_, next_obs, skip, rows, slot, cap, od);
+  copy_rows_wrapped(done_, done, skip, rows, slot, cap, 1);
+  if (cfg_.prioritized) {
+    // New (or overwriting) items get the maximum priority so they are sampled at least once.
+    const double leaf = std::pow(max_priority_, cfg_.priority_exponent);
+    for (std::size_t k = 0, s = slot; k < rows; ++k, s = (s + 1 == cap) ? 0 : s + 1) tree_.set(s, leaf);
+  }
+  next_ = (slot + rows) % cap;
+  size_ = std::min(cap, size_ + rows);
+  stats_.inserted += n;
+  lock.unlock();
+  cv_.notify_all();
+  return Status::kOk;
+}
+
+Status ReplayBuffer::sample(std::size_t n, Rng& rng, Batch& out, std::chrono::milliseconds timeout) {
+  const auto deadline = deadline_after(timeout);
+  std::unique_lock lock(mu_);
+  if (closed_) return Status::kClosed;
+  if (n == 0) {
+    out.resize(0, cfg_.obs_dim, cfg_.action_dim);
+    return Status::kOk;
+  }
+  if (!can_sample_locked(n)) {
+    ++stats_.sample_waits;
+    if (!cv_.wait_until(lock, deadline, [&] { return closed_ || can_sample_locked(n); })) return Status::kTimeout;
+  }
+  if (closed_) return Status::kClosed;
+
+  if (out.size != n || out.obs_dim != cfg_.obs_dim || out.action_dim != cfg_.action_dim) {
+    out.resize(n, cfg_.obs_dim, cfg_.action_dim);
+  }
+  // Pass 1: choose the slots (into out.index). Pass 2: copy the rows, prefetching a few rows
+  // ahead since the slots are random over a buffer much larger than the caches.
+  const double total = cfg_.prioritized ? tree_.total() : 0.0;
+  const bool by_priority = cfg_.prioritized && total > 0.0;
+  std::uint64_t* index = out.index.data();
+  double min_leaf = 0.0;
+  if (by_priority) {
+    // Stratified: n equal segments of the total priority mass, one uniform draw in each.
+    const double segment = total / static_cast<double>(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double u = (static_cast<double>(i) + rng.uniform01()) * segment;
+      const std::size_t slot = tree_.find(u);  // a leaf with positive priority, slot < size_
+      index[i] = slot;
+      const double leaf = tree_.get(slot);
+      min_leaf = (i == 0) ? leaf : std::min(min_leaf, leaf);
+    }
+  } else {
+    // Uniform with replacement (also the fallback when every priority is zero).
+    for (std::size_t i = 0; i < n; ++i) index[i] = rng.uniform_index(size_);
+  }
+
+  const auto od = static_cast<std::size_t>(cfg_.obs_dim);
+  const auto ad = static_cast<std::size_t>(cfg_.action_dim);
+  const std::size_t obs_bytes = od * sizeof(float), act_bytes = ad * sizeof(float);
+  const float* src_o = obs_.data();
+  const float* src_a = action_.data();
+  const float* src_no = next_obs_.data();
+  const float* src_r = reward_.data();
+  const float* src_d = done_.data();
+  float* o = out.obs.data();
+  float* a = out.action.data();
+  float* no = out.next_obs.data();
+  float* r = out.reward.data();
+  float* d = out.done.data();
+  constexpr std::size_t kAhead = 8;
+  const auto prefetch_row = [&](std::size_t slot) {
+    __builtin_prefetch(src_o + slot * od);
+    __builtin_prefetch(src_a + slot * ad);
+    __builtin_prefetch(src_no + slot * od);
+    __builtin_prefetch(src_r + slot);
+    __builtin_prefetch(src_d + slot);
+  };
+  for (std::size_t i = 0; i < std::min(n, kAhead); ++i) prefetch_row(static_cast<std::size_t>(index[i]));
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i + kAhead < n) prefetch_row(static_cast<std::size_t>(index[i + kAhead]));
+    const auto slot = static_cast<std::size_t>(index[i]);
+    std::memcpy(o + i * od, src_o + slot * od, obs_bytes);
+    std::memcpy(a + i * ad, src_a + slot * ad, act_bytes);
+    std::memcpy(no + i * od, src_no + slot * od, obs_bytes);
+    r[i] = src_r[slot];
+    d[i] = src_d[slot];
+  }
+
+  if (by_priority) {
+    // w_i = (N * P(i))^-beta with P(i) = leaf_i / total, normalised by the batch maximum (the
+    // smallest leaf): w_i / w_max = (leaf_min / leaf_i)^beta; N and total cancel.
+    const double beta = cfg_.importance_exponent;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double leaf = tree_.get(static_cast<std::size_t>(index[i]));
+      out.weight[i] = static_cast<float>(beta == 0.0 ? 1.0 : std::pow(min_leaf / leaf, beta));
+    }
+  } else {
+    std::fill(out.weight.begin(), out.weight.end(), 1.0f);
+  }
+  stats_.sampled += n;
+  lock.unlock();
+  cv_.notify_all();
+  return Status::kOk;
+}
+
+void ReplayBuffer::update_priorities(std::span<const std::uint64_t> index, std::span<const double> priority) {
+  if (!cfg_.prioritized) return;
+  if (index.size() != priority.size()) {
+    throw std::invalid_argument("ReplayBuffer::update_priorities: " + std::to_string(index.size()) + " indices but " +
+                                std::to_string(priority.size()) + " priorities");
+  }
+  std::lock_guard lock(mu_);
+  for (std::size_t k = 0; k < index.size(); ++k) {
+    const double p = priority[k];
+    if (!(p >= 0.0) || !std::isfinite(p)) {
+      throw std::invalid_argument("ReplayBuffer::update_priorities: priority must be finite and >= 0");
+    }
+    if (index[k] >= size_) {
+      throw std::out_of_range("ReplayBuffer::update_priorities: index " + std::to_string(index[k]) +
+                              " >= size " + std::to_string(size_));
+    }
+  }
+  const double alpha = cfg_.priority_exponent;
+  for (std::size_t k = 0; k < index.size(); ++k) {
+    const double p = priority[k];
+    max_priority_ = std::max(max_priority_, p);
+    tree_.set(static_cast<std::size_t>(index[k]), std::pow(p, alpha));
+  }
+}
+
+void ReplayBuffer::close() {
+  {
+    std::lock_guard lock(mu_);
+    closed_ = true;
+  }
+  cv_.notify_all();
+}
+
+std::size_t ReplayBuffer::size() const {
+  std::lock_guard lock(mu_);
+  return size_;
+}
+
+ReplayStats ReplayBuffer::stats() const {
+  std::lock_guard lock(mu_);
+  ReplayStats s = stats_;
+  s.size = size_;
+  return s;
+}
+
+}  // namespace skyforge::replay

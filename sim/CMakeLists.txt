@@ -1,0 +1,14 @@
+# sim: pure, deterministic quadrotor simulation (vehicle models, the paper's MDP, curriculum
+# stages, batched stepping, PID baseline). No DDS, no threads, no wall clock.
+skyforge_library(sim
+  SOURCES
+    src/vehicle.cpp
+    src/guidance_model.cpp
+    src/rotor_model.cpp
+    src/env.cpp
+    src/batch_env.cpp
+    src/pid.cpp
+    src/trajectory.cpp
+  DEPS skyforge::common Eigen3::Eigen)
+
+skyforge_executable(skyforge_sim SOURCES tools/sim_main.cpp DEPS skyforge::sim CLI11::CLI11)

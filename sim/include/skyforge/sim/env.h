@@ -1,0 +1,161 @@
+// The paper's MDP over a vehicle model: waypoint navigation with curriculum stages, material
+// deposition (mass change and reaction force), wind and uniform measurement noise.
+//
+// Observation (raw, before normalisation), kObsDim = 13 or 10 without accelerations:
+//   [a_x, a_y, a_z, dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z]
+// a: world kinematic acceleration; d = p_target - p (points at the target); v: world velocity;
+// roll, pitch, yaw: ZYX Euler angles; z: height. Noise is uniform in [-w, w] per measured
+// quantity (acceleration, position, velocity, attitude; dx and z share the position noise),
+// measurement only: it never enters the dynamics.
+// Action: 3 numbers in [-1, 1] -> roll, pitch in [-max_tilt, max_tilt], thrust in
+// [0, max_thrust_command]; yaw rate is held at 0. Out-of-range actions are clamped.
+//
+// Split as the style guide asks: EnvModel is immutable (built once from the config, shareable),
+// EnvState is the mutable episode, and every random draw comes from the Rng passed in.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "skyforge/common/rng.h"
+#include "skyforge/config/config.pb.h"
+#include "skyforge/sim/vehicle.h"
+
+namespace skyforge::sim {
+
+inline constexpr int kActionDim = 3;
+inline constexpr int kMaxObsDim = 13;
+
+// Index of each observation variable in the full (13) layout.
+enum ObsIndex : int {
+  kObsAx = 0, kObsAy, kObsAz, kObsDx, kObsDy, kObsDz, kObsVx, kObsVy, kObsVz,
+  kObsRoll, kObsPitch, kObsYaw, kObsZ
+};
+
+// Why an episode ended (kNone while running).
+enum class EpisodeEnd : int { kNone = 0, kSuccess, kCrash, kOutOfRange, kTimeLimit };
+const char* to_string(EpisodeEnd e);
+
+// Episode conditions sampled from a stage at reset (or given explicitly by a scenario).
+struct EpisodeConditions {
+  Vec3 start = Vec3(0, 0, 1);
+  std::vector<Vec3> waypoints;
+  double payload = 0.0;             // kg of material at start
+  bool extrude = false;
+  double extrude_start_time = 0.0;  // s
+  Vec3 steady_wind = Vec3::Zero();  // m/s
+};
+
+// Optional overrides of what reset() samples (tests, the CLI, the evaluation protocol).
+struct ResetOptions {
+  bool test_mode = false;                   // fixed start regardless of the stage
+  std::optional<Vec3> start;                // explicit start position
+  std::vector<Vec3> waypoints;              // explicit waypoints (non-empty = use these)
+  std::optional<double> payload;            // explicit payload, kg
+};
+
+struct EnvState {
+  VehicleState vehicle;
+  EpisodeConditions cond;
+  int stage = 0;
+  std::size_t waypoint_index = 0;
+  Vec3 segment_start = Vec3::Zero();  // previous waypoint (or start): for cross-track deviation
+  double time = 0.0;
+  double time_limit = 0.0;
+  double payload = 0.0;               // kg left
+  double mass = 0.0;                  // current total mass (dry + payload), kg
+  bool extruding = false;             // extrusion active during the last step
+  Vec3 gust = Vec3::Zero();           // Gauss-Markov gust velocity, m/s
+  Vec3 last_force = Vec3::Zero();     // deposition reaction force applied in the last step
+  std::array<double, kActionDim> last_action{};  // clamped, normalised
+  double episode_return = 0.0;
+  int steps = 0;
+  EpisodeEnd end = EpisodeEnd::kNone;
+};
+
+struct StepResult {
+  double reward = 0.0;
+  bool terminated = false;  // success or failure: no bootstrapping past this step
+  bool truncated = false;   // time limit: the state still has value
+  bool waypoint_reached = false;
+  EpisodeEnd end = EpisodeEnd::kNone;
+  double distance = 0.0;    // to the target being tracked at this step, after the step
+  bool done() const { return terminated || truncated; }
+};
+
+class EnvModel {
+ public:
+  // `cfg` must be resolved (load_experiment); it is copied.
+  explicit EnvModel(const config::Experiment& cfg);
+
+  int obs_dim() const { return observe_accel_ ? 13 : 10; }
+  int num_stages() const { return cfg_.curriculum().stage_size(); }
+  const config::Stage& stage(int i) const;
+  const config::Experiment& config() const { return cfg_; }
+  const VehicleModel& vehicle() const { return *vehicle_; }
+  double dt() const { return vehicle_->dt(); }
+  double dry_mass() const { return cfg_.sim().airframe().mass(); }
+  // Mass flow while extruding (kg/s) and the reaction force magnitude F = mdot v_exit (N).
+  double mass_flow() const { return mass_flow_; }
+  double deposition_force() const { return deposition_force_; }
+  // Observation normaliser (obs_dim entries): from the config, or the built-in defaults.
+  std::span<const double> norm_mean() const { return {norm_mean_.data(), static_cast<std::size_t>(obs_dim())}; }
+  std::span<const double> norm_std() const { return {norm_std_.data(), static_cast<std::size_t>(obs_dim())}; }
+  // Physical command for a normalised action (clamped to [-1, 1]).
+  AttitudeCommand scale_action(std::span<const float> action) const;
+  // Normalised action for a physical command (inverse of scale_action, clamped).
+  std::array<float, kActionDim> unscale_action(const AttitudeCommand& cmd) const;
+
+  // Samples the episode's conditions for `stage` (respecting overrides) and resets `s`.
+  void reset(int stage, const ResetOptions& opt, EnvState& s, Rng& rng) const;
+  // One sample time: applies the action, steps the physics, computes reward and termination.
+  StepResult step(std::span<const float> action, EnvState& s, Rng& rng) const;
+  // Raw (un-normalised) observation with measurement noise drawn from rng; out has obs_dim().
+  void observe(const EnvState& s, Rng& rng, std::span<float> out) const;
+  // The same without noise (ground truth), for controllers and tests.
+  void observe_true(const EnvState& s, std::span<float> out) const;
+  // z-score normalisation in place with this model's normaliser.
+  void normalize(std::span<float> obs) const;
+
+  // Reward for moving from `p_prev` to `p` with target `target` on a segment starting at
+  // `segment_start`, for stage `stage`, without the event terms (bonuses and penalties).
+  double shaping_reward(int stage, const Vec3& p_prev, const Vec3& p, const Vec3& target,
+                        const Vec3& segment_start) const;
+
+ private:
+  EpisodeConditions sample_conditions(const config::Stage& st, const ResetOptions& opt, Rng& rng) const;
+  Vec3 sample_in_box(const config::Box& b, Rng& rng) const;
+
+  config::Experiment cfg_;
+  std::unique_ptr<VehicleModel> vehicle_;
+  bool observe_accel_;
+  double mass_flow_;
+  double deposition_force_;
+  std::array<double, kMaxObsDim> norm_mean_{}, norm_std_{};
+};
+
+// Cross-track distance from p to the segment [a, b] (distance to b's line if a == b: |p - b|).
+double cross_track_distance(const Vec3& p, const Vec3& a, const Vec3& b);
+
+// Convenience owner of model + state + rng for one environment (the CLI and simple tests).
+class Environment {
+ public:
+  Environment(const config::Experiment& cfg, std::uint64_t seed);
+  void reset(int stage, const ResetOptions& opt = {});
+  StepResult step(std::span<const float> action);
+  // Noisy raw observation of the current state.
+  std::span<const float> observation() const { return {obs_.data(), static_cast<std::size_t>(model_.obs_dim())}; }
+  const EnvState& state() const { return state_; }
+  const EnvModel& model() const { return model_; }
+
+ private:
+  EnvModel model_;
+  EnvState state_;
+  Rng rng_;
+  std::array<float, kMaxObsDim> obs_{};
+};
+
+}  // namespace skyforge::sim

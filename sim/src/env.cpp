@@ -1,0 +1,300 @@
+#include "skyforge/sim/env.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+namespace skyforge::sim {
+namespace {
+
+double sample(const config::Range& r, Rng& rng) { return r.lo() == r.hi() ? r.lo() : rng.uniform(r.lo(), r.hi()); }
+
+double box_center(const config::Range& r) { return 0.5 * (r.lo() + r.hi()); }
+
+}  // namespace
+
+const char* to_string(EpisodeEnd e) {
+  switch (e) {
+    case EpisodeEnd::kNone: return "running";
+    case EpisodeEnd::kSuccess: return "success";
+    case EpisodeEnd::kCrash: return "crash";
+    case EpisodeEnd::kOutOfRange: return "out_of_range";
+    case EpisodeEnd::kTimeLimit: return "time_limit";
+  }
+  return "unknown";
+}
+
+double cross_track_distance(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 ab = b - a;
+  const double len2 = ab.squaredNorm();
+  if (len2 < 1e-12) return (p - b).norm();
+  const double t = std::clamp((p - a).dot(ab) / len2, 0.0, 1.0);
+  return (p - (a + t * ab)).norm();
+}
+
+EnvModel::EnvModel(const config::Experiment& cfg)
+    : cfg_(cfg),
+      vehicle_(make_vehicle(cfg.sim())),
+      observe_accel_(cfg.env().observe_acceleration()) {
+  const auto& dep = cfg_.env().deposition();
+  const double area = std::numbers::pi * dep.nozzle_diameter() * dep.nozzle_diameter() / 4.0;
+  mass_flow_ = dep.density() * area * dep.exit_speed();
+  deposition_force_ = mass_flow_ * dep.exit_speed();
+  if (cfg_.curriculum().stage_size() == 0) throw std::invalid_argument("curriculum: no stages");
+
+  // Built-in normaliser: zero mean except height (centre of the waypoint box); standard
+  // deviations of the order of each variable's spread over the task.
+  const auto& task = cfg_.env().task();
+  const double half_extent = 0.5 * std::max({task.waypoint_box().x().hi() - task.waypoint_box().x().lo(),
+                                             task.waypoint_box().y().hi() - task.waypoint_box().y().lo(),
+                                             task.waypoint_box().z().hi() - task.waypoint_box().z().lo(), 0.2});
+  const std::array<double, kMaxObsDim> full_mean = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+                                                    box_center(task.waypoint_box().z())};
+  const std::array<double, kMaxObsDim> full_std = {3.0, 3.0, 3.0, half_extent, half_extent, half_extent,
+                                                   1.5, 1.5, 1.5, 0.3, 0.3, 0.3, std::max(0.1, half_extent / 2)};
+  const int offset = observe_accel_ ? 0 : 3;
+  const auto& norm = cfg_.env().normalizer();
+  for (int i = 0; i < obs_dim(); ++i) {
+    if (norm.mean_size() == obs_dim()) {
+      norm_mean_[i] = norm.mean(i);
+      norm_std_[i] = norm.std(i);
+    } else {
+      norm_mean_[i] = full_mean[i + offset];
+      norm_std_[i] = full_std[i + offset];
+    }
+  }
+}
+
+const config::Stage& EnvModel::stage(int i) const {
+  if (i < 0 || i >= num_stages())
+    throw std::out_of_range("curriculum stage " + std::to_string(i) + " does not exist (have " +
+                            std::to_string(num_stages()) + ")");
+  return cfg_.curriculum().stage(i);
+}
+
+AttitudeCommand EnvModel::scale_action(std::span<const float> a) const {
+  const double tilt = cfg_.env().max_tilt_command();
+  auto c = [](float x) { return std::clamp(static_cast<double>(x), -1.0, 1.0); };
+  AttitudeCommand cmd;
+  cmd.roll = tilt * c(a[0]);
+  cmd.pitch = tilt * c(a[1]);
+  cmd.yaw_rate = 0.0;
+  cmd.thrust = 0.5 * (c(a[2]) + 1.0) * cfg_.env().max_thrust_command();
+  return cmd;
+}
+
+std::array<float, kActionDim> EnvModel::unscale_action(const AttitudeCommand& cmd) const {
+  const double tilt = cfg_.env().max_tilt_command();
+  auto c = [](double x) { return static_cast<float>(std::clamp(x, -1.0, 1.0)); };
+  return {c(cmd.roll / tilt), c(cmd.pitch / tilt), c(2.0 * cmd.thrust / cfg_.env().max_thrust_command() - 1.0)};
+}
+
+Vec3 EnvModel::sample_in_box(const config::Box& b, Rng& rng) const {
+  const double x = sample(b.x(), rng);
+  const double y = sample(b.y(), rng);
+  const double z = sample(b.z(), rng);
+  return {x, y, z};
+}
+
+EpisodeConditions EnvModel::sample_conditions(const config::Stage& st, const ResetOptions& opt, Rng& rng) const {
+  const auto& task = cfg_.env().task();
+  EpisodeConditions c;
+  const Vec3 fixed(task.fixed_start().x(), task.fixed_start().y(), task.fixed_start().z());
+  // Always draw the same number of values whatever the overrides, so that the rest of the
+  // episode's randomness does not depend on which overrides were given.
+  const Vec3 random_start = sample_in_box(task.start_box(), rng);
+  if (opt.start) c.start = *opt.start;
+  else if (st.random_start() && !opt.test_mode) c.start = random_start;
+  else c.start = fixed;
+
+  const std::uint64_t span = st.max_waypoints() - st.min_waypoints() + 1;
+  const auto n = static_cast<std::size_t>(st.min_waypoints() + rng.uniform_index(span));
+  Vec3 prev = c.start;
+  std::vector<Vec3> sampled;
+  for (std::size_t i = 0; i < n; ++i) {
+    // Rejection sampling for the minimum separation, bounded so a tiny box cannot hang us.
+    Vec3 w = sample_in_box(task.waypoint_box(), rng);
+    for (int tries = 0; tries < 64 && (w - prev).norm() < task.min_waypoint_separation(); ++tries)
+      w = sample_in_box(task.waypoint_box(), rng);
+    sampled.push_back(w);
+    prev = w;
+  }
+  c.waypoints = opt.waypoints.empty() ? sampled : opt.waypoints;
+
+  const double payload = sample(st.payload(), rng);
+  c.payload = opt.payload ? *opt.payload : payload;
+  c.extrude = rng.uniform01() < st.extrude_probability();
+  const double time_limit = task.time_limit_per_waypoint() * static_cast<double>(c.waypoints.size());
+  c.extrude_start_time = sample(st.extrude_start(), rng) * time_limit;
+
+  const double speed = sample(st.wind().steady_speed(), rng);
+  const double heading = rng.uniform(0.0, 2.0 * std::numbers::pi);
+  const double vertical = sample(st.wind().steady_vertical(), rng);
+  c.steady_wind = Vec3(speed * std::cos(heading), speed * std::sin(heading), vertical);
+  return c;
+}
+
+void EnvModel::reset(int stage_index, const ResetOptions& opt, EnvState& s, Rng& rng) const {
+  const config::Stage& st = stage(stage_index);
+  s = EnvState{};
+  s.stage = stage_index;
+  s.cond = sample_conditions(st, opt, rng);
+  s.payload = s.cond.payload;
+  s.mass = dry_mass() + s.payload;
+  s.segment_start = s.cond.start;
+  s.time_limit = cfg_.env().task().time_limit_per_waypoint() * static_cast<double>(s.cond.waypoints.size());
+  // Gusts start from their stationary distribution.
+  const double g = st.wind().gust_std();
+  for (int i = 0; i < 3; ++i) s.gust[i] = g > 0 ? g * rng.normal() : 0.0;
+  vehicle_->reset(s.cond.start, 0.0, dry_mass() + s.payload, s.vehicle);
+  // The starting action is the hover command, so "last action" is meaningful from step 0.
+  AttitudeCommand hover;
+  hover.thrust = (dry_mass() + s.payload) * cfg_.sim().gravity();
+  const auto a = unscale_action(hover);
+  for (int i = 0; i < kActionDim; ++i) s.last_action[i] = a[i];
+}
+
+double EnvModel::shaping_reward(int stage_index, const Vec3& p_prev, const Vec3& p, const Vec3& target,
+                                const Vec3& segment_start) const {
+  const config::Reward& r = stage(stage_index).reward();
+  const double d = (p - target).norm();
+  double reward = r.w_exp() * std::exp(-d * d) - r.w_dist() * d;
+  if (r.w_progress() > 0) reward += r.w_progress() * ((p_prev - target).norm() - d);
+  if (r.w_deviation() > 0) reward -= r.w_deviation() * cross_track_distance(p, segment_start, target);
+  return reward;
+}
+
+StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) const {
+  if (s.end != EpisodeEnd::kNone) throw std::logic_error("EnvModel::step on an ended episode: reset first");
+  const config::Stage& st = stage(s.stage);
+  const auto& task = cfg_.env().task();
+  const double dt = vehicle_->dt();
+
+  for (int i = 0; i < kActionDim; ++i) s.last_action[i] = std::clamp(static_cast<double>(action[i]), -1.0, 1.0);
+  const AttitudeCommand cmd = scale_action(action);
+
+  // Wind: steady part plus first-order Gauss-Markov gusts (exact discretisation).
+  const double gust_std = st.wind().gust_std();
+  if (gust_std > 0) {
+    const double a = std::exp(-dt / st.wind().gust_time_constant());
+    const double b = gust_std * std::sqrt(1.0 - a * a);
+    for (int i = 0; i < 3; ++i) s.gust[i] = a * s.gust[i] + b * rng.normal();
+  }
+
+  // Deposition: while extruding, mass flows out and the reaction force pushes in -z. The
+  // last step may use up less than mdot dt: force and mass loss are scaled to what remains.
+  StepInputs in;
+  in.mass = dry_mass() + s.payload;
+  in.wind = s.cond.steady_wind + s.gust;
+  s.extruding = s.cond.extrude && s.time >= s.cond.extrude_start_time && s.payload > 0.0;
+  double used = 0.0;
+  if (s.extruding) {
+    used = std::min(s.payload, mass_flow_ * dt);
+    in.external_force = Vec3(0.0, 0.0, -deposition_force_ * used / (mass_flow_ * dt));
+  }
+  s.last_force = in.external_force;
+
+  const Vec3 p_prev = s.vehicle.position;
+  vehicle_->step(cmd, in, s.vehicle);
+  s.payload -= used;
+  s.mass = dry_mass() + s.payload;
+  s.time += dt;
+  ++s.steps;
+
+  // Reward and termination against the waypoint tracked during this step.
+  StepResult res;
+  const Vec3& p = s.vehicle.position;
+  const Vec3 target = s.cond.waypoints[s.waypoint_index];
+  const config::Reward& rw = st.reward();
+  const double d = (p - target).norm();
+  res.distance = d;
+  res.reward = shaping_reward(s.stage, p_prev, p, target, s.segment_start);
+
+  const bool at_target = d <= task.success_tolerance() && s.vehicle.velocity.norm() < task.success_speed();
+  if (at_target) {
+    res.waypoint_reached = true;
+    res.reward += rw.waypoint_bonus();
+    s.segment_start = target;
+    if (++s.waypoint_index == s.cond.waypoints.size()) {
+      res.end = EpisodeEnd::kSuccess;
+      res.reward += rw.success_bonus();
+      s.waypoint_index = s.cond.waypoints.size() - 1;  // keep tracking the last one
+    }
+  }
+  if (res.end == EpisodeEnd::kNone) {
+    const double d_now = (p - s.cond.waypoints[s.waypoint_index]).norm();
+    if (p.z() < task.crash_height()) res.end = EpisodeEnd::kCrash;
+    else if (d_now > task.max_distance()) res.end = EpisodeEnd::kOutOfRange;
+    else if (!std::isfinite(d_now)) res.end = EpisodeEnd::kOutOfRange;  // numerical blow-up
+    else if (s.time >= s.time_limit - 1e-9) res.end = EpisodeEnd::kTimeLimit;
+    if (res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange) res.reward -= rw.crash_penalty();
+  }
+  res.terminated = res.end == EpisodeEnd::kSuccess || res.end == EpisodeEnd::kCrash ||
+                   res.end == EpisodeEnd::kOutOfRange;
+  res.truncated = res.end == EpisodeEnd::kTimeLimit;
+  s.end = res.end;
+  s.episode_return += res.reward;
+  return res;
+}
+
+namespace {
+
+// Observation from a (possibly noise-corrupted) measured state, in the full 13 layout.
+std::array<double, kMaxObsDim> observation_of(const Vec3& acc, const Vec3& pos, const Vec3& vel,
+                                              const Vec3& euler, const Vec3& target) {
+  const Vec3 d = target - pos;
+  return {acc.x(), acc.y(), acc.z(), d.x(), d.y(), d.z(), vel.x(), vel.y(), vel.z(),
+          euler[0], euler[1], euler[2], pos.z()};
+}
+
+}  // namespace
+
+void EnvModel::observe_true(const EnvState& s, std::span<float> out) const {
+  const VehicleState& v = s.vehicle;
+  const auto full = observation_of(v.acceleration, v.position, v.velocity, v.euler, s.cond.waypoints[s.waypoint_index]);
+  const int offset = observe_accel_ ? 0 : 3;
+  for (int i = 0; i < obs_dim(); ++i) out[i] = static_cast<float>(full[i + offset]);
+}
+
+void EnvModel::observe(const EnvState& s, Rng& rng, std::span<float> out) const {
+  const config::Stage& st = stage(s.stage);
+  const VehicleState& v = s.vehicle;
+  // Uniform noise on each measured quantity (not on derived ones separately): the position
+  // error and the height share the position measurement's noise, as a real sensor would.
+  auto noisy = [&rng](const Vec3& x, double w) {
+    if (w <= 0) return x;
+    Vec3 y = x;
+    for (int i = 0; i < 3; ++i) y[i] += rng.uniform(-w, w);
+    return y;
+  };
+  const Vec3 acc = observe_accel_ ? noisy(v.acceleration, st.noise_accel()) : v.acceleration;
+  const Vec3 pos = noisy(v.position, st.noise_position());
+  const Vec3 vel = noisy(v.velocity, st.noise_velocity());
+  const Vec3 euler = noisy(v.euler, st.noise_attitude());
+  const auto full = observation_of(acc, pos, vel, euler, s.cond.waypoints[s.waypoint_index]);
+  const int offset = observe_accel_ ? 0 : 3;
+  for (int i = 0; i < obs_dim(); ++i) out[i] = static_cast<float>(full[i + offset]);
+}
+
+void EnvModel::normalize(std::span<float> obs) const {
+  for (int i = 0; i < obs_dim(); ++i)
+    obs[i] = static_cast<float>((obs[i] - norm_mean_[i]) / norm_std_[i]);
+}
+
+Environment::Environment(const config::Experiment& cfg, std::uint64_t seed) : model_(cfg), rng_(seed) {
+  reset(static_cast<int>(cfg.curriculum().start_stage()));
+}
+
+void Environment::reset(int stage, const ResetOptions& opt) {
+  model_.reset(stage, opt, state_, rng_);
+  model_.observe(state_, rng_, obs_);
+}
+
+StepResult Environment::step(std::span<const float> action) {
+  const StepResult r = model_.step(action, state_, rng_);
+  model_.observe(state_, rng_, obs_);
+  return r;
+}
+
+}  // namespace skyforge::sim

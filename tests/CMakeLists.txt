@@ -1,0 +1,32 @@
+# ctest names are <area>_<what> so subsets run with `ctest -R '^sim_'`.
+skyforge_test(common_config SOURCES common/config_test.cpp DEPS skyforge::common)
+skyforge_test(common_rng SOURCES common/rng_test.cpp DEPS skyforge::common)
+
+skyforge_test(sim_guidance_model SOURCES sim/guidance_model_test.cpp DEPS skyforge::sim)
+skyforge_test(sim_rotor_model SOURCES sim/rotor_model_test.cpp DEPS skyforge::sim)
+skyforge_test(sim_models_agree SOURCES sim/models_agree_test.cpp DEPS skyforge::sim)
+skyforge_test(sim_env SOURCES sim/env_test.cpp DEPS skyforge::sim)
+skyforge_test(sim_batch_env SOURCES sim/batch_env_test.cpp DEPS skyforge::sim)
+skyforge_test(sim_pid SOURCES sim/pid_test.cpp DEPS skyforge::sim)
+add_test(NAME sim_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim/cli_test.sh $<TARGET_FILE:skyforge_sim>)
+set_tests_properties(sim_cli PROPERTIES TIMEOUT 60)
+
+skyforge_test(nn_mlp SOURCES nn/mlp_test.cpp DEPS skyforge::common)
+skyforge_test(nn_optim SOURCES nn/optim_test.cpp DEPS skyforge::common)
+skyforge_test(nn_normalizer SOURCES nn/normalizer_test.cpp DEPS skyforge::common)
+
+skyforge_test(replay_buffer SOURCES replay/replay_buffer_test.cpp DEPS skyforge::replay_core)
+skyforge_test(replay_sum_tree SOURCES replay/sum_tree_test.cpp DEPS skyforge::replay_core)
+skyforge_test(replay_rate_limiter SOURCES replay/rate_limiter_test.cpp DEPS skyforge::replay_core Threads::Threads)
+
+skyforge_test(td3_update SOURCES learner/td3_test.cpp DEPS skyforge::learner_core)
+skyforge_test(td3_learn_point_mass SOURCES learner/learn_point_mass_test.cpp DEPS skyforge::learner_core TIMEOUT 300
+              ARGS --gtest_filter=*TD3)
+add_test(NAME ddpg_learn_point_mass COMMAND td3_learn_point_mass --gtest_filter=*DDPG)
+set_tests_properties(ddpg_learn_point_mass PROPERTIES TIMEOUT 300)
+
+if(SKYFORGE_BUILD_BENCHMARKS)
+  skyforge_benchmark(bench_nn SOURCES bench/bench_nn.cpp DEPS skyforge::common)
+  skyforge_benchmark(bench_replay SOURCES bench/bench_replay.cpp DEPS skyforge::replay_core)
+  skyforge_benchmark(bench_sim SOURCES bench/bench_sim.cpp bench/bench_sim_rotor.cpp DEPS skyforge::sim)
+endif()

@@ -1,0 +1,188 @@
+// Replay core benchmarks; items_per_second counts transitions (sum-tree ops for BM_sum_tree_*).
+// The insert benchmarks also report the memory a ReplayBuffer of capacity 1e6 allocates per
+// transition (growth of the heap in use across its constructor, from glibc's mallinfo2; the
+// constructor zero-fills, so it is all resident) against the raw transition size
+// (2 * obs + action + reward + done floats = 124 B).
+#include <benchmark/benchmark.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
+#include <chrono>
+#include <cstdint>
+#include <vector>
+
+#include "skyforge/replay/replay.h"
+
+namespace {
+
+using skyforge::Rng;
+using skyforge::replay::Batch;
+using skyforge::replay::ReplayBuffer;
+using skyforge::replay::ReplayConfig;
+using skyforge::replay::Status;
+using skyforge::replay::SumTree;
+using namespace std::chrono_literals;
+
+constexpr std::size_t kCapacity = 1'000'000;
+constexpr int kObs = 13;
+constexpr int kAct = 3;
+constexpr double kRawBytes = (2.0 * kObs + kAct + 2.0) * sizeof(float);  // 124 B
+
+// Heap bytes in use (small-block arena + mmapped blocks); 0 where unknown.
+std::size_t heap_in_use() {
+#if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 33))
+  const struct mallinfo2 mi = mallinfo2();
+  return mi.uordblks + mi.hblkhd;
+#else
+  return 0;
+#endif
+}
+
+ReplayConfig bench_config(bool prioritized) {
+  ReplayConfig c;
+  c.capacity = kCapacity;
+  c.obs_dim = kObs;
+  c.action_dim = kAct;
+  c.prioritized = prioritized;
+  c.min_size_to_sample = 1;
+  c.samples_per_insert = 0.0;  // no rate limiting: measure the buffer itself
+  return c;
+}
+
+struct Rows {
+  std::vector<float> obs, action, reward, next_obs, done;
+  explicit Rows(std::size_t n, Rng& rng)
+      : obs(n * kObs), action(n * kAct), reward(n), next_obs(n * kObs), done(n) {
+    for (auto* v : {&obs, &action, &reward, &next_obs}) {
+      for (auto& x : *v) x = static_cast<float>(rng.normal());
+    }
+    for (auto& x : done) x = rng.uniform01() < 0.01 ? 1.0f : 0.0f;
+  }
+  Status insert_into(ReplayBuffer& rb) const {
+    return rb.insert(reward.size(), obs, action, reward, next_obs, done, 0ms);
+  }
+};
+
+void fill(ReplayBuffer& rb, Rng& rng) {
+  const Rows chunk(10'000, rng);
+  while (rb.size() < kCapacity) chunk.insert_into(rb);
+}
+
+void memory_counters(benchmark::State& state, std::size_t heap_bytes) {
+  state.counters["B_per_transition"] = static_cast<double>(heap_bytes) / static_cast<double>(kCapacity);
+  state.counters["raw_B_per_transition"] = kRawBytes;
+}
+
+void BM_replay_insert(benchmark::State& state) {
+  const std::size_t heap0 = heap_in_use();
+  ReplayBuffer rb(bench_config(false));
+  const std::size_t heap = heap_in_use() - heap0;
+  Rng rng(1);
+  const Rows batch(64, rng);
+  for (auto _ : state) {
+    const Status s = batch.insert_into(rb);
+    benchmark::DoNotOptimize(s);
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * 64);
+  memory_counters(state, heap);
+}
+BENCHMARK(BM_replay_insert);
+
+void BM_replay_insert_prioritized(benchmark::State& state) {
+  const std::size_t heap0 = heap_in_use();
+  ReplayBuffer rb(bench_config(true));
+  const std::size_t heap = heap_in_use() - heap0;
+  Rng rng(1);
+  const Rows batch(64, rng);
+  for (auto _ : state) {
+    const Status s = batch.insert_into(rb);
+    benchmark::DoNotOptimize(s);
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * 64);
+  memory_counters(state, heap);
+}
+BENCHMARK(BM_replay_insert_prioritized);
+
+void BM_replay_sample_uniform(benchmark::State& state) {
+  ReplayBuffer rb(bench_config(false));
+  Rng rng(2);
+  fill(rb, rng);
+  Batch b;
+  for (auto _ : state) {
+    const Status s = rb.sample(256, rng, b, 0ms);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(b.obs.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * 256);
+}
+BENCHMARK(BM_replay_sample_uniform);
+
+void set_random_priorities(ReplayBuffer& rb, Rng& rng) {
+  std::vector<std::uint64_t> idx(kCapacity);
+  std::vector<double> p(kCapacity);
+  for (std::size_t i = 0; i < kCapacity; ++i) {
+    idx[i] = i;
+    p[i] = 1e-3 + rng.uniform01() * 10.0;
+  }
+  rb.update_priorities(idx, p);
+}
+
+void BM_replay_sample_prioritized(benchmark::State& state) {
+  ReplayBuffer rb(bench_config(true));
+  Rng rng(3);
+  fill(rb, rng);
+  set_random_priorities(rb, rng);
+  Batch b;
+  for (auto _ : state) {
+    const Status s = rb.sample(256, rng, b, 0ms);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(b.obs.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * 256);
+}
+BENCHMARK(BM_replay_sample_prioritized);
+
+// The learner's prioritized step: sample 256, then write back 256 new priorities.
+void BM_replay_sample_update_prioritized(benchmark::State& state) {
+  ReplayBuffer rb(bench_config(true));
+  Rng rng(4);
+  fill(rb, rng);
+  set_random_priorities(rb, rng);
+  Batch b;
+  std::vector<double> p(256);
+  for (auto _ : state) {
+    rb.sample(256, rng, b, 0ms);
+    for (auto& x : p) x = 1e-3 + rng.uniform01();
+    rb.update_priorities(b.index, p);
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * 256);
+}
+BENCHMARK(BM_replay_sample_update_prioritized);
+
+void BM_sum_tree_update(benchmark::State& state) {
+  SumTree t(kCapacity);
+  Rng rng(5);
+  for (std::size_t i = 0; i < kCapacity; ++i) t.set(i, rng.uniform01());
+  for (auto _ : state) {
+    t.set(static_cast<std::size_t>(rng.uniform_index(kCapacity)), rng.uniform01());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+}
+BENCHMARK(BM_sum_tree_update);
+
+void BM_sum_tree_find(benchmark::State& state) {
+  SumTree t(kCapacity);
+  Rng rng(6);
+  for (std::size_t i = 0; i < kCapacity; ++i) t.set(i, rng.uniform01());
+  const double total = t.total();
+  for (auto _ : state) benchmark::DoNotOptimize(t.find(rng.uniform01() * total));
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+}
+BENCHMARK(BM_sum_tree_find);
+
+}  // namespace
