@@ -22,11 +22,15 @@ skyforge_test(replay_rate_limiter SOURCES replay/rate_limiter_test.cpp DEPS skyf
 skyforge_test(td3_update SOURCES learner/td3_test.cpp DEPS skyforge::learner_core)
 skyforge_test(td3_learn_point_mass SOURCES learner/learn_point_mass_test.cpp DEPS skyforge::learner_core TIMEOUT 300
               ARGS --gtest_filter=*TD3)
+skyforge_test(learn_curriculum SOURCES learner/curriculum_test.cpp DEPS skyforge::learner_core)
+skyforge_test(learn_policy SOURCES learner/policy_test.cpp DEPS skyforge::actor_core)
+skyforge_test(learn_trainer SOURCES learner/trainer_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
 add_test(NAME ddpg_learn_point_mass COMMAND td3_learn_point_mass --gtest_filter=*DDPG)
 set_tests_properties(ddpg_learn_point_mass PROPERTIES TIMEOUT 300)
 
 if(SKYFORGE_BUILD_BENCHMARKS)
   skyforge_benchmark(bench_nn SOURCES bench/bench_nn.cpp DEPS skyforge::common)
+  skyforge_benchmark(bench_learner SOURCES bench/bench_learner.cpp DEPS skyforge::learner_core)
   skyforge_benchmark(bench_replay SOURCES bench/bench_replay.cpp DEPS skyforge::replay_core)
   skyforge_benchmark(bench_sim SOURCES bench/bench_sim.cpp bench/bench_sim_rotor.cpp DEPS skyforge::sim)
 endif()

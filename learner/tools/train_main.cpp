@@ -104,8 +104,11 @@ int main(int argc, char** argv) {
       skyforge::actor::save_snapshot((fs::path(run_dir) / "checkpoints" / "policy_latest.pb").string(), snap);
       return p.string();
     };
+    std::uint64_t last_eval_step = ~0ull;
     auto run_eval = [&] {
       const auto& c = trainer.counters();
+      if (c.env_steps == last_eval_step) return;
+      last_eval_step = c.env_steps;
       const int stage = tc.eval_stage() >= 0 ? tc.eval_stage() : c.stage;
       const auto r = trainer.evaluate(stage, static_cast<int>(tc.eval_episodes()), skyforge::derive_seed(cfg.seed(), 900));
       evals << c.env_steps << ',' << stage << ',' << r.episodes << ',' << r.success_rate << ',' << r.mean_return << ','

@@ -159,7 +159,8 @@ double EnvModel::shaping_reward(int stage_index, const Vec3& p_prev, const Vec3&
                                 const Vec3& segment_start) const {
   const config::Reward& r = stage(stage_index).reward();
   const double d = (p - target).norm();
-  double reward = r.w_exp() * std::exp(-d * d) - r.w_dist() * d;
+  const double ds = d / r.exp_scale();
+  double reward = r.w_exp() * std::exp(-ds * ds) - r.w_dist() * d;
   if (r.w_progress() > 0) reward += r.w_progress() * ((p_prev - target).norm() - d);
   if (r.w_deviation() > 0) reward -= r.w_deviation() * cross_track_distance(p, segment_start, target);
   return reward;

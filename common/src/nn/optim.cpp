@@ -71,14 +71,20 @@ void Adam::restore(std::span<const float> m, std::span<const float> v, std::int6
 float clip_grad_norm(std::span<float> grad, float max_norm) {
   const Eigen::Index n = as_index(grad.size());
   ArrayMap g(grad.data(), n);
-  // Vectorised float sums of squares over blocks of 1024, accumulated in double: accurate for
-  // ~1e5 entries without paying for a float->double conversion of every element.
-  constexpr Eigen::Index kBlock = 1024;
-  double sum_sq = 0.0;
-  for (Eigen::Index i = 0; i < n; i += kBlock) {
-    const Eigen::Index len = std::min(kBlock, n - i);
-    sum_sq += static_cast<double>(g.segment(i, len).matrix().squaredNorm());
-  }
+  // Sum of squares in 16 fixed lanes of doubles (element i always lands in lane i % 16, and the
+  // lanes are combined in a fixed order): the result does not depend on the buffer's memory
+  // alignment, which Eigen's vectorised reductions would (they peel an unaligned head), so the
+  // same gradients always give the same bits.
+  constexpr std::size_t kLanes = 16;
+  double lane[kLanes] = {};
+  const float* x = grad.data();
+  const std::size_t size = grad.size(), body = size - size % kLanes;
+  for (std::size_t i = 0; i < body; i += kLanes)
+    for (std::size_t k = 0; k < kLanes; ++k) lane[k] += static_cast<double>(x[i + k]) * static_cast<double>(x[i + k]);
+  for (std::size_t i = body; i < size; ++i) lane[i - body] += static_cast<double>(x[i]) * static_cast<double>(x[i]);
+  for (std::size_t width = kLanes / 2; width > 0; width /= 2)
+    for (std::size_t k = 0; k < width; ++k) lane[k] += lane[k + width];
+  const double sum_sq = lane[0];
   const double norm = std::sqrt(sum_sq);
   // A non-finite norm is returned untouched so the caller can detect it (scaling would only
   // turn every entry into NaN or 0).

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/StdVector>
 #include <cstddef>
 #include <span>
 #include <string>
@@ -19,6 +20,9 @@
 namespace skyforge::nn {
 
 using Matrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic>;  // column-major
+// Flat float buffer aligned for the widest SIMD Eigen uses: parameters, gradients and optimiser
+// moments live in these, so vectorised loops see the same alignment in every run (same bits).
+using AlignedVector = std::vector<float, Eigen::aligned_allocator<float>>;
 using Vector = Eigen::Matrix<float, Eigen::Dynamic, 1>;
 using MatrixMap = Eigen::Map<Matrix>;
 using ConstMatrixMap = Eigen::Map<const Matrix>;
@@ -80,7 +84,7 @@ class Mlp {
   MlpSpec spec_;
   std::vector<int> dims_;             // inputs, hidden..., outputs
   std::vector<std::size_t> offsets_;  // weight offsets per layer
-  std::vector<float> params_;
+  AlignedVector params_;
 };
 
 // Adam (Kingma & Ba) over a flat parameter vector, with bias correction.
@@ -105,7 +109,7 @@ class Adam {
 
  private:
   AdamConfig cfg_;
-  std::vector<float> m_, v_;
+  AlignedVector m_, v_;
   std::int64_t t_ = 0;
 };
 

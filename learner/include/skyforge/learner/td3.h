@@ -66,7 +66,7 @@ class Td3 {
   // Scratch, reused between updates.
   nn::Workspace ws_actor_, ws_actor_target_, ws_critic_, ws_critic_target_;
   nn::Matrix obs_, next_obs_, act_, next_act_, q_in_, dq_, dx_, y_;
-  std::vector<float> grad_;
+  nn::AlignedVector grad_;
 };
 
 // Normalises batch.obs and batch.next_obs in place with (mean, std).
