@@ -1,6 +1,8 @@
 # ctest names are <area>_<what> so subsets run with `ctest -R '^sim_'`.
 skyforge_test(common_config SOURCES common/config_test.cpp DEPS skyforge::common)
 skyforge_test(common_rng SOURCES common/rng_test.cpp DEPS skyforge::common)
+skyforge_test(common_shipped_configs SOURCES common/shipped_configs_test.cpp DEPS skyforge::common)
+target_compile_definitions(common_shipped_configs PRIVATE SKYFORGE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/deploy/configs")
 
 skyforge_test(sim_guidance_model SOURCES sim/guidance_model_test.cpp DEPS skyforge::sim)
 skyforge_test(sim_rotor_model SOURCES sim/rotor_model_test.cpp DEPS skyforge::sim)
@@ -24,6 +26,7 @@ skyforge_test(td3_learn_point_mass SOURCES learner/learn_point_mass_test.cpp DEP
               ARGS --gtest_filter=*TD3)
 skyforge_test(learn_curriculum SOURCES learner/curriculum_test.cpp DEPS skyforge::learner_core)
 skyforge_test(learn_policy SOURCES learner/policy_test.cpp DEPS skyforge::actor_core)
+skyforge_test(learn_c1_td3_small SOURCES learner/learn_c1_test.cpp DEPS skyforge::learner_core TIMEOUT 600)
 skyforge_test(learn_trainer SOURCES learner/trainer_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
 add_test(NAME ddpg_learn_point_mass COMMAND td3_learn_point_mass --gtest_filter=*DDPG)
 set_tests_properties(ddpg_learn_point_mass PROPERTIES TIMEOUT 300)

@@ -57,10 +57,12 @@ void td3_update(benchmark::State& state, const char* algorithm, int width1, int 
 
 void BM_td3_update_400_300(benchmark::State& s) { td3_update(s, "TD3", 400, 300); }
 void BM_td3_update_64_64(benchmark::State& s) { td3_update(s, "TD3", 64, 64); }
+void BM_td3_update_256_256(benchmark::State& s) { td3_update(s, "TD3", 256, 256); }
 void BM_ddpg_update_400_300(benchmark::State& s) { td3_update(s, "DDPG", 400, 300); }
 void BM_ddpg_update_64_64(benchmark::State& s) { td3_update(s, "DDPG", 64, 64); }
 BENCHMARK(BM_td3_update_400_300)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_td3_update_64_64)->Unit(benchmark::kMicrosecond)->UseRealTime();
+BENCHMARK(BM_td3_update_256_256)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ddpg_update_400_300)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ddpg_update_64_64)->Unit(benchmark::kMicrosecond)->UseRealTime();
 

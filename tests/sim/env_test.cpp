@@ -108,7 +108,7 @@ TEST(Env, SuccessWhenAtTargetAndSlow) {
   EXPECT_TRUE(r.terminated);
   EXPECT_FALSE(r.truncated);
   const double d = 0.05;
-  EXPECT_NEAR(r.reward, std::exp(-d * d) + 100.0, 1e-4);  // C1: w_exp term (no progress), success bonus
+  EXPECT_NEAR(r.reward, std::exp(-d * d) + 300.0, 1e-4);  // C1: w_exp term (no progress), success bonus
   EXPECT_THROW(m.step(hover_action(m, 0.1), s, rng), std::logic_error);
 }
 

@@ -5,8 +5,11 @@
 // expressed as views (the GEMM kernels pack them), never copied. Eigen only parallelises
 // products under OpenMP, which this project does not enable, so everything here runs on the
 // calling thread.
+#include <malloc.h>
+
 #include <algorithm>
 #include <cmath>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 
@@ -59,7 +62,22 @@ std::string shape_str(Eigen::Index r, Eigen::Index c) {
 
 }  // namespace
 
+void keep_gemm_scratch_resident() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+#ifdef M_MMAP_THRESHOLD
+    // Eigen's GEMM allocates its packing buffers (hundreds of KB for 400-300 layers at batch
+    // 256) on the heap for every product. With glibc's defaults those come from fresh mmap()s
+    // and are unmapped on free, so every product page-faults its scratch back in: measured
+    // ~30 % of a TD3 update in skyforge_train. Serve them from the heap and keep it resident.
+    mallopt(M_MMAP_THRESHOLD, 64 << 20);
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
+#endif
+  });
+}
+
 Mlp::Mlp(const MlpSpec& spec) : spec_(spec) {
+  keep_gemm_scratch_resident();
   if (spec.inputs <= 0) {
     throw std::invalid_argument("MlpSpec: inputs must be > 0, got " + std::to_string(spec.inputs));
   }

@@ -6,6 +6,10 @@
 // sent as one message and soft-updated / optimised as one vector), layer by layer:
 //   W_0 (out_0 x in, column-major), b_0 (out_0), W_1 (out_1 x out_0), b_1, ...
 // Hidden layers use ReLU; the output layer is tanh (actor) or linear (critic).
+//
+// Process-wide side effect: the first Mlp constructed sets glibc's mmap and trim thresholds
+// (mallopt) so that Eigen's per-product GEMM scratch stays resident instead of being mapped
+// and page-faulted in on every product (see keep_gemm_scratch_resident in mlp.cpp).
 #pragma once
 
 #include <Eigen/Core>
@@ -44,6 +48,9 @@ struct Workspace {
   std::vector<Matrix> delta;  // scratch for backward
   const Matrix& output() const { return act.back(); }
 };
+
+// Called by every Mlp constructor; idempotent.
+void keep_gemm_scratch_resident();
 
 class Mlp {
  public:
