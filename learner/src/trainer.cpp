@@ -72,9 +72,16 @@ void Trainer::iterate() {
   // Transitions: done = terminated only (a time-limit truncation still bootstraps).
   terminal_.resize(n);
   for (std::size_t i = 0; i < n; ++i) terminal_[i] = step_.terminated[i] ? 1.0f : 0.0f;
-  if (replay_.insert(n, obs_, actions_, step_.reward, step_.next_obs, terminal_, kNoWait) != replay::Status::kOk)
-    throw std::logic_error("Trainer: replay insert refused (single-process runs need samples_per_insert limits "
-                           "that the schedule satisfies)");
+  // With a samples-per-insert limit the replay refuses inserts while the learner lags; in one
+  // process the learner catches up right here (one update at a time) instead of blocking.
+  replay::Status st = replay_.insert(n, obs_, actions_, step_.reward, step_.next_obs, terminal_, kNoWait);
+  for (int tries = 0; st == replay::Status::kTimeout && tries < 100000; ++tries) {
+    if (run_updates(1) == 0) break;
+    st = replay_.insert(n, obs_, actions_, step_.reward, step_.next_obs, terminal_, kNoWait);
+  }
+  if (st != replay::Status::kOk)
+    throw std::logic_error("Trainer: replay refused the insert and the learner cannot sample: replay.error_buffer "
+                           "is too small for this batch size and number of environments");
   if (cfg_.normalization().mode() == config::Normalization::RUNNING &&
       (cfg_.normalization().freeze_after() == 0 || normalizer_.count() < static_cast<double>(cfg_.normalization().freeze_after())))
     normalizer_.update(obs_, n);
@@ -120,11 +127,12 @@ void Trainer::iterate() {
   counters_.replay_size = replay_.size();
 }
 
-void Trainer::run_updates(std::uint64_t n) {
+std::uint64_t Trainer::run_updates(std::uint64_t n) {
   const bool prioritized = cfg_.replay().prioritized();
   const auto mean = norm_mean();
   const auto std = norm_std();
-  for (std::uint64_t k = 0; k < n; ++k) {
+  std::uint64_t done = 0;
+  for (; done < n; ++done) {
     if (replay_.sample(cfg_.agent().batch_size(), sample_rng_, batch_, kNoWait) != replay::Status::kOk) break;
     normalize_batch(batch_, mean, std);
     counters_.last_update = agent_->update(batch_, prioritized ? &td_error_ : nullptr);
@@ -134,7 +142,8 @@ void Trainer::run_updates(std::uint64_t n) {
     }
     ++counters_.updates;
   }
-  sync_policy();
+  if (done > 0) sync_policy();
+  return done;
 }
 
 std::vector<sim::EpisodeSummary> Trainer::take_finished() {

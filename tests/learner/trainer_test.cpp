@@ -59,6 +59,18 @@ TEST(Trainer, PerStepSchedule) {
   EXPECT_EQ(t.counters().env_steps, 400u);
 }
 
+TEST(Trainer, SamplesPerInsertLimitCouplesActingAndLearning) {
+  // The per-episode schedule would update rarely; the limiter (4 samples per insert) forces the
+  // learner to keep pace: sampled / inserted stays near 4 once past the minimum size.
+  const auto cfg = small("replay { min_size_to_sample: 200 samples_per_insert: 4 error_buffer: 512 } "
+                         "agent { batch_size: 32 }");
+  Trainer t(cfg);
+  for (int i = 0; i < 300; ++i) t.iterate();
+  const double inserted = static_cast<double>(t.counters().env_steps) - 200.0;
+  const double sampled = static_cast<double>(t.counters().updates) * 32.0;
+  EXPECT_NEAR(sampled / inserted, 4.0, 0.6);
+}
+
 TEST(Trainer, EvaluationIsDeterministicAndUsesTheTestProtocol) {
   const auto cfg = small();
   Trainer t(cfg);

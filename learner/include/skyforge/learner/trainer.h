@@ -67,7 +67,8 @@ class Trainer {
   const config::Experiment& config() const { return cfg_; }
 
  private:
-  void run_updates(std::uint64_t n);
+  // Up to n updates (fewer if the replay refuses a sample); returns how many ran.
+  std::uint64_t run_updates(std::uint64_t n);
   void sync_policy();
 
   config::Experiment cfg_;
