@@ -86,7 +86,7 @@ int main(int argc, char** argv) {
     spdlog::info("training {} {}-{} on {} envs ({} model, stage {}), {} steps, run dir {}",
                  cfg.agent().algorithm() == skyforge::config::Agent::TD3 ? "TD3" : "DDPG",
                  cfg.agent().actor_hidden(0), cfg.agent().actor_hidden(cfg.agent().actor_hidden_size() - 1),
-                 tc.num_envs(), trainer.agent().actor().num_params() > 0 ? (cfg.sim().model() == skyforge::config::Sim::ROTOR ? "rotor" : "guidance") : "",
+                 tc.num_envs(), cfg.sim().model() == skyforge::config::Sim::ROTOR ? "rotor" : "guidance",
                  cfg.curriculum().stage(trainer.counters().stage).name(), tc.total_steps(), run_dir);
 
     using clock = std::chrono::steady_clock;

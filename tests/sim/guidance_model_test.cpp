@@ -113,17 +113,23 @@ TEST(GuidanceModel, AttitudeStepSettlesWithoutOvershoot) {
   }
 }
 
+// Flies `steps` sample times from rest at (0, 0, 1) with `substeps` integration substeps,
+// taking the command for step i from cmd(i).
+template <typename CommandOf>
+VehicleState fly_with_substeps(int substeps, int steps, CommandOf cmd) {
+  auto cfg = experiment({kNoDrag, "sim { substeps: " + std::to_string(substeps) + " }"});
+  GuidanceModel model(cfg.sim());
+  VehicleState s;
+  StepInputs in;
+  in.mass = 0.1;
+  model.reset(Vec3(0, 0, 1), 0.0, 0.1, s);
+  for (int i = 0; i < steps; ++i) model.step(cmd(i), in, s);
+  return s;
+}
+
 TEST(GuidanceModel, InnerLoopsExactIndependentOfSubsteps) {
   auto run = [](int substeps) {
-    auto cfg = experiment({kNoDrag, "sim { substeps: " + std::to_string(substeps) + " }"});
-    GuidanceModel model(cfg.sim());
-    VehicleState s;
-    StepInputs in;
-    in.mass = 0.1;
-    model.reset(Vec3(0, 0, 1), 0.0, 0.1, s);
-    AttitudeCommand c{0.4, -0.3, 0.5, 2.0};
-    for (int i = 0; i < 7; ++i) model.step(c, in, s);
-    return s;
+    return fly_with_substeps(substeps, 7, [](int) { return AttitudeCommand{0.4, -0.3, 0.5, 2.0}; });
   };
   const VehicleState a = run(1), b = run(50);
   EXPECT_NEAR(a.euler[0], b.euler[0], 1e-12);
@@ -137,17 +143,9 @@ TEST(GuidanceModel, InnerLoopsExactIndependentOfSubsteps) {
 
 TEST(GuidanceModel, Rk4ConvergesAtFourthOrder) {
   auto run = [](int substeps) {
-    auto cfg = experiment({kNoDrag, "sim { substeps: " + std::to_string(substeps) + " }"});
-    GuidanceModel model(cfg.sim());
-    VehicleState s;
-    StepInputs in;
-    in.mass = 0.1;
-    model.reset(Vec3(0, 0, 1), 0.0, 0.1, s);
-    for (int i = 0; i < 100; ++i) {
-      AttitudeCommand c{0.3 * std::sin(0.1 * i), 0.2 * std::cos(0.07 * i), 0.0, 1.2};
-      model.step(c, in, s);
-    }
-    return s.position;
+    return fly_with_substeps(substeps, 100, [](int i) {
+             return AttitudeCommand{0.3 * std::sin(0.1 * i), 0.2 * std::cos(0.07 * i), 0.0, 1.2};
+           }).position;
   };
   const Vec3 ref = run(256);
   const double e1 = (run(1) - ref).norm(), e2 = (run(2) - ref).norm();
