@@ -31,9 +31,14 @@ skyforge_test(learn_trainer SOURCES learner/trainer_test.cpp DEPS skyforge::lear
 add_test(NAME ddpg_learn_point_mass COMMAND td3_learn_point_mass --gtest_filter=*DDPG)
 set_tests_properties(ddpg_learn_point_mass PROPERTIES TIMEOUT 300)
 
+skyforge_test(dds_transport SOURCES dds/dds_test.cpp DEPS skyforge::dds TIMEOUT 120)
+target_compile_definitions(dds_transport PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml")
+
 if(SKYFORGE_BUILD_BENCHMARKS)
   skyforge_benchmark(bench_nn SOURCES bench/bench_nn.cpp DEPS skyforge::common)
   skyforge_benchmark(bench_learner SOURCES bench/bench_learner.cpp DEPS skyforge::learner_core)
+  skyforge_benchmark(bench_dds SOURCES bench/bench_dds.cpp DEPS skyforge::dds Threads::Threads)
+  target_compile_definitions(bench_dds PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml")
   skyforge_benchmark(bench_replay SOURCES bench/bench_replay.cpp DEPS skyforge::replay_core)
   skyforge_benchmark(bench_sim SOURCES bench/bench_sim.cpp bench/bench_sim_rotor.cpp DEPS skyforge::sim)
 endif()

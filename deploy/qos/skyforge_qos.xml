@@ -1,0 +1,145 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!-- Skyforge QoS profiles (Fast DDS 2.9). Every process loads this file; code names profiles,
+     never QoS values. Measured rationale in ../../../shared/DDS-NOTES.md and docs/DDS.md:
+     - transitions: RELIABLE + KEEP_ALL with a bounded writer window (back-pressure, not
+       unbounded memory), 10 ms heartbeats, 1 s max blocking time;
+     - weights and stage: RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1, so a late-joining actor
+       gets the current ones at once; big-sample history bounded to one;
+     - stats: BEST_EFFORT + KEEP_LAST 1 (monitoring; a lost sample is replaced by the next);
+     - transports: shared memory with a 16 MiB segment and a 4096-message port queue, plus UDPv4
+       with 4 MiB buffers (kept for DDS tools and other hosts), restricted to loopback here. -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>skyforge_shm</transport_id>
+        <type>SHM</type>
+        <segment_size>16777216</segment_size>
+        <port_queue_capacity>4096</port_queue_capacity>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>skyforge_udp_loopback</transport_id>
+        <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+        <interfaceWhiteList>
+          <address>127.0.0.1</address>
+        </interfaceWhiteList>
+      </transport_descriptor>
+    </transport_descriptors>
+
+    <participant profile_name="skyforge_local" is_default_profile="true">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>skyforge_shm</transport_id>
+          <transport_id>skyforge_udp_loopback</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>4</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- The same participant without shared memory: UDP over loopback only (benchmarks, and
+         what another host or a non-Fast-DDS tool sees). -->
+    <participant profile_name="skyforge_udp_only">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>skyforge_udp_loopback</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>4</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <data_writer profile_name="transitions_writer">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>256</max_samples>
+          <max_instances>1</max_instances>
+          <max_samples_per_instance>256</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>10000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+    <data_reader profile_name="transitions_reader">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>4096</max_samples>
+          <max_instances>64</max_instances>
+          <max_samples_per_instance>64</max_samples_per_instance>
+          <allocated_samples>256</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_reader>
+
+    <data_writer profile_name="latched_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+    <data_reader profile_name="latched_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_reader>
+
+    <data_writer profile_name="stats_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="stats_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_reader>
+  </profiles>
+</dds>

@@ -1,0 +1,163 @@
+// Thin RAII layer over Fast DDS 2.9 for Skyforge's processes: a participant created from the
+// QoS profile file, and typed writers/readers created from named profiles. Every blocking call
+// takes a timeout. Processes own these; no core library includes this header.
+#pragma once
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+namespace skyforge::dds {
+
+class DdsError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Topic names (one table in README.md).
+inline constexpr const char* kTransitionsTopic = "skyforge/transitions";
+inline constexpr const char* kWeightsTopic = "skyforge/policy_weights";
+inline constexpr const char* kStageTopic = "skyforge/curriculum_stage";
+inline constexpr const char* kActorStatsTopic = "skyforge/actor_stats";
+inline constexpr const char* kReplayStatsTopic = "skyforge/replay_stats";
+inline constexpr const char* kLearnerStatsTopic = "skyforge/learner_stats";
+
+struct DomainOptions {
+  int domain_id = 0;                          // 0..232
+  std::string profiles_file;                  // QoS XML (deploy/qos/skyforge_qos.xml)
+  std::string participant_profile = "skyforge_local";
+  std::string name = "skyforge";
+};
+
+// Path of the QoS file: $SKYFORGE_QOS_FILE if set, else `fallback`.
+std::string qos_file_from_env(const std::string& fallback);
+
+class Participant {
+ public:
+  explicit Participant(const DomainOptions& opt);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
+  eprosima::fastdds::dds::Publisher* publisher() const { return publisher_; }
+  eprosima::fastdds::dds::Subscriber* subscriber() const { return subscriber_; }
+  // The topic `name` of type PubSub (registered on first use; one Topic object per name).
+  template <class PubSub>
+  eprosima::fastdds::dds::Topic* topic(const std::string& name) {
+    auto it = topics_.find(name);
+    if (it != topics_.end()) return it->second;
+    eprosima::fastdds::dds::TypeSupport type(new PubSub());
+    if (type.register_type(participant_) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+      throw DdsError("cannot register type " + type.get_type_name());
+    auto* t = participant_->create_topic(name, type.get_type_name(), eprosima::fastdds::dds::TOPIC_QOS_DEFAULT);
+    if (!t) throw DdsError("cannot create topic " + name);
+    topics_.emplace(name, t);
+    return t;
+  }
+
+ private:
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+};
+
+enum class WriteResult { kOk, kTimeout, kError };
+
+template <class T, class PubSub>
+class Writer {
+ public:
+  Writer(Participant& p, const std::string& topic, const std::string& profile) : p_(p) {
+    writer_ = p.publisher()->create_datawriter_with_profile(p.topic<PubSub>(topic), profile);
+    if (!writer_) throw DdsError("cannot create writer on " + topic + " with profile " + profile);
+  }
+  ~Writer() { p_.publisher()->delete_datawriter(writer_); }
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+
+  // Blocks up to the profile's max_blocking_time when the reliable window is full.
+  WriteResult write(const T& sample) {
+    const auto rc = writer_->write(const_cast<T*>(&sample), eprosima::fastdds::dds::HANDLE_NIL);
+    if (rc == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) return WriteResult::kOk;
+    if (rc == eprosima::fastrtps::types::ReturnCode_t::RETCODE_TIMEOUT) return WriteResult::kTimeout;
+    return WriteResult::kError;
+  }
+  int matched() const {
+    eprosima::fastdds::dds::PublicationMatchedStatus st;
+    writer_->get_publication_matched_status(st);
+    return st.current_count;
+  }
+  // Waits until at least n readers match; false on timeout.
+  bool wait_for_readers(int n, std::chrono::milliseconds timeout) const;
+  // Waits until every sample written so far is acknowledged by the readers (reliable only).
+  bool wait_for_acks(std::chrono::milliseconds timeout) const {
+    const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count();
+    eprosima::fastrtps::Duration_t d(static_cast<int32_t>(ns / 1000000000), static_cast<uint32_t>(ns % 1000000000));
+    return writer_->wait_for_acknowledgments(d) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+  }
+
+ private:
+  Participant& p_;
+  eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+};
+
+template <class T, class PubSub>
+class Reader {
+ public:
+  Reader(Participant& p, const std::string& topic, const std::string& profile) : p_(p) {
+    reader_ = p.subscriber()->create_datareader_with_profile(p.topic<PubSub>(topic), profile);
+    if (!reader_) throw DdsError("cannot create reader on " + topic + " with profile " + profile);
+  }
+  ~Reader() { p_.subscriber()->delete_datareader(reader_); }
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
+
+  // Takes the next valid sample into `out`, waiting up to `timeout`; false if none arrived.
+  bool take(T& out, std::chrono::milliseconds timeout) {
+    eprosima::fastdds::dds::SampleInfo info;
+    if (reader_->take_next_sample(&out, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK && info.valid_data)
+      return true;
+    const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count();
+    eprosima::fastrtps::Duration_t d(static_cast<int32_t>(ns / 1000000000), static_cast<uint32_t>(ns % 1000000000));
+    while (reader_->wait_for_unread_message(d)) {
+      if (reader_->take_next_sample(&out, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK && info.valid_data)
+        return true;
+      d = eprosima::fastrtps::Duration_t(0, 0);
+    }
+    return false;
+  }
+  int matched() const {
+    eprosima::fastdds::dds::SubscriptionMatchedStatus st;
+    reader_->get_subscription_matched_status(st);
+    return st.current_count;
+  }
+
+ private:
+  Participant& p_;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+};
+
+template <class T, class PubSub>
+bool Writer<T, PubSub>::wait_for_readers(int n, std::chrono::milliseconds timeout) const {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (matched() < n) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return true;
+}
+
+}  // namespace skyforge::dds

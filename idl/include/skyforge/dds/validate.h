@@ -1,0 +1,28 @@
+// Validation of received messages: every sample from the wire is checked before anything is
+// stored or applied; a bad one is rejected with the reason (to count and log), never stored.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "skyforge/idl/skyforge.h"
+
+namespace skyforge::dds {
+
+struct TransitionLimits {
+  std::uint32_t obs_dim = 13;
+  std::uint32_t action_dim = 3;
+  std::uint32_t max_count = 65536;   // transitions per batch
+  float max_abs_obs = 1e4f;          // |value| above this is absurd for this simulator
+  float max_abs_reward = 1e5f;
+};
+
+// nullopt if the batch is valid, else why not.
+std::optional<std::string> validate(const msg::TransitionBatch& b, const TransitionLimits& lim);
+
+// Checks a weights message against the expected architecture (layer sizes) and finiteness.
+std::optional<std::string> validate(const msg::PolicyWeights& w, std::uint32_t expected_inputs,
+                                    std::uint32_t expected_outputs);
+
+}  // namespace skyforge::dds
