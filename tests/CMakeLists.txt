@@ -33,6 +33,10 @@ set_tests_properties(ddpg_learn_point_mass PROPERTIES TIMEOUT 300)
 
 skyforge_test(dds_transport SOURCES dds/dds_test.cpp DEPS skyforge::dds TIMEOUT 120)
 target_compile_definitions(dds_transport PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml")
+skyforge_test(dds_replay_server SOURCES dds/replay_server_test.cpp DEPS skyforge::dds TIMEOUT 120)
+add_dependencies(dds_replay_server skyforge_replay)
+target_compile_definitions(dds_replay_server PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
+                           SKYFORGE_REPLAY_BIN="$<TARGET_FILE:skyforge_replay>")
 
 if(SKYFORGE_BUILD_BENCHMARKS)
   skyforge_benchmark(bench_nn SOURCES bench/bench_nn.cpp DEPS skyforge::common)
