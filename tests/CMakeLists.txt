@@ -37,6 +37,9 @@ skyforge_test(dds_replay_server SOURCES dds/replay_server_test.cpp DEPS skyforge
 add_dependencies(dds_replay_server skyforge_replay)
 target_compile_definitions(dds_replay_server PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
                            SKYFORGE_REPLAY_BIN="$<TARGET_FILE:skyforge_replay>")
+# DDS tests use their own domains, but shared-memory files in /dev/shm cannot be told apart:
+# run them one at a time so the "no files left behind" checks are exact.
+set_tests_properties(dds_transport dds_replay_server PROPERTIES RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 
 if(SKYFORGE_BUILD_BENCHMARKS)
   skyforge_benchmark(bench_nn SOURCES bench/bench_nn.cpp DEPS skyforge::common)

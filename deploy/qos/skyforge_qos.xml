@@ -86,9 +86,14 @@
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>
-          <max_samples>4096</max_samples>
+          <!-- Generous on purpose: with Fast DDS 2.9, once a KEEP_ALL reader hits
+               max_samples_per_instance the samples it rejects were never re-delivered in our
+               tests (the stream wedged at exactly the limit even after the reader drained).
+               Back-pressure therefore comes from the writer window, not from these limits;
+               see docs/DDS.md. -->
+          <max_samples>65536</max_samples>
           <max_instances>64</max_instances>
-          <max_samples_per_instance>64</max_samples_per_instance>
+          <max_samples_per_instance>1024</max_samples_per_instance>
           <allocated_samples>256</allocated_samples>
         </resourceLimitsQos>
       </topic>

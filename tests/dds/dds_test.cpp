@@ -56,11 +56,24 @@ TEST(Dds, TransitionBatchesArriveCompleteAndInOrder) {
   TransitionReader reader(r, kTransitionsTopic, "transitions_reader");
   TransitionWriter writer(a, kTransitionsTopic, "transitions_writer");
   ASSERT_TRUE(writer.wait_for_readers(1, 10s)) << "no match within 10 s";
+  // More batches than the writer window (256), so the reliable window's back-pressure is used.
   constexpr int kBatches = 500;
   int received = 0;
   msg::TransitionBatch in;
+  int timeouts = 0;
   for (int k = 0; k < kBatches; ++k) {
-    ASSERT_EQ(writer.write(make_batch(7, static_cast<std::uint64_t>(k), 64)), WriteResult::kOk);
+    // A full reliable window makes write() time out (max_blocking_time): drain and retry, as
+    // every writer of this topic must.
+    const auto b = make_batch(7, static_cast<std::uint64_t>(k), 64);
+    WriteResult w;
+    while ((w = writer.write(b)) == WriteResult::kTimeout && timeouts < 100) {
+      ++timeouts;
+      while (reader.take(in, 0ms)) {
+        ASSERT_EQ(in.seq(), static_cast<std::uint64_t>(received));
+        ++received;
+      }
+    }
+    ASSERT_EQ(w, WriteResult::kOk);
     while (reader.take(in, 0ms)) {
       ASSERT_EQ(in.seq(), static_cast<std::uint64_t>(received));
       ++received;
