@@ -9,20 +9,6 @@
 namespace skyforge::learner {
 namespace {
 
-replay::ReplayConfig replay_config(const config::Experiment& cfg, int obs_dim) {
-  replay::ReplayConfig r;
-  r.capacity = cfg.replay().capacity();
-  r.obs_dim = obs_dim;
-  r.action_dim = sim::kActionDim;
-  r.prioritized = cfg.replay().prioritized();
-  r.priority_exponent = cfg.replay().priority_exponent();
-  r.importance_exponent = cfg.replay().importance_exponent();
-  r.min_size_to_sample = cfg.replay().min_size_to_sample();
-  r.samples_per_insert = cfg.replay().samples_per_insert();
-  r.error_buffer = cfg.replay().error_buffer();
-  return r;
-}
-
 constexpr std::chrono::milliseconds kNoWait{0};
 
 }  // namespace
@@ -31,7 +17,7 @@ Trainer::Trainer(const config::Experiment& cfg)
     : cfg_(cfg),
       env_(cfg, cfg.trainer().num_envs(), derive_seed(cfg.seed(), 100)),
       agent_(std::make_unique<Td3>(cfg.agent(), env_.obs_dim(), sim::kActionDim, derive_seed(cfg.seed(), 200))),
-      replay_(replay_config(cfg, env_.obs_dim())),
+      replay_(replay::replay_config(cfg.replay(), env_.obs_dim(), sim::kActionDim)),
       curriculum_(cfg.curriculum()),
       static_mean_(env_.model().norm_mean().begin(), env_.model().norm_mean().end()),
       static_std_(env_.model().norm_std().begin(), env_.model().norm_std().end()),

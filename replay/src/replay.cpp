@@ -356,4 +356,18 @@ ReplayStats ReplayBuffer::stats() const {
   return s;
 }
 
+ReplayConfig replay_config(const config::Replay& cfg, int obs_dim, int action_dim) {
+  ReplayConfig r;
+  r.capacity = cfg.capacity();
+  r.obs_dim = obs_dim;
+  r.action_dim = action_dim;
+  r.prioritized = cfg.prioritized();
+  r.priority_exponent = cfg.priority_exponent();
+  r.importance_exponent = cfg.importance_exponent();
+  r.min_size_to_sample = cfg.min_size_to_sample();
+  r.samples_per_insert = cfg.samples_per_insert();
+  r.error_buffer = cfg.error_buffer();
+  return r;
+}
+
 }  // namespace skyforge::replay

@@ -47,16 +47,8 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
 
-    skyforge::replay::ReplayConfig rc;
-    rc.capacity = cfg.replay().capacity();
-    rc.obs_dim = cfg.env().observe_acceleration() ? 13 : 10;
-    rc.action_dim = 3;
-    rc.prioritized = cfg.replay().prioritized();
-    rc.priority_exponent = cfg.replay().priority_exponent();
-    rc.importance_exponent = cfg.replay().importance_exponent();
-    rc.min_size_to_sample = cfg.replay().min_size_to_sample();
-    rc.samples_per_insert = cfg.replay().samples_per_insert();
-    rc.error_buffer = cfg.replay().error_buffer();
+    const skyforge::replay::ReplayConfig rc =
+        skyforge::replay::replay_config(cfg.replay(), cfg.env().observe_acceleration() ? 13 : 10, 3);
     skyforge::replay::ReplayBuffer buffer(rc);
 
     namespace sd = skyforge::dds;

@@ -14,6 +14,7 @@
 
 #include "skyforge/dds/dds.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
+#include "../dds/batch_util.h"
 
 namespace {
 
@@ -60,16 +61,7 @@ void transitions(benchmark::State& state, const char* profile, int offset) {
     state.SkipWithError("no match");
     return;
   }
-  msg::TransitionBatch b, in;
-  b.schema_version(msg::TYPES_VERSION);
-  b.count(n);
-  b.obs_dim(13);
-  b.action_dim(3);
-  b.obs().assign(n * 13, 0.5f);
-  b.next_obs().assign(n * 13, 0.5f);
-  b.action().assign(n * 3, 0.1f);
-  b.reward().assign(n, 1.0f);
-  b.done().assign(n, 0);
+  msg::TransitionBatch b = skyforge::dds::testing::make_batch(0, 0, n), in;
   std::uint64_t sent = 0, got = 0, timeouts = 0;
   for (auto _ : state) {
     b.seq(sent);

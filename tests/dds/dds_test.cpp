@@ -11,6 +11,7 @@
 #include "skyforge/dds/dds.h"
 #include "skyforge/dds/validate.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
+#include "batch_util.h"
 
 namespace skyforge::dds {
 namespace {
@@ -29,27 +30,7 @@ DomainOptions options(const char* name) {
   return o;
 }
 
-msg::TransitionBatch make_batch(std::uint32_t actor, std::uint64_t seq, std::uint32_t n) {
-  msg::TransitionBatch b;
-  b.schema_version(msg::TYPES_VERSION);
-  b.actor_id(actor);
-  b.seq(seq);
-  b.count(n);
-  b.obs_dim(13);
-  b.action_dim(3);
-  b.obs().resize(n * 13);
-  b.next_obs().resize(n * 13);
-  b.action().resize(n * 3);
-  b.reward().resize(n);
-  b.done().resize(n);
-  for (std::uint32_t i = 0; i < n * 13; ++i) {
-    b.obs()[i] = static_cast<float>(seq) + 0.001f * static_cast<float>(i);
-    b.next_obs()[i] = -b.obs()[i];
-  }
-  for (std::uint32_t i = 0; i < n * 3; ++i) b.action()[i] = 0.5f;
-  for (std::uint32_t i = 0; i < n; ++i) b.reward()[i] = static_cast<float>(i);
-  return b;
-}
+using testing::make_batch;
 
 TEST(Dds, TransitionBatchesArriveCompleteAndInOrder) {
   Participant a(options("dds_test_actor")), r(options("dds_test_replay"));
@@ -83,7 +64,7 @@ TEST(Dds, TransitionBatchesArriveCompleteAndInOrder) {
     ASSERT_EQ(in.seq(), static_cast<std::uint64_t>(received));
     ASSERT_EQ(in.actor_id(), 7u);
     ASSERT_FALSE(validate(in, TransitionLimits{}).has_value());
-    ASSERT_FLOAT_EQ(in.obs()[13 * 64 - 1], static_cast<float>(received) + 0.001f * (13 * 64 - 1));
+    ASSERT_FLOAT_EQ(in.obs()[13 * 64 - 1], static_cast<float>(received % 1000) + 0.001f * (13 * 64 - 1));
     ++received;
   }
   EXPECT_EQ(received, kBatches);

@@ -16,6 +16,7 @@
 
 #include "skyforge/dds/dds.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
+#include "batch_util.h"
 
 extern char** environ;
 
@@ -33,21 +34,7 @@ std::set<std::string> shm_files() {
   return out;
 }
 
-msg::TransitionBatch batch(std::uint64_t seq, std::uint32_t n) {
-  msg::TransitionBatch b;
-  b.schema_version(msg::TYPES_VERSION);
-  b.actor_id(3);
-  b.seq(seq);
-  b.count(n);
-  b.obs_dim(13);
-  b.action_dim(3);
-  b.obs().assign(n * 13, 0.5f);
-  b.next_obs().assign(n * 13, 0.25f);
-  b.action().assign(n * 3, 0.1f);
-  b.reward().assign(n, 1.0f);
-  b.done().assign(n, 0);
-  return b;
-}
+msg::TransitionBatch batch(std::uint64_t seq, std::uint32_t n) { return testing::make_batch(3, seq, n); }
 
 TEST(ReplayServer, StoresGoodRejectsBadShutsDownCleanly) {
   const auto shm_before = shm_files();

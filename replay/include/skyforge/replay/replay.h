@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "skyforge/common/rng.h"
+#include "skyforge/config/config.pb.h"
 
 namespace skyforge::replay {
 
@@ -38,6 +39,9 @@ struct ReplayConfig {
   double samples_per_insert = 0.0;
   double error_buffer = 1000.0;
 };
+
+// The replay settings of an experiment config (replay.*) for transitions of the given sizes.
+ReplayConfig replay_config(const config::Replay& cfg, int obs_dim, int action_dim);
 
 // A batch of transitions as flat arrays (rows = transitions).
 struct Batch {
