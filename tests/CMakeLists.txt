@@ -28,6 +28,8 @@ skyforge_test(learn_curriculum SOURCES learner/curriculum_test.cpp DEPS skyforge
 skyforge_test(learn_policy SOURCES learner/policy_test.cpp DEPS skyforge::actor_core)
 skyforge_test(learn_c1_td3_small SOURCES learner/learn_c1_test.cpp DEPS skyforge::learner_core TIMEOUT 600)
 skyforge_test(learn_trainer SOURCES learner/trainer_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
+add_test(NAME learn_train_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/learner/train_cli_test.sh $<TARGET_FILE:skyforge_train>)
+set_tests_properties(learn_train_cli PROPERTIES TIMEOUT 120)
 add_test(NAME ddpg_learn_point_mass COMMAND td3_learn_point_mass --gtest_filter=*DDPG)
 set_tests_properties(ddpg_learn_point_mass PROPERTIES TIMEOUT 300)
 

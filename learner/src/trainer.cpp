@@ -138,14 +138,14 @@ std::vector<sim::EpisodeSummary> Trainer::take_finished() {
   return out;
 }
 
-EvalResult Trainer::evaluate(int stage, int episodes, std::uint64_t seed) {
-  sim::BatchEnv env(cfg_, static_cast<std::size_t>(episodes), seed);
+EvalResult evaluate_policy(const config::Experiment& cfg, actor::Policy& policy, int stage, int episodes,
+                           std::uint64_t seed) {
+  sim::BatchEnv env(cfg, static_cast<std::size_t>(episodes), seed);
   sim::ResetOptions opt;
   opt.test_mode = true;
   env.set_stage(stage);
   env.set_reset_options(opt);
   env.reset_all();
-  actor::Policy policy(agent_->actor(), norm_mean(), norm_std());
   const std::size_t n = env.size();
   std::vector<char> finished(n, 0);
   std::vector<sim::EpisodeSummary> results;
@@ -183,6 +183,11 @@ EvalResult Trainer::evaluate(int stage, int episodes, std::uint64_t seed) {
   r.std_return = std::sqrt(r.std_return / k);
   r.std_error = std::sqrt(r.std_error / k);
   return r;
+}
+
+EvalResult Trainer::evaluate(int stage, int episodes, std::uint64_t seed) {
+  actor::Policy policy(agent_->actor(), norm_mean(), norm_std());
+  return evaluate_policy(cfg_, policy, stage, episodes, seed);
 }
 
 config::PolicySnapshot Trainer::snapshot() const {

@@ -45,12 +45,15 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   std::uint64_t seed = 0, steps = 0;
   bool seed_given = false, steps_given = false, print_config = false;
+  std::string evaluate_path;
   app.add_option("-c,--config", config_path, "Experiment config (protobuf text format)");
   app.add_option("--set", sets, "Config snippet laid over the file (repeatable)");
   app.add_option("--run-dir", run_dir, "Output directory (default: trainer.run_dir or runs/<name>)");
   app.add_option("--seed", seed, "Experiment seed")->each([&](const std::string&) { seed_given = true; });
   app.add_option("--steps", steps, "Total environment steps")->each([&](const std::string&) { steps_given = true; });
   app.add_flag("--print-config", print_config, "Print the resolved config and exit");
+  app.add_option("--evaluate", evaluate_path,
+                 "Evaluate this policy checkpoint with the training evaluation protocol (trainer.eval_*) and exit");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
   CLI11_PARSE(app, argc, argv);
 
@@ -61,6 +64,18 @@ int main(int argc, char** argv) {
     const skyforge::config::Experiment cfg = skyforge::load_experiment(config_path, sets);
     if (print_config) {
       std::printf("%s", skyforge::to_text(cfg).c_str());
+      return 0;
+    }
+    if (!evaluate_path.empty()) {
+      skyforge::actor::Policy policy = skyforge::actor::policy_from_snapshot(skyforge::actor::load_snapshot(evaluate_path));
+      const int stage = cfg.trainer().eval_stage() >= 0 ? cfg.trainer().eval_stage()
+                                                        : static_cast<int>(cfg.curriculum().start_stage());
+      const auto r = skyforge::learner::evaluate_policy(cfg, policy, stage, static_cast<int>(cfg.trainer().eval_episodes()),
+                                                        skyforge::derive_seed(cfg.seed(), 900));
+      std::printf("%s on %s, %d trials: success %.0f%%, return %.1f +- %.1f, final error %.4f +- %.4f m, crashes %d, "
+                  "mean time %.2f s\n",
+                  evaluate_path.c_str(), cfg.curriculum().stage(stage).name().c_str(), r.episodes, 100 * r.success_rate,
+                  r.mean_return, r.std_return, r.mean_error, r.std_error, r.crashes, r.mean_time);
       return 0;
     }
     namespace fs = std::filesystem;

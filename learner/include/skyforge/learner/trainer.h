@@ -44,6 +44,11 @@ struct TrainerCounters {
   std::size_t replay_size = 0;
 };
 
+// The paper's test protocol for `policy` on `episodes` trials at `stage`: fixed stationary
+// start, a different seeded waypoint per trial, no exploration noise.
+EvalResult evaluate_policy(const config::Experiment& cfg, actor::Policy& policy, int stage, int episodes,
+                           std::uint64_t seed);
+
 class Trainer {
  public:
   explicit Trainer(const config::Experiment& cfg);
@@ -55,8 +60,7 @@ class Trainer {
   // Finished training episodes since the last call (for per-episode logs).
   std::vector<sim::EpisodeSummary> take_finished();
 
-  // The paper's test protocol on `episodes` trials at `stage`: fixed stationary start, a
-  // different seeded waypoint per trial, no exploration noise.
+  // evaluate_policy() on the current policy.
   EvalResult evaluate(int stage, int episodes, std::uint64_t seed);
 
   const Td3& agent() const { return *agent_; }
