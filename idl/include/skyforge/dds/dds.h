@@ -77,6 +77,11 @@ class Participant {
 
 enum class WriteResult { kOk, kTimeout, kError };
 
+inline eprosima::fastrtps::Duration_t to_dds_duration(std::chrono::milliseconds timeout) {
+  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count();
+  return {static_cast<int32_t>(ns / 1000000000), static_cast<uint32_t>(ns % 1000000000)};
+}
+
 template <class T, class PubSub>
 class Writer {
  public:
@@ -104,9 +109,7 @@ class Writer {
   bool wait_for_readers(int n, std::chrono::milliseconds timeout) const;
   // Waits until every sample written so far is acknowledged by the readers (reliable only).
   bool wait_for_acks(std::chrono::milliseconds timeout) const {
-    const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count();
-    eprosima::fastrtps::Duration_t d(static_cast<int32_t>(ns / 1000000000), static_cast<uint32_t>(ns % 1000000000));
-    return writer_->wait_for_acknowledgments(d) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+    return writer_->wait_for_acknowledgments(to_dds_duration(timeout)) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
   }
 
  private:
@@ -130,8 +133,7 @@ class Reader {
     eprosima::fastdds::dds::SampleInfo info;
     if (reader_->take_next_sample(&out, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK && info.valid_data)
       return true;
-    const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count();
-    eprosima::fastrtps::Duration_t d(static_cast<int32_t>(ns / 1000000000), static_cast<uint32_t>(ns % 1000000000));
+    eprosima::fastrtps::Duration_t d = to_dds_duration(timeout);
     while (reader_->wait_for_unread_message(d)) {
       if (reader_->take_next_sample(&out, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK && info.valid_data)
         return true;
