@@ -39,9 +39,17 @@ skyforge_test(dds_replay_server SOURCES dds/replay_server_test.cpp DEPS skyforge
 add_dependencies(dds_replay_server skyforge_replay)
 target_compile_definitions(dds_replay_server PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
                            SKYFORGE_REPLAY_BIN="$<TARGET_FILE:skyforge_replay>")
+skyforge_test(dds_monitor SOURCES dds/monitor_test.cpp DEPS skyforge::dds TIMEOUT 60)
+add_dependencies(dds_monitor skyforge_monitor)
+target_compile_definitions(dds_monitor PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
+                           SKYFORGE_MONITOR_BIN="$<TARGET_FILE:skyforge_monitor>")
 # DDS tests use their own domains, but shared-memory files in /dev/shm cannot be told apart:
 # run them one at a time so the "no files left behind" checks are exact.
-set_tests_properties(dds_transport dds_replay_server PROPERTIES RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+set_tests_properties(dds_transport dds_replay_server dds_monitor PROPERTIES RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+
+# The distributed system end to end (deploy/launch.sh: replay, learner, 2 actors, monitor).
+add_test(NAME e2e_distributed COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/e2e_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(e2e_distributed PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 
 if(SKYFORGE_BUILD_BENCHMARKS)
   skyforge_benchmark(bench_nn SOURCES bench/bench_nn.cpp DEPS skyforge::common)

@@ -41,7 +41,8 @@ Participant::Participant(const DomainOptions& opt) {
   if (factory->get_participant_qos_from_profile(opt.participant_profile, qos) != ReturnCode_t::RETCODE_OK)
     throw DdsError("no participant profile '" + opt.participant_profile + "' in " + opt.profiles_file);
   qos.name(opt.name);
-  participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(opt.domain_id), qos);
+  participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(opt.domain_id), qos, opt.listener,
+                                             fdds::StatusMask::none());
   if (!participant_) throw DdsError("cannot create a DDS participant on domain " + std::to_string(opt.domain_id));
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);

@@ -65,4 +65,87 @@ std::optional<std::string> validate(const msg::PolicyWeights& w, std::uint32_t e
   return std::nullopt;
 }
 
+namespace {
+
+std::optional<std::string> check_version(std::uint32_t v) {
+  if (v != msg::TYPES_VERSION) return "schema_version " + str(v) + ", expected " + str(msg::TYPES_VERSION);
+  return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<std::string> validate(const msg::SampleRequest& r, std::uint32_t max_transitions) {
+  if (auto e = check_version(r.schema_version())) return e;
+  if (r.batch_size() == 0 || r.num_batches() == 0) return std::string("empty request");
+  if (static_cast<std::uint64_t>(r.batch_size()) * r.num_batches() > max_transitions)
+    return "request of " + str(r.num_batches()) + " x " + str(r.batch_size()) + " exceeds " + str(max_transitions) +
+           " transitions";
+  return std::nullopt;
+}
+
+std::optional<std::string> validate(const msg::SampleBatch& b, std::uint32_t obs_dim, std::uint32_t action_dim) {
+  if (auto e = check_version(b.schema_version())) return e;
+  if (b.obs_dim() != obs_dim || b.action_dim() != action_dim)
+    return "dimensions obs " + str(b.obs_dim()) + " action " + str(b.action_dim()) + ", expected " + str(obs_dim) +
+           " and " + str(action_dim);
+  const std::uint64_t n = static_cast<std::uint64_t>(b.num_batches()) * b.batch_size();
+  if (n == 0) return std::string("empty sample batch");
+  if (b.obs().size() != n * obs_dim || b.next_obs().size() != n * obs_dim || b.action().size() != n * action_dim ||
+      b.reward().size() != n || b.done().size() != n || b.weight().size() != n || b.index().size() != n)
+    return std::string("array sizes do not match num_batches x batch_size and dimensions");
+  if (b.norm_mean().size() != obs_dim || b.norm_std().size() != obs_dim)
+    return std::string("normaliser size does not match obs_dim");
+  for (std::size_t i = 0; i < obs_dim; ++i)
+    if (!std::isfinite(b.norm_mean()[i]) || !(b.norm_std()[i] > 0) || !std::isfinite(b.norm_std()[i]))
+      return "normaliser entry " + str(i) + " invalid";
+  if (auto e = check_values(b.obs(), 1e4f, "obs")) return e;
+  if (auto e = check_values(b.next_obs(), 1e4f, "next_obs")) return e;
+  if (auto e = check_values(b.action(), 1.0f, "action")) return e;
+  if (auto e = check_values(b.reward(), 1e5f, "reward")) return e;
+  if (auto e = check_values(b.weight(), 1e6f, "weight")) return e;
+  for (std::size_t i = 0; i < b.done().size(); ++i)
+    if (b.done()[i] != 0.0f && b.done()[i] != 1.0f) return "done[" + str(i) + "] is not 0 or 1";
+  return std::nullopt;
+}
+
+std::optional<std::string> validate(const msg::PriorityUpdate& u, std::uint64_t capacity) {
+  if (auto e = check_version(u.schema_version())) return e;
+  if (u.index().size() != u.priority().size()) return std::string("index and priority sizes differ");
+  if (u.index().empty()) return std::string("empty priority update");
+  for (std::size_t i = 0; i < u.index().size(); ++i) {
+    if (u.index()[i] >= capacity) return "index " + str(u.index()[i]) + " beyond capacity " + str(capacity);
+    if (!std::isfinite(u.priority()[i]) || u.priority()[i] < 0 || u.priority()[i] > 1e12)
+      return "priority[" + str(i) + "] invalid";
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> validate(const msg::EpisodeBatch& e, std::uint32_t num_stages) {
+  if (auto v = check_version(e.schema_version())) return v;
+  const std::size_t n = e.count();
+  if (n == 0 || n > 65536) return "count " + str(n) + " out of range";
+  if (e.stage().size() != n || e.end().size() != n || e.episode_return().size() != n || e.steps().size() != n ||
+      e.waypoints_reached().size() != n || e.final_distance().size() != n)
+    return std::string("array sizes do not match count");
+  for (std::size_t i = 0; i < n; ++i) {
+    if (e.stage()[i] >= num_stages) return "stage[" + str(i) + "] " + str(e.stage()[i]) + " out of range";
+    if (e.end()[i] < 1 || e.end()[i] > 4) return "end[" + str(i) + "] unknown";
+  }
+  if (auto v = check_values(e.episode_return(), 1e9f, "episode_return")) return v;
+  if (auto v = check_values(e.final_distance(), 1e6f, "final_distance")) return v;
+  return std::nullopt;
+}
+
+std::optional<std::string> validate(const msg::ReplayFlow& f) {
+  if (auto e = check_version(f.schema_version())) return e;
+  if (f.actor_id().size() != f.last_seq().size()) return std::string("actor_id and last_seq sizes differ");
+  return std::nullopt;
+}
+
+std::optional<std::string> validate(const msg::CurriculumStage& s, std::uint32_t num_stages) {
+  if (auto e = check_version(s.schema_version())) return e;
+  if (s.stage() >= num_stages) return "stage " + str(s.stage()) + " out of range (" + str(num_stages) + " stages)";
+  return std::nullopt;
+}
+
 }  // namespace skyforge::dds

@@ -18,6 +18,7 @@ Trainer::Trainer(const config::Experiment& cfg)
       env_(cfg, cfg.trainer().num_envs(), derive_seed(cfg.seed(), 100)),
       agent_(std::make_unique<Td3>(cfg.agent(), env_.obs_dim(), sim::kActionDim, derive_seed(cfg.seed(), 200))),
       replay_(replay::replay_config(cfg.replay(), env_.obs_dim(), sim::kActionDim)),
+      schedule_(cfg.schedule(), cfg.agent().batch_size(), cfg.replay().min_size_to_sample()),
       curriculum_(cfg.curriculum()),
       static_mean_(env_.model().norm_mean().begin(), env_.model().norm_mean().end()),
       static_std_(env_.model().norm_std().begin(), env_.model().norm_std().end()),
@@ -73,7 +74,6 @@ void Trainer::iterate() {
     normalizer_.update(obs_, n);
   counters_.env_steps += n;
 
-  std::uint64_t updates_now = 0;
   for (const sim::EpisodeSummary& e : step_.finished) {
     ++counters_.episodes;
     noise_.reset(e.env);
@@ -85,18 +85,9 @@ void Trainer::iterate() {
       env_.set_stage(curriculum_.stage());
       counters_.stage = curriculum_.stage();
     }
-    if (cfg_.schedule().mode() == config::Schedule::PER_EPISODE) {
-      const std::uint64_t per_epoch = std::clamp<std::uint64_t>(replay_.size() / cfg_.agent().batch_size(), 1,
-                                                                cfg_.schedule().max_minibatches());
-      updates_now += cfg_.schedule().epochs() * per_epoch;
-    }
   }
-  if (cfg_.schedule().mode() == config::Schedule::PER_STEP) {
-    pending_updates_ += cfg_.schedule().updates_per_step() * static_cast<double>(n);
-    updates_now = static_cast<std::uint64_t>(pending_updates_);
-    pending_updates_ -= static_cast<double>(updates_now);
-  }
-  if (updates_now > 0 && replay_.size() >= cfg_.replay().min_size_to_sample()) run_updates(updates_now);
+  const std::uint64_t updates_now = schedule_.on_experience(n, step_.finished.size(), replay_.size());
+  if (updates_now > 0) run_updates(updates_now);
 
   double ret = 0, succ = 0, err = 0;
   for (const auto& e : recent_) {

@@ -13,6 +13,7 @@
 #include "skyforge/actor/snapshot.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
+#include "skyforge/learner/run_recorder.h"
 #include "skyforge/learner/trainer.h"
 
 namespace {
@@ -20,24 +21,10 @@ namespace {
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop = true; }
 
-std::string human(double v) {
-  char buf[32];
-  if (v >= 1e6) std::snprintf(buf, sizeof buf, "%.2fM", v / 1e6);
-  else if (v >= 1e3) std::snprintf(buf, sizeof buf, "%.1fk", v / 1e3);
-  else std::snprintf(buf, sizeof buf, "%.0f", v);
-  return buf;
-}
-
-std::string duration(double s) {
-  if (!std::isfinite(s) || s < 0) return "?";
-  char buf[32];
-  const auto t = static_cast<long>(s);
-  if (t >= 3600) std::snprintf(buf, sizeof buf, "%ldh%02ldm", t / 3600, (t / 60) % 60);
-  else std::snprintf(buf, sizeof buf, "%ldm%02lds", t / 60, t % 60);
-  return buf;
-}
-
 }  // namespace
+
+using skyforge::learner::format_count;
+using skyforge::learner::format_duration;
 
 int main(int argc, char** argv) {
   CLI::App app{"skyforge_train: single-process TD3/DDPG training on the Skyforge simulator"};
@@ -78,20 +65,8 @@ int main(int argc, char** argv) {
                   r.mean_return, r.std_return, r.mean_error, r.std_error, r.crashes, r.mean_time);
       return 0;
     }
-    namespace fs = std::filesystem;
     if (run_dir.empty()) run_dir = cfg.trainer().run_dir().empty() ? "runs/" + cfg.name() : cfg.trainer().run_dir();
-    fs::create_directories(fs::path(run_dir) / "checkpoints");
-    {
-      std::ofstream c(fs::path(run_dir) / "config.pbtxt");
-      c << skyforge::to_text(cfg);
-    }
-    std::ofstream metrics(fs::path(run_dir) / "metrics.csv");
-    metrics << "env_steps,episodes,updates,stage,recent_return,recent_success,recent_error,critic_loss,actor_loss,"
-               "mean_q,replay_size,wall_s\n";
-    std::ofstream evals(fs::path(run_dir) / "eval.csv");
-    evals << "env_steps,stage,episodes,success_rate,mean_return,std_return,mean_error,std_error,crashes,mean_time\n";
-    std::ofstream episodes(fs::path(run_dir) / "episodes.csv");
-    episodes << "episode,env_steps,env,stage,return,steps,end,waypoints_reached,waypoints,final_distance,mass_start,mass_end\n";
+    skyforge::learner::RunRecorder rec(run_dir, cfg);
 
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
@@ -109,16 +84,9 @@ int main(int argc, char** argv) {
     auto last_print = t0;
     std::uint64_t next_metrics = tc.metrics_interval_steps(), next_eval = tc.eval_interval_steps(),
                   next_ckpt = tc.checkpoint_interval_steps(), updates_at_print = 0, steps_at_print = 0;
-    std::uint64_t episode_no = 0;
     bool stop_success = false;
     auto wall = [&] { return std::chrono::duration<double>(clock::now() - t0).count(); };
-    auto checkpoint = [&](const std::string& tag) {
-      const auto snap = trainer.snapshot();
-      const fs::path p = fs::path(run_dir) / "checkpoints" / ("policy_" + tag + ".pb");
-      skyforge::actor::save_snapshot(p.string(), snap);
-      skyforge::actor::save_snapshot((fs::path(run_dir) / "checkpoints" / "policy_latest.pb").string(), snap);
-      return p.string();
-    };
+    auto checkpoint = [&](const std::string& tag) { return rec.checkpoint(trainer.snapshot(), tag); };
     std::uint64_t last_eval_step = ~0ull;
     auto run_eval = [&] {
       const auto& c = trainer.counters();
@@ -126,11 +94,9 @@ int main(int argc, char** argv) {
       last_eval_step = c.env_steps;
       const int stage = tc.eval_stage() >= 0 ? tc.eval_stage() : c.stage;
       const auto r = trainer.evaluate(stage, static_cast<int>(tc.eval_episodes()), skyforge::derive_seed(cfg.seed(), 900));
-      evals << c.env_steps << ',' << stage << ',' << r.episodes << ',' << r.success_rate << ',' << r.mean_return << ','
-            << r.std_return << ',' << r.mean_error << ',' << r.std_error << ',' << r.crashes << ',' << r.mean_time << '\n';
-      evals.flush();
+      rec.eval(c.env_steps, r);
       spdlog::info("eval @ {} steps, {}: success {:.0f}%, return {:.1f} +- {:.1f}, final error {:.4f} +- {:.4f} m, crashes {}",
-                   human(static_cast<double>(c.env_steps)), cfg.curriculum().stage(stage).name(), 100 * r.success_rate,
+                   format_count(static_cast<double>(c.env_steps)), cfg.curriculum().stage(stage).name(), 100 * r.success_rate,
                    r.mean_return, r.std_return, r.mean_error, r.std_error, r.crashes);
       const int last = cfg.curriculum().stage_size() - 1;
       if (tc.stop_at_success() > 0 && stage == last && c.stage == last && r.success_rate >= tc.stop_at_success())
@@ -140,16 +106,11 @@ int main(int argc, char** argv) {
     while (!trainer.done() && !g_stop && !stop_success) {
       trainer.iterate();
       const auto& c = trainer.counters();
-      for (const auto& e : trainer.take_finished())
-        episodes << episode_no++ << ',' << c.env_steps << ',' << e.env << ',' << e.stage << ',' << e.episode_return << ','
-                 << e.steps << ',' << skyforge::sim::to_string(e.end) << ',' << e.waypoints_reached << ',' << e.waypoints
-                 << ',' << e.final_distance << ',' << e.mass_start << ',' << e.mass_end << '\n';
+      for (const auto& e : trainer.take_finished()) rec.episode(c.env_steps, e);
       if (c.env_steps >= next_metrics) {
         next_metrics += tc.metrics_interval_steps();
-        metrics << c.env_steps << ',' << c.episodes << ',' << c.updates << ',' << c.stage << ',' << c.recent_return << ','
-                << c.recent_success << ',' << c.recent_error << ',' << c.last_update.critic_loss << ','
-                << c.last_update.actor_loss << ',' << c.last_update.mean_q << ',' << c.replay_size << ',' << wall() << '\n';
-        metrics.flush();
+        rec.metrics({c.env_steps, c.episodes, c.updates, c.stage, c.recent_return, c.recent_success, c.recent_error,
+                     c.last_update, c.replay_size, wall()});
       }
       if (tc.eval_interval_steps() > 0 && c.env_steps >= next_eval) {
         next_eval += tc.eval_interval_steps();
@@ -169,10 +130,10 @@ int main(int argc, char** argv) {
                            std::max(1.0, static_cast<double>(c.env_steps) / t);
         spdlog::info("step {}/{} ({:.0f}%) ep {} ret {:.1f} succ {:.0f}% err {:.3f} m stage {} | upd {} ({:.0f}/s) "
                      "{} steps/s q {:.2f} | {} ETA {}",
-                     human(static_cast<double>(c.env_steps)), human(static_cast<double>(tc.total_steps())),
+                     format_count(static_cast<double>(c.env_steps)), format_count(static_cast<double>(tc.total_steps())),
                      100.0 * static_cast<double>(c.env_steps) / static_cast<double>(tc.total_steps()), c.episodes,
-                     c.recent_return, 100 * c.recent_success, c.recent_error, c.stage + 1, human(static_cast<double>(c.updates)),
-                     ups, human(sps), c.last_update.mean_q, duration(t), duration(eta));
+                     c.recent_return, 100 * c.recent_success, c.recent_error, c.stage + 1, format_count(static_cast<double>(c.updates)),
+                     ups, format_count(sps), c.last_update.mean_q, format_duration(t), format_duration(eta));
         last_print = now;
         steps_at_print = c.env_steps;
         updates_at_print = c.updates;
@@ -187,7 +148,7 @@ int main(int argc, char** argv) {
     const std::string final_path = checkpoint("final");
     const auto& c = trainer.counters();
     spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; metrics {}/metrics.csv",
-                 c.env_steps, c.episodes, c.updates, duration(wall()), final_path, run_dir);
+                 c.env_steps, c.episodes, c.updates, format_duration(wall()), final_path, run_dir);
     return g_stop ? 130 : 0;
   } catch (const skyforge::ConfigError& e) {
     std::fprintf(stderr, "skyforge_train: %s\n", e.what());

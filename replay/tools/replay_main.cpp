@@ -1,81 +1,217 @@
-// skyforge_replay: the replay server. Subscribes to transition batches, validates every sample
-// (schema version, dimensions, sizes, finite and sane values) and stores the good ones in the
-// replay core; rejects and counts the rest (rate-limited log); publishes ReplayStats.
-// Serving mini-batches to the learner over DDS is the next step (issue 4).
-#include <CLI/CLI.hpp>
+// skyforge_replay: the replay server of the distributed system.
+//
+// Ingest (main thread): takes transition batches, validates every one (schema version,
+// dimensions, sizes, finite and sane values), stores the good ones in the replay core, updates
+// the running observation normaliser, and advances the update schedule (schedule.*, the same
+// UpdateSchedule the single-process trainer runs) by the batch's steps and episode ends.
+// Rejected batches are counted and logged rate-limited; nothing of them is stored.
+//
+// Flow (main thread, every distributed.flow_period_s): publishes ReplayFlow: whether actors may
+// publish (the learner's backlog of scheduled-but-unserved updates is at most
+// distributed.max_update_backlog) and the last seq ingested from each actor, which bounds what
+// an actor may have in flight (distributed.actor_window). Back-pressure thus lives in the
+// application, never in DDS reader queues (see docs/DDS.md on KEEP_ALL reader limits).
+//
+// Serve (second thread): answers the learner's SampleRequests with SampleBatches of at most the
+// scheduled-but-unserved number of mini-batches, and applies PriorityUpdates.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <csignal>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <thread>
 
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
+#include "skyforge/common/rng.h"
+#include "skyforge/dds/bridge.h"
 #include "skyforge/dds/dds.h"
+#include "skyforge/dds/process.h"
 #include "skyforge/dds/validate.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
+#include "skyforge/nn/mlp.h"
 #include "skyforge/replay/replay.h"
+#include "skyforge/replay/schedule.h"
+#include "skyforge/sim/env.h"
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop = true; }
+namespace sd = skyforge::dds;
+namespace msg = skyforge::msg;
+using clock_type = std::chrono::steady_clock;
+using ms = std::chrono::milliseconds;
+
+// What the ingest and serve threads share besides the (thread-safe) replay core.
+struct Shared {
+  std::mutex mu;
+  std::condition_variable cv;
+  skyforge::replay::UpdateSchedule schedule;
+  skyforge::nn::RunningNormalizer normalizer;
+  std::vector<double> norm_mean, norm_std;  // what the learner gets
+  std::uint64_t served = 0;                 // mini-batches sent
+  std::uint64_t episodes = 0;
+  std::uint64_t rejected_requests = 0, rejected_priorities = 0;
+  explicit Shared(skyforge::replay::UpdateSchedule s) : schedule(std::move(s)) {}
+};
+
+std::chrono::milliseconds to_ms(double seconds) {
+  return std::chrono::milliseconds(std::max<long>(1, static_cast<long>(seconds * 1000.0)));
+}
+
+void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& buffer, Shared& sh,
+                std::uint64_t seed) {
+  sd::Reader<msg::SampleRequest, msg::SampleRequestPubSubType> requests(participant, sd::kSampleRequestsTopic,
+                                                                        "transitions_reader");
+  sd::Writer<msg::SampleBatch, msg::SampleBatchPubSubType> batches(participant, sd::kSampleBatchesTopic,
+                                                                   "transitions_writer");
+  sd::Reader<msg::PriorityUpdate, msg::PriorityUpdatePubSubType> priorities(participant, sd::kPrioritiesTopic,
+                                                                            "transitions_reader");
+  sd::RejectLog bad_requests("sample request"), bad_priorities("priority update");
+  skyforge::Rng rng(seed);
+  skyforge::replay::Batch batch;
+  msg::SampleBatch out;
+  msg::SampleRequest req;
+  msg::PriorityUpdate pu;
+  std::deque<msg::SampleRequest> pending;
+  const std::uint32_t max_transitions = 1u << 22;
+  while (!sd::stop_requested()) {
+    while (priorities.take(pu, ms(0))) {
+      if (auto why = sd::validate(pu, buffer.config().capacity)) {
+        bad_priorities.reject(*why);
+        continue;
+      }
+      buffer.update_priorities(pu.index(), pu.priority());
+    }
+    while (requests.take(req, pending.empty() ? ms(20) : ms(0))) {
+      if (auto why = sd::validate(req, max_transitions)) {
+        bad_requests.reject(*why);
+        continue;
+      }
+      pending.push_back(req);
+    }
+    {
+      std::lock_guard<std::mutex> lock(sh.mu);
+      sh.rejected_requests = bad_requests.total();
+      sh.rejected_priorities = bad_priorities.total();
+    }
+    if (pending.empty()) continue;
+    if (batches.matched() == 0) {  // the learner's reader is not there (yet): keep the requests
+      std::this_thread::sleep_for(ms(5));
+      continue;
+    }
+    // Serve the oldest request with what the schedule allows (at least one mini-batch).
+    std::uint32_t k = 0;
+    {
+      std::unique_lock<std::mutex> lock(sh.mu);
+      sh.cv.wait_for(lock, ms(20), [&] { return sh.schedule.scheduled() > sh.served; });
+      const std::uint64_t owed = sh.schedule.scheduled() - sh.served;
+      k = static_cast<std::uint32_t>(std::min<std::uint64_t>(owed, pending.front().num_batches()));
+      if (k == 0) continue;
+      sh.served += k;
+      out.norm_mean(sh.norm_mean);
+      out.norm_std(sh.norm_std);
+    }
+    const msg::SampleRequest r = pending.front();
+    pending.pop_front();
+    const std::size_t n = static_cast<std::size_t>(k) * r.batch_size();
+    if (buffer.sample(n, rng, batch, ms(1000)) != skyforge::replay::Status::kOk) {
+      std::lock_guard<std::mutex> lock(sh.mu);
+      sh.served -= k;  // not delivered: owed again
+      pending.push_front(r);
+      continue;
+    }
+    sd::fill_sample_batch(batch, k, r.batch_size(), out);
+    out.request_id(r.request_id());
+    const auto st = buffer.stats();
+    out.replay_size(st.size);
+    out.inserted(st.inserted);
+    while (!sd::stop_requested() && batches.write(out) == sd::WriteResult::kTimeout) {
+    }
+  }
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"skyforge_replay: the Skyforge replay server (DDS)"};
-  std::string config_path, qos_file = skyforge::dds::qos_file_from_env("deploy/qos/skyforge_qos.xml"),
-                           log_level = "info";
-  std::vector<std::string> sets;
-  int domain = 0;
-  double stats_period = 1.0, duration = 0.0;
-  app.add_option("-c,--config", config_path, "Experiment config (protobuf text format)");
-  app.add_option("--set", sets, "Config snippet laid over the file (repeatable)");
-  app.add_option("--domain", domain, "DDS domain id")->check(CLI::Range(0, 232));
-  app.add_option("--qos", qos_file, "QoS profile file (default: $SKYFORGE_QOS_FILE or deploy/qos/skyforge_qos.xml)");
-  app.add_option("--stats-period", stats_period, "Seconds between ReplayStats messages")->check(CLI::Range(0.01, 3600.0));
+  sd::ProcessOptions po;
+  double duration = 0.0;
+  sd::add_process_options(app, po);
   app.add_option("--duration", duration, "Stop after this many seconds (0 = until SIGINT/SIGTERM)")->check(CLI::Range(0.0, 1e9));
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
   CLI11_PARSE(app, argc, argv);
 
   try {
-    skyforge::init_logging(log_level);
-    const auto cfg = skyforge::load_experiment(config_path, sets);
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
+    skyforge::init_logging(po.log_level);
+    const auto cfg = skyforge::load_experiment(po.config_path, po.sets);
+    sd::install_stop_signals();
+    const auto& dc = cfg.distributed();
 
-    const skyforge::replay::ReplayConfig rc =
-        skyforge::replay::replay_config(cfg.replay(), cfg.env().observe_acceleration() ? 13 : 10, 3);
+    const skyforge::sim::EnvModel model(cfg);
+    const skyforge::replay::ReplayConfig rc = skyforge::replay::replay_config(cfg.replay(), model.obs_dim(), 3);
     skyforge::replay::ReplayBuffer buffer(rc);
+    Shared sh(skyforge::replay::UpdateSchedule(cfg.schedule(), cfg.agent().batch_size(), rc.min_size_to_sample));
+    const bool running_norm = cfg.normalization().mode() == skyforge::config::Normalization::RUNNING;
+    sh.norm_mean.assign(model.norm_mean().begin(), model.norm_mean().end());
+    sh.norm_std.assign(model.norm_std().begin(), model.norm_std().end());
+    sh.normalizer = skyforge::nn::RunningNormalizer(sh.norm_mean, sh.norm_std, cfg.normalization().prior_count());
 
-    namespace sd = skyforge::dds;
-    namespace msg = skyforge::msg;
-    sd::DomainOptions opt;
-    opt.domain_id = domain;
-    opt.profiles_file = qos_file;
-    opt.name = "skyforge_replay";
-    sd::Participant participant(opt);
+    sd::Participant participant(po.domain_options("skyforge_replay"));
     sd::Reader<msg::TransitionBatch, msg::TransitionBatchPubSubType> reader(participant, sd::kTransitionsTopic,
                                                                             "transitions_reader");
     sd::Writer<msg::ReplayStats, msg::ReplayStatsPubSubType> stats_writer(participant, sd::kReplayStatsTopic,
                                                                           "stats_writer");
+    sd::Writer<msg::ReplayFlow, msg::ReplayFlowPubSubType> flow_writer(participant, sd::kFlowTopic, "stats_writer");
     sd::TransitionLimits limits;
     limits.obs_dim = static_cast<std::uint32_t>(rc.obs_dim);
     limits.action_dim = static_cast<std::uint32_t>(rc.action_dim);
-    spdlog::info("replay server on domain {}: capacity {}, obs {} action {}, QoS {}", domain, rc.capacity, rc.obs_dim,
-                 rc.action_dim, qos_file);
+    spdlog::info("replay server on domain {}: capacity {}, obs {} action {}, schedule {}, QoS {} ({})", po.domain,
+                 rc.capacity, rc.obs_dim, rc.action_dim, skyforge::config::Schedule::Mode_Name(cfg.schedule().mode()),
+                 po.qos_file, po.profile);
 
-    using clock = std::chrono::steady_clock;
-    const auto t0 = clock::now();
-    auto next_stats = t0, last_stats = t0;
-    auto last_reject_log = t0 - std::chrono::hours(1);
-    std::uint64_t rejected = 0, rejected_since_log = 0, inserted_at_stats = 0, sampled_at_stats = 0;
+    std::thread server([&] {
+      try {
+        serve_loop(participant, buffer, sh, skyforge::derive_seed(cfg.seed(), 400));
+      } catch (const std::exception& e) {
+        spdlog::error("replay serve thread: {}", e.what());
+        sd::stop_flag() = true;
+      }
+    });
+
+    const auto t0 = clock_type::now();
+    auto next_stats = t0, last_stats = t0, next_flow = t0;
+    const auto flow_period = to_ms(dc.flow_period_s());
+    const auto stats_period = to_ms(dc.stats_period_s());
+    sd::RejectLog bad_batches("transition batch");
+    std::uint64_t inserted_at_stats = 0, sampled_at_stats = 0;
+    std::map<std::uint32_t, std::uint64_t> last_seq;  // per actor
     std::vector<float> done;
     msg::TransitionBatch b;
-    auto publish_stats = [&](clock::time_point now) {
+    msg::ReplayFlow flow;
+    flow.schema_version(msg::TYPES_VERSION);
+    auto accepting = [&] {
+      std::lock_guard<std::mutex> lock(sh.mu);
+      const std::uint64_t backlog = sh.schedule.scheduled() - sh.served;
+      return std::pair<bool, std::uint64_t>{dc.max_update_backlog() == 0 || backlog <= dc.max_update_backlog(), backlog};
+    };
+    auto publish_flow = [&] {
+      const auto [ok, backlog] = accepting();
+      flow.accept(ok);
+      flow.backlog_updates(backlog);
+      flow.inserted(buffer.stats().inserted);
+      flow.actor_id().clear();
+      flow.last_seq().clear();
+      for (const auto& [a, s] : last_seq) {
+        flow.actor_id().push_back(a);
+        flow.last_seq().push_back(s);
+      }
+      flow_writer.write(flow);
+    };
+    auto publish_stats = [&](clock_type::time_point now) {
       const auto st = buffer.stats();
       const double dt = std::max(1e-6, std::chrono::duration<double>(now - last_stats).count());
       last_stats = now;
@@ -86,40 +222,70 @@ int main(int argc, char** argv) {
       s.sampled(st.sampled);
       s.insert_rate(static_cast<double>(st.inserted - inserted_at_stats) / dt);
       s.sample_rate(static_cast<double>(st.sampled - sampled_at_stats) / dt);
-      s.rejected(rejected);
       s.insert_waits(st.insert_waits);
       s.sample_waits(st.sample_waits);
+      {
+        std::lock_guard<std::mutex> lock(sh.mu);
+        s.rejected(bad_batches.total() + sh.rejected_requests + sh.rejected_priorities);
+        s.episodes(sh.episodes);
+        s.updates_scheduled(sh.schedule.scheduled());
+        s.updates_served(sh.served);
+      }
+      s.accepting(accepting().first);
+      s.actors(static_cast<std::uint32_t>(last_seq.size()));
+      s.uptime_s(std::chrono::duration<double>(now - t0).count());
       stats_writer.write(s);
       inserted_at_stats = st.inserted;
       sampled_at_stats = st.sampled;
     };
-    while (!g_stop) {
-      const auto now = clock::now();
+    while (!sd::stop_requested()) {
+      const auto now = clock_type::now();
       if (duration > 0 && std::chrono::duration<double>(now - t0).count() >= duration) break;
       if (now >= next_stats) {
         publish_stats(now);
-        next_stats = now + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(stats_period));
+        next_stats = now + stats_period;
       }
-      if (!reader.take(b, std::chrono::milliseconds(50))) continue;
+      if (now >= next_flow) {
+        publish_flow();
+        next_flow = now + flow_period;
+      }
+      if (!reader.take(b, flow_period)) continue;
       if (const auto why = sd::validate(b, limits)) {
-        ++rejected;
-        ++rejected_since_log;
-        if (now - last_reject_log >= std::chrono::seconds(1)) {
-          spdlog::warn("rejected transition batch from actor {} (seq {}): {} ({} rejected since the last report)",
-                       b.actor_id(), b.seq(), *why, rejected_since_log);
-          last_reject_log = now;
-          rejected_since_log = 0;
-        }
+        bad_batches.reject(*why + " (actor " + std::to_string(b.actor_id()) + ", seq " + std::to_string(b.seq()) + ")");
         continue;
       }
       done.resize(b.count());
       for (std::size_t i = 0; i < done.size(); ++i) done[i] = static_cast<float>(b.done()[i]);
-      const auto st = buffer.insert(b.count(), b.obs(), b.action(), b.reward(), b.next_obs(), done, std::chrono::seconds(1));
-      if (st != skyforge::replay::Status::kOk) spdlog::warn("replay insert timed out (rate limiter): batch dropped");
+      // Inserts never wait here: actors are throttled through ReplayFlow instead (a blocked
+      // ingest thread would only move the queue into DDS). An explicit replay.samples_per_insert
+      // limit still applies to the learner's side.
+      if (buffer.insert(b.count(), b.obs(), b.action(), b.reward(), b.next_obs(), done, ms(0)) !=
+          skyforge::replay::Status::kOk) {
+        bad_batches.reject("refused by the samples-per-insert limiter (replay.error_buffer too small)");
+        continue;
+      }
+      last_seq[b.actor_id()] = b.seq();
+      {
+        std::lock_guard<std::mutex> lock(sh.mu);
+        const std::size_t steps = b.count();  // transitions = environment steps
+        sh.schedule.on_experience(steps, b.episodes(), buffer.size());
+        sh.episodes += b.episodes();
+        if (running_norm && (cfg.normalization().freeze_after() == 0 ||
+                             sh.normalizer.count() < static_cast<double>(cfg.normalization().freeze_after()))) {
+          sh.normalizer.update(b.obs(), b.count());
+          sh.norm_mean.assign(sh.normalizer.mean().begin(), sh.normalizer.mean().end());
+          sh.norm_std = sh.normalizer.stddev();
+        }
+      }
+      sh.cv.notify_all();
     }
-    publish_stats(clock::now());
+    sd::stop_flag() = true;
+    buffer.close();
+    server.join();
+    publish_stats(clock_type::now());
     const auto st = buffer.stats();
-    spdlog::info("replay server stopping: {} transitions stored, {} batches rejected", st.inserted, rejected);
+    spdlog::info("replay server stopping: {} transitions stored, {} sampled, {} batches rejected", st.inserted,
+                 st.sampled, bad_batches.total());
     return 0;
   } catch (const skyforge::ConfigError& e) {
     std::fprintf(stderr, "skyforge_replay: %s\n", e.what());

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -33,12 +34,20 @@ inline constexpr const char* kStageTopic = "skyforge/curriculum_stage";
 inline constexpr const char* kActorStatsTopic = "skyforge/actor_stats";
 inline constexpr const char* kReplayStatsTopic = "skyforge/replay_stats";
 inline constexpr const char* kLearnerStatsTopic = "skyforge/learner_stats";
+inline constexpr const char* kEpisodesTopic = "skyforge/episodes";
+inline constexpr const char* kSampleRequestsTopic = "skyforge/sample_requests";
+inline constexpr const char* kSampleBatchesTopic = "skyforge/sample_batches";
+inline constexpr const char* kPrioritiesTopic = "skyforge/priority_updates";
+inline constexpr const char* kFlowTopic = "skyforge/replay_flow";
 
 struct DomainOptions {
   int domain_id = 0;                          // 0..232
   std::string profiles_file;                  // QoS XML (deploy/qos/skyforge_qos.xml)
   std::string participant_profile = "skyforge_local";
   std::string name = "skyforge";
+  // Optional; must outlive the Participant. Attached with StatusMask::none(): Fast DDS calls
+  // on_participant_discovery regardless of the mask, and no entity status is routed to it.
+  eprosima::fastdds::dds::DomainParticipantListener* listener = nullptr;
 };
 
 // Path of the QoS file: $SKYFORGE_QOS_FILE if set, else `fallback`.

@@ -25,4 +25,12 @@ std::optional<std::string> validate(const msg::TransitionBatch& b, const Transit
 std::optional<std::string> validate(const msg::PolicyWeights& w, std::uint32_t expected_inputs,
                                     std::uint32_t expected_outputs);
 
+// The replay <-> learner and actor <-> replay control messages.
+std::optional<std::string> validate(const msg::SampleRequest& r, std::uint32_t max_transitions);
+std::optional<std::string> validate(const msg::SampleBatch& b, std::uint32_t obs_dim, std::uint32_t action_dim);
+std::optional<std::string> validate(const msg::PriorityUpdate& u, std::uint64_t capacity);
+std::optional<std::string> validate(const msg::EpisodeBatch& e, std::uint32_t num_stages);
+std::optional<std::string> validate(const msg::ReplayFlow& f);
+std::optional<std::string> validate(const msg::CurriculumStage& s, std::uint32_t num_stages);
+
 }  // namespace skyforge::dds

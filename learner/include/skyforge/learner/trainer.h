@@ -16,6 +16,7 @@
 #include "skyforge/learner/td3.h"
 #include "skyforge/nn/mlp.h"
 #include "skyforge/replay/replay.h"
+#include "skyforge/replay/schedule.h"
 #include "skyforge/sim/batch_env.h"
 
 namespace skyforge::learner {
@@ -79,6 +80,7 @@ class Trainer {
   sim::BatchEnv env_;
   std::unique_ptr<Td3> agent_;
   replay::ReplayBuffer replay_;
+  replay::UpdateSchedule schedule_;
   CurriculumController curriculum_;
   nn::RunningNormalizer normalizer_;
   std::vector<double> static_mean_, static_std_;
@@ -89,7 +91,6 @@ class Trainer {
   std::vector<float> obs_, actions_, terminal_;
   replay::Batch batch_;
   std::vector<double> td_error_;
-  double pending_updates_ = 0.0;
   TrainerCounters counters_;
   std::deque<sim::EpisodeSummary> recent_;
   std::vector<sim::EpisodeSummary> finished_;

@@ -1,0 +1,296 @@
+// skyforge_actor: one actor process of the distributed system. Flies distributed.envs_per_actor
+// simulated quadrotors (sim::BatchEnv) with the newest policy it has received, the exploration
+// noise and the current curriculum stage, and publishes what it sees:
+//   transitions  -> skyforge/transitions (batches of envs x distributed.steps_per_batch)
+//   episodes     -> skyforge/episodes (finished episodes, for the learner's curriculum)
+//   ActorStats   -> skyforge/actor_stats (steps/s, returns, policy version, weights latency)
+// It reads skyforge/policy_weights and skyforge/curriculum_stage (transient-local: a late
+// joiner gets the current ones at once) and skyforge/replay_flow, and publishes a batch only
+// while the replay accepts (learner within its backlog) and fewer than
+// distributed.actor_window of its batches are in flight (and both the replay's transition reader
+// and the learner's episode reader are matched: volatile samples written before would be lost). Weights are polled every environment
+// step, also while waiting, so a new policy is applied within one step of its arrival.
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <deque>
+#include <thread>
+
+#include "skyforge/actor/policy.h"
+#include "skyforge/common/config.h"
+#include "skyforge/common/log.h"
+#include "skyforge/common/rng.h"
+#include "skyforge/dds/bridge.h"
+#include "skyforge/dds/dds.h"
+#include "skyforge/dds/process.h"
+#include "skyforge/dds/validate.h"
+#include "skyforge/idl/skyforgePubSubTypes.h"
+#include "skyforge/sim/batch_env.h"
+
+namespace {
+
+namespace sd = skyforge::dds;
+namespace msg = skyforge::msg;
+using clock_type = std::chrono::steady_clock;
+using ms = std::chrono::milliseconds;
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const auto i = static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1), q * static_cast<double>(v.size())));
+  return v[i];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"skyforge_actor: a Skyforge actor process (simulated quadrotors, DDS)"};
+  sd::ProcessOptions po;
+  std::uint32_t actor_id = 0;
+  double duration = 0.0;
+  sd::add_process_options(app, po);
+  app.add_option("--actor-id", actor_id, "This actor's id (0..255): its seed stream and DDS key")->check(CLI::Range(0, 255));
+  app.add_option("--duration", duration, "Stop after this many seconds (0 = until SIGINT/SIGTERM)")->check(CLI::Range(0.0, 1e9));
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    skyforge::init_logging(po.log_level);
+    const auto cfg = skyforge::load_experiment(po.config_path, po.sets);
+    sd::install_stop_signals();
+    const auto& dc = cfg.distributed();
+    const std::size_t n = dc.envs_per_actor() > 0 ? dc.envs_per_actor()
+                                                  : std::max<std::size_t>(1, cfg.trainer().num_envs() / dc.num_actors());
+    const std::size_t steps_per_batch = dc.steps_per_batch();
+    const std::uint64_t warmup = cfg.schedule().warmup_steps() / dc.num_actors();
+    const std::uint32_t num_stages = static_cast<std::uint32_t>(cfg.curriculum().stage_size());
+
+    skyforge::sim::BatchEnv env(cfg, n, skyforge::derive_seed(cfg.seed(), 1000 + actor_id));
+    env.set_stage(static_cast<int>(cfg.curriculum().start_stage()));
+    env.reset_all();
+    const int obs_dim = env.obs_dim();
+    const int act_dim = skyforge::sim::kActionDim;
+    skyforge::actor::ExplorationNoise noise(skyforge::actor::resolve_exploration(cfg.agent()), n, act_dim,
+                                            env.model().dt());
+    skyforge::Rng rng(skyforge::derive_seed(cfg.seed(), 2000 + actor_id));
+    skyforge::actor::Policy policy;
+    bool have_policy = false;
+    std::uint64_t policy_version = 0;
+
+    const std::string name = "skyforge_actor_" + std::to_string(actor_id);
+    sd::Participant participant(po.domain_options(name));
+    sd::Writer<msg::TransitionBatch, msg::TransitionBatchPubSubType> tx(participant, sd::kTransitionsTopic,
+                                                                        "transitions_writer");
+    sd::Writer<msg::EpisodeBatch, msg::EpisodeBatchPubSubType> ep_writer(participant, sd::kEpisodesTopic,
+                                                                         "transitions_writer");
+    sd::Writer<msg::ActorStats, msg::ActorStatsPubSubType> stats_writer(participant, sd::kActorStatsTopic,
+                                                                        "stats_writer");
+    sd::Reader<msg::PolicyWeights, msg::PolicyWeightsPubSubType> weights(participant, sd::kWeightsTopic,
+                                                                         "latched_reader");
+    sd::Reader<msg::CurriculumStage, msg::CurriculumStagePubSubType> stages(participant, sd::kStageTopic,
+                                                                            "latched_reader");
+    sd::Reader<msg::ReplayFlow, msg::ReplayFlowPubSubType> flows(participant, sd::kFlowTopic, "stats_reader");
+    spdlog::info("actor {} on domain {}: {} envs x {} steps per batch, stage {}, QoS {} ({})", actor_id, po.domain, n,
+                 steps_per_batch, cfg.curriculum().stage(env.stage()).name(), po.qos_file, po.profile);
+
+    sd::RejectLog bad_weights("weights"), bad_stage("curriculum stage"), bad_flow("replay flow");
+    std::uint64_t weights_received = 0;
+    std::vector<double> latencies;  // ms, since the last stats message
+    msg::PolicyWeights w;
+    msg::CurriculumStage stage_msg;
+    auto poll_weights = [&] {
+      while (weights.take(w, ms(0))) {
+        if (auto why = sd::validate(w, static_cast<std::uint32_t>(obs_dim), static_cast<std::uint32_t>(act_dim))) {
+          bad_weights.reject(*why);
+          continue;
+        }
+        if (have_policy && w.version() < policy_version) continue;  // stale (a restarted learner re-sends)
+        sd::apply_weights(w, policy);
+        const std::uint64_t now = sd::steady_now_ns();
+        if (now >= w.publish_time_ns()) latencies.push_back(static_cast<double>(now - w.publish_time_ns()) * 1e-6);
+        if (!have_policy) spdlog::info("actor {}: first policy, version {}", actor_id, w.version());
+        have_policy = true;
+        policy_version = w.version();
+        ++weights_received;
+      }
+      while (stages.take(stage_msg, ms(0))) {
+        if (auto why = sd::validate(stage_msg, num_stages)) {
+          bad_stage.reject(*why);
+          continue;
+        }
+        if (static_cast<int>(stage_msg.stage()) != env.stage()) {
+          env.set_stage(static_cast<int>(stage_msg.stage()));
+          spdlog::info("actor {}: stage {} ({})", actor_id, stage_msg.stage(), stage_msg.name());
+        }
+      }
+    };
+
+    // Flow control state from the replay.
+    bool accept = false;
+    std::int64_t acked_seq = -1;  // last of our batches the replay ingested
+    auto last_flow = clock_type::now();
+    bool flow_seen = false, warned_replay = false;
+    msg::ReplayFlow flow;
+    auto poll_flow = [&](ms timeout) {
+      bool got = false;
+      while (flows.take(flow, got ? ms(0) : timeout)) {
+        got = true;
+        if (auto why = sd::validate(flow)) {
+          bad_flow.reject(*why);
+          continue;
+        }
+        accept = flow.accept();
+        for (std::size_t i = 0; i < flow.actor_id().size(); ++i)
+          if (flow.actor_id()[i] == actor_id) acked_seq = static_cast<std::int64_t>(flow.last_seq()[i]);
+        last_flow = clock_type::now();
+        flow_seen = true;
+        warned_replay = false;
+      }
+    };
+
+    msg::TransitionBatch batch;
+    batch.schema_version(msg::TYPES_VERSION);
+    batch.actor_id(actor_id);
+    batch.obs_dim(static_cast<std::uint32_t>(obs_dim));
+    batch.action_dim(static_cast<std::uint32_t>(act_dim));
+    msg::EpisodeBatch episodes_msg;
+    episodes_msg.actor_id(actor_id);
+    std::uint64_t seq = 0, ep_seq = 0, env_steps = 0, episodes = 0;
+    std::deque<skyforge::sim::EpisodeSummary> recent;
+    std::vector<skyforge::sim::EpisodeSummary> finished;
+    std::vector<float> obs, actions(n * act_dim);
+    skyforge::sim::BatchStep step;
+
+    const auto t0 = clock_type::now();
+    auto next_stats = t0, last_stats = t0;
+    std::uint64_t steps_at_stats = 0;
+    double waited_s = 0.0, waited_at_stats = 0.0;
+    auto publish_stats = [&](clock_type::time_point now) {
+      msg::ActorStats s;
+      s.schema_version(msg::TYPES_VERSION);
+      s.actor_id(actor_id);
+      const double dt = std::max(1e-6, std::chrono::duration<double>(now - last_stats).count());
+      s.steps_per_second(static_cast<double>(env_steps - steps_at_stats) / dt);
+      s.env_steps(env_steps);
+      s.episodes(episodes);
+      double ret = 0, succ = 0;
+      for (const auto& e : recent) {
+        ret += e.episode_return;
+        succ += e.end == skyforge::sim::EpisodeEnd::kSuccess;
+      }
+      s.mean_return(recent.empty() ? 0.0 : ret / static_cast<double>(recent.size()));
+      s.success_rate(recent.empty() ? 0.0 : succ / static_cast<double>(recent.size()));
+      s.policy_version(policy_version);
+      s.stage(static_cast<std::uint32_t>(env.stage()));
+      s.num_envs(static_cast<std::uint32_t>(n));
+      s.weights_received(weights_received);
+      s.weights_rejected(bad_weights.total());
+      s.weights_latency_p50_ms(percentile(latencies, 0.5));
+      s.weights_latency_p99_ms(percentile(latencies, 0.99));
+      s.weights_latency_max_ms(latencies.empty() ? 0.0 : *std::max_element(latencies.begin(), latencies.end()));
+      s.flow_wait_fraction((waited_s - waited_at_stats) / dt);
+      s.uptime_s(std::chrono::duration<double>(now - t0).count());
+      stats_writer.write(s);
+      latencies.clear();
+      last_stats = now;
+      steps_at_stats = env_steps;
+      waited_at_stats = waited_s;
+    };
+    auto maybe_stats = [&] {
+      const auto now = clock_type::now();
+      if (now < next_stats) return;
+      publish_stats(now);
+      next_stats = now + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(dc.stats_period_s()));
+    };
+    auto expired = [&] { return duration > 0 && sd::seconds_since(t0) >= duration; };
+
+    while (!sd::stop_requested() && !expired()) {
+      // Collect one batch: steps_per_batch steps of every environment.
+      batch.obs().clear();
+      batch.action().clear();
+      batch.reward().clear();
+      batch.next_obs().clear();
+      batch.done().clear();
+      finished.clear();
+      std::uint32_t ended = 0;
+      for (std::size_t s = 0; s < steps_per_batch && !sd::stop_requested(); ++s) {
+        poll_weights();
+        while (!have_policy && env_steps >= warmup && !sd::stop_requested() && !expired()) {
+          // Past the random warm-up without a policy: wait for the learner's first weights.
+          const auto w0 = clock_type::now();
+          poll_weights();
+          if (!have_policy) std::this_thread::sleep_for(ms(5));
+          waited_s += sd::seconds_since(w0);
+          maybe_stats();
+        }
+        if (!have_policy && env_steps >= warmup) break;
+        obs.assign(env.observations().begin(), env.observations().end());
+        if (!have_policy) {
+          for (float& a : actions) a = static_cast<float>(rng.uniform(-1.0, 1.0));
+        } else {
+          policy.act(obs, n, actions);
+          noise.apply(actions, rng);
+        }
+        env.step(actions, step);
+        batch.obs().insert(batch.obs().end(), obs.begin(), obs.end());
+        batch.action().insert(batch.action().end(), actions.begin(), actions.end());
+        batch.reward().insert(batch.reward().end(), step.reward.begin(), step.reward.end());
+        batch.next_obs().insert(batch.next_obs().end(), step.next_obs.begin(), step.next_obs.end());
+        for (std::size_t i = 0; i < n; ++i) batch.done().push_back(step.terminated[i] ? 1 : 0);
+        for (const auto& e : step.finished) {
+          noise.reset(e.env);
+          recent.push_back(e);
+          if (recent.size() > 100) recent.pop_front();
+          finished.push_back(e);
+        }
+        ended += static_cast<std::uint32_t>(step.finished.size());
+        episodes += step.finished.size();
+        env_steps += n;
+      }
+      if (batch.reward().empty()) continue;
+
+      // Wait for the replay's permission: accepting, and our window not full.
+      poll_flow(ms(0));
+      while (!sd::stop_requested() && !expired() &&
+             !(flow_seen && accept && tx.matched() > 0 && ep_writer.matched() > 0 &&
+               static_cast<std::int64_t>(seq) - acked_seq <= static_cast<std::int64_t>(dc.actor_window()))) {
+        const auto w0 = clock_type::now();
+        poll_flow(ms(2));
+        poll_weights();
+        waited_s += sd::seconds_since(w0);
+        if (!warned_replay && sd::seconds_since(last_flow) > dc.replay_timeout_s()) {
+          spdlog::warn("actor {}: no flow from the replay server for {:.0f} s; holding transitions", actor_id,
+                       sd::seconds_since(last_flow));
+          warned_replay = true;
+        }
+        maybe_stats();
+      }
+      if (sd::stop_requested() || expired()) break;
+      batch.seq(seq++);
+      batch.policy_version(policy_version);
+      batch.stage(static_cast<std::uint32_t>(env.stage()));
+      batch.episodes(ended);
+      batch.count(static_cast<std::uint32_t>(batch.reward().size()));
+      while (!sd::stop_requested() && tx.write(batch) == sd::WriteResult::kTimeout) poll_weights();
+      if (!finished.empty()) {
+        sd::fill_episodes(finished, episodes_msg);
+        episodes_msg.seq(ep_seq++);
+        episodes_msg.env_steps(env_steps);
+        while (!sd::stop_requested() && ep_writer.write(episodes_msg) == sd::WriteResult::kTimeout) {
+        }
+      }
+      maybe_stats();
+    }
+    publish_stats(clock_type::now());
+    spdlog::info("actor {} stopping: {} env steps, {} episodes, {} batches, policy version {}", actor_id, env_steps,
+                 episodes, seq, policy_version);
+    return 0;
+  } catch (const skyforge::ConfigError& e) {
+    std::fprintf(stderr, "skyforge_actor: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "skyforge_actor: error: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,138 @@
+#!/usr/bin/env bash
+# Starts a local distributed Skyforge run from one config: skyforge_replay, skyforge_learner,
+# N x skyforge_actor and skyforge_monitor (CSV), each a separate process talking over DDS on
+# one domain. Ctrl-C / SIGTERM stops every process cleanly (SIGTERM, then SIGKILL after a
+# grace period); the run also ends when the learner finishes (trainer.total_steps).
+#
+#   deploy/launch.sh -c deploy/configs/td3_small.pbtxt [--actors N] [--domain D] [--run-dir DIR]
+#                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
+#
+# Output: the learner's run directory (metrics.csv, episodes.csv, eval.csv, checkpoints/),
+# with logs/ (one log per process) and monitor/ (actors.csv, replay.csv, learner.csv,
+# participants.csv). Exit status: the learner's (0 done, 130 interrupted), or 1 when another
+# process failed.
+set -uo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+bin="${SKYFORGE_BIN:-$root/build/release}"
+config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15
+sets=()
+qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
+
+usage() { sed -n '2,15p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+die() { echo "launch.sh: $*" >&2; exit 2; }
+
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    -c|--config) config="${2:?}"; shift 2 ;;
+    --actors) actors="${2:?}"; shift 2 ;;
+    --domain) domain="${2:?}"; shift 2 ;;
+    --run-dir) run_dir="${2:?}"; shift 2 ;;
+    --set) sets+=("${2:?}"); shift 2 ;;
+    --profile) profile="${2:?}"; shift 2 ;;
+    --qos) qos="${2:?}"; shift 2 ;;
+    --watch) watch=1; shift ;;
+    --grace) grace="${2:?}"; shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) die "unknown argument '$1' (see --help)" ;;
+  esac
+done
+
+for b in replay/skyforge_replay learner/skyforge_learner actor/skyforge_actor idl/skyforge_monitor learner/skyforge_train; do
+  [[ -x "$bin/$b" ]] || die "missing $bin/$b: build first (deploy/build.sh) or set SKYFORGE_BIN"
+done
+[[ -z "$config" || -f "$config" ]] || die "config file '$config' not found"
+[[ -f "$qos" ]] || die "QoS file '$qos' not found"
+if [[ -n "$actors" ]]; then
+  [[ "$actors" =~ ^[0-9]+$ && "$actors" -ge 1 && "$actors" -le 256 ]] || die "--actors must be 1..256, got '$actors'"
+  sets+=("distributed { num_actors: $actors }")
+fi
+if [[ -z "$domain" ]]; then domain=$(( 10 + RANDOM % 200 )); fi
+[[ "$domain" =~ ^[0-9]+$ && "$domain" -le 232 ]] || die "--domain must be 0..232, got '$domain'"
+
+common=(--domain "$domain" --qos "$qos" --profile "$profile")
+[[ -n "$config" ]] && common+=(--config "$config")
+for s in "${sets[@]}"; do common+=(--set "$s"); done
+
+# Resolve the config once (validates it, and gives the actor count and run name).
+resolved="$("$bin/learner/skyforge_train" "${common[@]:6}" --print-config 2>&1)" || { echo "$resolved" >&2; exit 2; }
+n_actors=$(awk '/^distributed \{/{d=1} d && /num_actors:/{print $2; exit}' <<<"$resolved")
+n_actors="${n_actors:-2}"
+name=$(awk -F'"' '/^name:/{print $2; exit}' <<<"$resolved")
+if [[ -z "$run_dir" ]]; then
+  run_dir=$(awk -F'"' '/^trainer \{/{t=1} t && /run_dir:/{print $2; exit}' <<<"$resolved")
+  [[ -n "$run_dir" ]] || run_dir="runs/${name:-skyforge}"
+fi
+mkdir -p "$run_dir/logs" "$run_dir/monitor" || die "cannot create $run_dir"
+logs="$run_dir/logs"
+
+pids=() names=()
+start() {  # start NAME CMD... : own process group, so a terminal Ctrl-C reaches only this script
+  local n="$1"; shift
+  setsid "$@" >"$logs/$n.log" 2>&1 </dev/null &
+  pids+=("$!"); names+=("$n")
+}
+
+stopping=0
+stop_all() {
+  [[ $stopping -eq 1 ]] && return
+  stopping=1
+  local i
+  for i in "${!pids[@]}"; do kill -TERM "${pids[$i]}" 2>/dev/null; done
+  local deadline=$(( SECONDS + grace ))
+  for i in "${!pids[@]}"; do
+    while kill -0 "${pids[$i]}" 2>/dev/null && [[ $SECONDS -lt $deadline ]]; do sleep 0.1; done
+    if kill -0 "${pids[$i]}" 2>/dev/null; then
+      echo "launch.sh: ${names[$i]} (pid ${pids[$i]}) did not stop in ${grace} s: killing it" >&2
+      kill -KILL "${pids[$i]}" 2>/dev/null
+    fi
+  done
+  for i in "${!pids[@]}"; do wait "${pids[$i]}" 2>/dev/null; done
+}
+interrupted=0
+trap 'interrupted=1' INT TERM
+
+echo "skyforge: domain $domain, $n_actors actors, profile $profile, run dir $run_dir"
+start replay "$bin/replay/skyforge_replay" "${common[@]}"
+start learner "$bin/learner/skyforge_learner" "${common[@]}" --run-dir "$run_dir"
+learner_pid="${pids[1]}"
+for (( a = 0; a < n_actors; a++ )); do
+  start "actor_$a" "$bin/actor/skyforge_actor" "${common[@]}" --actor-id "$a"
+done
+start monitor "$bin/idl/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" \
+  --csv-dir "$run_dir/monitor" --quiet
+view_pid=""
+if [[ $watch -eq 1 ]]; then
+  "$bin/idl/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" &
+  view_pid=$!
+else
+  tail -n +1 -F "$logs/learner.log" 2>/dev/null &
+  view_pid=$!
+fi
+
+# Wait for the learner to finish, a process to fail, or a signal.
+status=0 failed=""
+while true; do
+  if [[ $interrupted -eq 1 ]]; then status=130; break; fi
+  if ! kill -0 "$learner_pid" 2>/dev/null; then
+    wait "$learner_pid"; status=$?
+    break
+  fi
+  for i in "${!pids[@]}"; do
+    if ! kill -0 "${pids[$i]}" 2>/dev/null; then
+      wait "${pids[$i]}"; rc=$?
+      failed="${names[$i]} exited with status $rc"
+      break 2
+    fi
+  done
+  sleep 0.2
+done
+[[ -n "$view_pid" ]] && { kill -TERM "$view_pid" 2>/dev/null; wait "$view_pid" 2>/dev/null; }
+stop_all
+if [[ -n "$failed" ]]; then
+  echo "launch.sh: $failed (log: $logs); stopped the run" >&2
+  status=1
+fi
+[[ $status -eq 130 ]] && echo "skyforge: interrupted; every process stopped"
+echo "skyforge: results in $run_dir (metrics.csv, eval.csv, checkpoints/, logs/, monitor/)"
+exit "$status"

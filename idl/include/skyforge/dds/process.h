@@ -1,0 +1,82 @@
+// What every Skyforge DDS process shares: the command-line options that place it in a run
+// (config, domain, QoS), stop signals, and a rate-limited counter for rejected messages.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "skyforge/dds/dds.h"
+
+namespace skyforge::dds {
+
+struct ProcessOptions {
+  std::string config_path;
+  std::vector<std::string> sets;
+  int domain = 0;
+  std::string qos_file = qos_file_from_env("deploy/qos/skyforge_qos.xml");
+  std::string profile = "skyforge_local";
+  std::string log_level = "info";
+
+  DomainOptions domain_options(const std::string& participant_name) const {
+    DomainOptions o;
+    o.domain_id = domain;
+    o.profiles_file = qos_file;
+    o.participant_profile = profile;
+    o.name = participant_name;
+    return o;
+  }
+};
+
+inline void add_process_options(CLI::App& app, ProcessOptions& o) {
+  app.add_option("-c,--config", o.config_path, "Experiment config (protobuf text format)");
+  app.add_option("--set", o.sets, "Config snippet laid over the file (repeatable)");
+  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  app.add_option("--qos", o.qos_file, "QoS profile file (default: $SKYFORGE_QOS_FILE or deploy/qos/skyforge_qos.xml)");
+  app.add_option("--profile", o.profile, "Participant profile in the QoS file (skyforge_local, skyforge_udp_only, ...)");
+  app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off");
+}
+
+inline std::atomic<bool>& stop_flag() {
+  static std::atomic<bool> stop{false};
+  return stop;
+}
+inline void install_stop_signals() {
+  std::signal(SIGINT, [](int) { stop_flag() = true; });
+  std::signal(SIGTERM, [](int) { stop_flag() = true; });
+}
+inline bool stop_requested() { return stop_flag().load(std::memory_order_relaxed); }
+
+// Counts rejected messages of one kind and logs at most one warning a second.
+class RejectLog {
+ public:
+  explicit RejectLog(std::string what) : what_(std::move(what)) {}
+  void reject(const std::string& why) {
+    ++total_;
+    ++since_;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ >= std::chrono::seconds(1)) {
+      spdlog::warn("rejected {}: {} ({} rejected since the last report, {} in all)", what_, why, since_, total_);
+      last_ = now;
+      since_ = 0;
+    }
+  }
+  std::uint64_t total() const { return total_; }
+
+ private:
+  std::string what_;
+  std::uint64_t total_ = 0, since_ = 0;
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now() - std::chrono::hours(1);
+};
+
+inline double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+}  // namespace skyforge::dds

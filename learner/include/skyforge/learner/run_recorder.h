@@ -1,0 +1,48 @@
+// A run directory, as both trainers (skyforge_train and the distributed skyforge_learner) write
+// it: config.pbtxt, metrics.csv, episodes.csv, eval.csv and checkpoints/policy_<tag>.pb (plus
+// policy_latest.pb). One writer so that plots and evaluation tools read one format.
+#pragma once
+
+#include <cstdint>
+#include <fstream>
+#include <string>
+
+#include "skyforge/config/config.pb.h"
+#include "skyforge/config/policy.pb.h"
+#include "skyforge/learner/trainer.h"
+#include "skyforge/sim/batch_env.h"
+
+namespace skyforge::learner {
+
+struct MetricsRow {
+  std::uint64_t env_steps = 0, episodes = 0, updates = 0;
+  int stage = 0;
+  double recent_return = 0, recent_success = 0, recent_error = 0;
+  UpdateStats update;
+  std::uint64_t replay_size = 0;
+  double wall_s = 0;
+};
+
+class RunRecorder {
+ public:
+  // Creates `dir` (and checkpoints/) and writes config.pbtxt and the CSV headers.
+  RunRecorder(const std::string& dir, const config::Experiment& cfg);
+  const std::string& dir() const { return dir_; }
+
+  void episode(std::uint64_t env_steps, const sim::EpisodeSummary& e, int actor = -1);
+  void metrics(const MetricsRow& m);
+  void eval(std::uint64_t env_steps, const EvalResult& r);
+  // Writes checkpoints/policy_<tag>.pb and policy_latest.pb atomically; returns the first path.
+  std::string checkpoint(const config::PolicySnapshot& s, const std::string& tag);
+
+ private:
+  std::string dir_;
+  std::ofstream metrics_, episodes_, evals_;
+  std::uint64_t episode_no_ = 0;
+};
+
+// "1.25M", "12.5k", "950"; "1h02m", "3m05s".
+std::string format_count(double v);
+std::string format_duration(double seconds);
+
+}  // namespace skyforge::learner

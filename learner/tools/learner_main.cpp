@@ -1,0 +1,368 @@
+// skyforge_learner: the learner process of the distributed system. Trains TD3 or DDPG (the same
+// Td3 core as skyforge_train) on mini-batches served by skyforge_replay, and drives the run:
+//   - keeps distributed.requests_in_flight SampleRequests outstanding (credit-based flow: the
+//     replay answers each with as many mini-batches as the update schedule owes);
+//   - publishes the actor weights (with the replay's observation normaliser) every
+//     distributed.weights_every_updates updates, transient-local so late actors get them;
+//   - runs the curriculum controller on the episodes the actors report and publishes the stage;
+//   - writes the run directory (RunRecorder: metrics, episodes, evaluations, checkpoints) and
+//     LearnerStats; stops at trainer.total_steps environment steps over all actors.
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <deque>
+#include <map>
+
+#include "skyforge/actor/policy.h"
+#include "skyforge/actor/snapshot.h"
+#include "skyforge/common/config.h"
+#include "skyforge/common/log.h"
+#include "skyforge/common/rng.h"
+#include "skyforge/dds/bridge.h"
+#include "skyforge/dds/dds.h"
+#include "skyforge/dds/process.h"
+#include "skyforge/dds/validate.h"
+#include "skyforge/idl/skyforgePubSubTypes.h"
+#include "skyforge/learner/curriculum.h"
+#include "skyforge/learner/run_recorder.h"
+#include "skyforge/learner/td3.h"
+#include "skyforge/learner/trainer.h"
+#include "skyforge/sim/env.h"
+
+namespace {
+
+namespace sd = skyforge::dds;
+namespace msg = skyforge::msg;
+namespace sl = skyforge::learner;
+using clock_type = std::chrono::steady_clock;
+using ms = std::chrono::milliseconds;
+
+struct ActorView {
+  std::uint64_t env_steps = 0;
+  std::uint64_t policy_version = 0;
+  bool has_stats = false;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"skyforge_learner: the Skyforge learner process (TD3/DDPG over DDS)"};
+  sd::ProcessOptions po;
+  std::string run_dir;
+  sd::add_process_options(app, po);
+  app.add_option("--run-dir", run_dir, "Output directory (default: trainer.run_dir or runs/<name>)");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    skyforge::init_logging(po.log_level);
+    const auto cfg = skyforge::load_experiment(po.config_path, po.sets);
+    sd::install_stop_signals();
+    const auto& dc = cfg.distributed();
+    const auto& tc = cfg.trainer();
+    if (run_dir.empty()) run_dir = tc.run_dir().empty() ? "runs/" + cfg.name() : tc.run_dir();
+
+    const skyforge::sim::EnvModel model(cfg);
+    const int obs_dim = model.obs_dim(), act_dim = skyforge::sim::kActionDim;
+    sl::Td3 agent(cfg.agent(), obs_dim, act_dim, skyforge::derive_seed(cfg.seed(), 200));
+    sl::CurriculumController curriculum(cfg.curriculum());
+    std::vector<double> norm_mean(model.norm_mean().begin(), model.norm_mean().end());
+    std::vector<double> norm_std(model.norm_std().begin(), model.norm_std().end());
+    const bool prioritized = cfg.replay().prioritized();
+    const std::uint32_t batch_size = cfg.agent().batch_size();
+    sl::RunRecorder rec(run_dir, cfg);
+
+    sd::Participant participant(po.domain_options("skyforge_learner"));
+    sd::Writer<msg::PolicyWeights, msg::PolicyWeightsPubSubType> weights_writer(participant, sd::kWeightsTopic,
+                                                                                "latched_writer");
+    sd::Writer<msg::CurriculumStage, msg::CurriculumStagePubSubType> stage_writer(participant, sd::kStageTopic,
+                                                                                  "latched_writer");
+    sd::Writer<msg::LearnerStats, msg::LearnerStatsPubSubType> stats_writer(participant, sd::kLearnerStatsTopic,
+                                                                            "stats_writer");
+    sd::Writer<msg::SampleRequest, msg::SampleRequestPubSubType> request_writer(participant, sd::kSampleRequestsTopic,
+                                                                                "transitions_writer");
+    sd::Writer<msg::PriorityUpdate, msg::PriorityUpdatePubSubType> priority_writer(participant, sd::kPrioritiesTopic,
+                                                                                   "transitions_writer");
+    sd::Reader<msg::SampleBatch, msg::SampleBatchPubSubType> samples(participant, sd::kSampleBatchesTopic,
+                                                                     "transitions_reader");
+    sd::Reader<msg::EpisodeBatch, msg::EpisodeBatchPubSubType> episodes_reader(participant, sd::kEpisodesTopic,
+                                                                               "transitions_reader");
+    sd::Reader<msg::ActorStats, msg::ActorStatsPubSubType> actor_stats(participant, sd::kActorStatsTopic,
+                                                                       "stats_reader");
+    spdlog::info("learner on domain {}: {} {}-{}, batch {}, weights every {} updates, stage {}, run dir {}", po.domain,
+                 agent.is_td3() ? "TD3" : "DDPG", cfg.agent().actor_hidden(0),
+                 cfg.agent().actor_hidden(cfg.agent().actor_hidden_size() - 1), batch_size, dc.weights_every_updates(),
+                 cfg.curriculum().stage(curriculum.stage()).name(), run_dir);
+
+    std::uint64_t env_steps = 0, episodes = 0, samples_received = 0;
+    std::map<std::uint32_t, ActorView> actors;
+    auto publish_weights = [&] {
+      const auto w = sd::to_weights(agent.actor(), norm_mean, norm_std, static_cast<std::uint64_t>(agent.actor_updates()),
+                                    env_steps);
+      weights_writer.write(w);
+    };
+    auto publish_stage = [&] {
+      msg::CurriculumStage s;
+      s.schema_version(msg::TYPES_VERSION);
+      s.stage(static_cast<std::uint32_t>(curriculum.stage()));
+      s.name(cfg.curriculum().stage(curriculum.stage()).name());
+      s.learner_updates(static_cast<std::uint64_t>(agent.updates()));
+      stage_writer.write(s);
+    };
+    publish_stage();
+    publish_weights();
+
+    auto snapshot = [&] {
+      auto s = skyforge::actor::make_snapshot(agent.actor(), norm_mean, norm_std);
+      s.set_algorithm(agent.is_td3() ? "TD3" : "DDPG");
+      s.set_version(static_cast<std::uint64_t>(agent.actor_updates()));
+      s.set_env_steps(env_steps);
+      s.set_stage(curriculum.stage());
+      s.set_observe_acceleration(cfg.env().observe_acceleration());
+      s.set_experiment(cfg.name());
+      return s;
+    };
+    const auto t0 = clock_type::now();
+    auto wall = [&] { return sd::seconds_since(t0); };
+    std::deque<skyforge::sim::EpisodeSummary> recent;
+    double recent_return = 0, recent_success = 0, recent_error = 0;
+    sl::UpdateStats last_update;
+    std::uint64_t replay_size = 0;
+    bool stop_success = false;
+    auto run_eval = [&] {
+      const int stage = tc.eval_stage() >= 0 ? tc.eval_stage() : curriculum.stage();
+      skyforge::actor::Policy policy(agent.actor(), norm_mean, norm_std);
+      const auto r = sl::evaluate_policy(cfg, policy, stage, static_cast<int>(tc.eval_episodes()),
+                                         skyforge::derive_seed(cfg.seed(), 900));
+      rec.eval(env_steps, r);
+      spdlog::info("eval @ {} steps, {}: success {:.0f}%, return {:.1f} +- {:.1f}, final error {:.4f} +- {:.4f} m, "
+                   "crashes {}",
+                   sl::format_count(static_cast<double>(env_steps)), cfg.curriculum().stage(stage).name(),
+                   100 * r.success_rate, r.mean_return, r.std_return, r.mean_error, r.std_error, r.crashes);
+      const int last = cfg.curriculum().stage_size() - 1;
+      if (tc.stop_at_success() > 0 && stage == last && curriculum.stage() == last && r.success_rate >= tc.stop_at_success())
+        stop_success = true;
+    };
+
+    sd::RejectLog bad_samples("sample batch"), bad_episodes("episode batch"), bad_stats("actor stats");
+    const auto num_stages = static_cast<std::uint32_t>(cfg.curriculum().stage_size());
+    std::uint64_t next_request_id = 0, outstanding = 0, weights_at = 0;
+    auto last_sample = clock_type::now();
+    double wait_s = 0.0, wait_at_stats = 0.0;
+    std::uint64_t next_metrics = tc.metrics_interval_steps(), next_eval = tc.eval_interval_steps(),
+                  next_ckpt = tc.checkpoint_interval_steps();
+    auto next_stats = t0, last_stats = t0, last_print = t0;
+    std::uint64_t updates_at_stats = 0, samples_at_stats = 0, updates_at_print = 0, steps_at_print = 0;
+    msg::SampleBatch sb;
+    msg::EpisodeBatch eb;
+    msg::ActorStats as;
+    msg::PriorityUpdate pu;
+    pu.schema_version(msg::TYPES_VERSION);
+    skyforge::replay::Batch batch;
+    std::vector<double> td_error;
+
+    auto total_env_steps = [&] {
+      std::uint64_t s = 0;
+      for (const auto& [id, a] : actors) s += a.env_steps;
+      return s;
+    };
+    auto policy_lag = [&](double& mean, double& max) {
+      mean = max = 0;
+      int k = 0;
+      for (const auto& [id, a] : actors) {
+        if (!a.has_stats) continue;
+        const double lag = static_cast<double>(agent.actor_updates()) - static_cast<double>(a.policy_version);
+        mean += lag;
+        max = std::max(max, lag);
+        ++k;
+      }
+      if (k > 0) mean /= k;
+    };
+    auto publish_stats = [&](clock_type::time_point now) {
+      const double dt = std::max(1e-6, std::chrono::duration<double>(now - last_stats).count());
+      msg::LearnerStats s;
+      s.schema_version(msg::TYPES_VERSION);
+      s.updates(static_cast<std::uint64_t>(agent.updates()));
+      s.updates_per_second(static_cast<double>(static_cast<std::uint64_t>(agent.updates()) - updates_at_stats) / dt);
+      s.critic_loss(last_update.critic_loss);
+      s.actor_loss(last_update.actor_loss);
+      s.mean_q(last_update.mean_q);
+      s.policy_version(static_cast<std::uint64_t>(agent.actor_updates()));
+      double lag_mean = 0, lag_max = 0;
+      policy_lag(lag_mean, lag_max);
+      s.mean_policy_lag(lag_mean);
+      s.max_policy_lag(lag_max);
+      s.stage(static_cast<std::uint32_t>(curriculum.stage()));
+      s.env_steps(env_steps);
+      s.episodes(episodes);
+      s.recent_return(recent_return);
+      s.recent_success(recent_success);
+      s.samples_per_second(static_cast<double>(samples_received - samples_at_stats) / dt);
+      s.wait_fraction((wait_s - wait_at_stats) / dt);
+      s.uptime_s(std::chrono::duration<double>(now - t0).count());
+      stats_writer.write(s);
+      last_stats = now;
+      updates_at_stats = static_cast<std::uint64_t>(agent.updates());
+      samples_at_stats = samples_received;
+      wait_at_stats = wait_s;
+    };
+
+    while (!sd::stop_requested() && !stop_success && env_steps < tc.total_steps()) {
+      if (tc.max_wall_time_s() > 0 && wall() >= tc.max_wall_time_s()) {
+        spdlog::warn("max_wall_time_s reached");
+        break;
+      }
+      // Episodes -> curriculum, run directory, env step count.
+      while (episodes_reader.take(eb, ms(0))) {
+        if (auto why = sd::validate(eb, num_stages)) {
+          bad_episodes.reject(*why);
+          continue;
+        }
+        auto& a = actors[eb.actor_id()];
+        a.env_steps = std::max(a.env_steps, eb.env_steps());
+        for (std::size_t i = 0; i < eb.count(); ++i) {
+          skyforge::sim::EpisodeSummary e;
+          e.stage = static_cast<int>(eb.stage()[i]);
+          e.end = static_cast<skyforge::sim::EpisodeEnd>(eb.end()[i]);
+          e.episode_return = eb.episode_return()[i];
+          e.steps = static_cast<int>(eb.steps()[i]);
+          e.waypoints_reached = eb.waypoints_reached()[i];
+          e.final_distance = eb.final_distance()[i];
+          ++episodes;
+          rec.episode(eb.env_steps(), e, static_cast<int>(eb.actor_id()));
+          recent.push_back(e);
+          if (recent.size() > 100) recent.pop_front();
+          if (curriculum.record(e.stage, e.end == skyforge::sim::EpisodeEnd::kSuccess)) {
+            spdlog::info("curriculum: promoted to {} after {} episodes", cfg.curriculum().stage(curriculum.stage()).name(),
+                         episodes);
+            publish_stage();
+          }
+        }
+      }
+      while (actor_stats.take(as, ms(0))) {
+        if (as.schema_version() != msg::TYPES_VERSION) {
+          bad_stats.reject("schema_version " + std::to_string(as.schema_version()));
+          continue;
+        }
+        auto& a = actors[as.actor_id()];
+        a.env_steps = std::max(a.env_steps, as.env_steps());
+        a.policy_version = as.policy_version();
+        a.has_stats = true;
+      }
+      env_steps = total_env_steps();
+      if (!recent.empty()) {
+        double r = 0, s = 0, d = 0;
+        for (const auto& e : recent) {
+          r += e.episode_return;
+          s += e.end == skyforge::sim::EpisodeEnd::kSuccess;
+          d += e.final_distance;
+        }
+        const auto k = static_cast<double>(recent.size());
+        recent_return = r / k;
+        recent_success = s / k;
+        recent_error = d / k;
+      }
+
+      // Keep requests outstanding; re-request when the replay went silent (e.g. restarted).
+      // Requests written before the replay's reader matched would be lost (volatile), so none
+      // are counted as outstanding while no replay is matched.
+      if (request_writer.matched() == 0 || samples.matched() == 0) outstanding = 0;
+      if (outstanding > 0 && sd::seconds_since(last_sample) > 10.0) {
+        spdlog::warn("no samples from the replay for 10 s: re-sending requests");
+        outstanding = 0;
+        last_sample = clock_type::now();
+      }
+      while (outstanding < dc.requests_in_flight() && request_writer.matched() > 0 && samples.matched() > 0) {
+        msg::SampleRequest r;
+        r.schema_version(msg::TYPES_VERSION);
+        r.request_id(next_request_id++);
+        r.batch_size(batch_size);
+        r.num_batches(dc.batches_per_request());
+        if (request_writer.write(r) != sd::WriteResult::kOk) break;
+        ++outstanding;
+      }
+
+      const auto w0 = clock_type::now();
+      const bool got = samples.take(sb, ms(10));
+      wait_s += sd::seconds_since(w0);
+      if (got) {
+        if (outstanding > 0) --outstanding;
+        last_sample = clock_type::now();
+        if (auto why = sd::validate(sb, static_cast<std::uint32_t>(obs_dim), static_cast<std::uint32_t>(act_dim))) {
+          bad_samples.reject(*why);
+        } else {
+          norm_mean.assign(sb.norm_mean().begin(), sb.norm_mean().end());
+          norm_std.assign(sb.norm_std().begin(), sb.norm_std().end());
+          replay_size = sb.replay_size();
+          for (std::size_t k = 0; k < sb.num_batches() && !sd::stop_requested(); ++k) {
+            sd::extract_minibatch(sb, k, batch);
+            sl::normalize_batch(batch, norm_mean, norm_std);
+            last_update = agent.update(batch, prioritized ? &td_error : nullptr);
+            if (prioritized) {
+              for (double& e : td_error) e += 1e-6;
+              pu.index(std::vector<std::uint64_t>(batch.index.begin(), batch.index.end()));
+              pu.priority(td_error);
+              priority_writer.write(pu);
+            }
+            if (static_cast<std::uint64_t>(agent.updates()) >= weights_at + dc.weights_every_updates()) {
+              weights_at = static_cast<std::uint64_t>(agent.updates());
+              publish_weights();
+            }
+          }
+          samples_received += static_cast<std::uint64_t>(sb.num_batches()) * sb.batch_size();
+        }
+      }
+
+      const auto now = clock_type::now();
+      if (now >= next_stats) {
+        publish_stats(now);
+        next_stats = now + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(dc.stats_period_s()));
+      }
+      if (env_steps >= next_metrics) {
+        next_metrics = (env_steps / tc.metrics_interval_steps() + 1) * tc.metrics_interval_steps();
+        rec.metrics({env_steps, episodes, static_cast<std::uint64_t>(agent.updates()), curriculum.stage(), recent_return,
+                     recent_success, recent_error, last_update, replay_size, wall()});
+      }
+      if (tc.eval_interval_steps() > 0 && env_steps >= next_eval) {
+        next_eval = (env_steps / tc.eval_interval_steps() + 1) * tc.eval_interval_steps();
+        run_eval();
+      }
+      if (tc.checkpoint_interval_steps() > 0 && env_steps >= next_ckpt) {
+        next_ckpt = (env_steps / tc.checkpoint_interval_steps() + 1) * tc.checkpoint_interval_steps();
+        rec.checkpoint(snapshot(), std::to_string(env_steps));
+      }
+      const double since = std::chrono::duration<double>(now - last_print).count();
+      if (since >= tc.progress_interval_s()) {
+        const double ups = static_cast<double>(static_cast<std::uint64_t>(agent.updates()) - updates_at_print) / since;
+        const double sps = static_cast<double>(env_steps - steps_at_print) / since;
+        double lag_mean = 0, lag_max = 0;
+        policy_lag(lag_mean, lag_max);
+        spdlog::info("step {}/{} ep {} ret {:.1f} succ {:.0f}% err {:.3f} m stage {} | upd {} ({:.0f}/s) {} steps/s "
+                     "q {:.2f} | actors {} lag {:.0f} | {}",
+                     sl::format_count(static_cast<double>(env_steps)), sl::format_count(static_cast<double>(tc.total_steps())),
+                     episodes, recent_return, 100 * recent_success, recent_error, curriculum.stage() + 1,
+                     sl::format_count(static_cast<double>(agent.updates())), ups, sl::format_count(sps), last_update.mean_q,
+                     actors.size(), lag_mean, sl::format_duration(wall()));
+        last_print = now;
+        updates_at_print = static_cast<std::uint64_t>(agent.updates());
+        steps_at_print = env_steps;
+      }
+    }
+    const bool interrupted = sd::stop_requested();
+    if (interrupted) spdlog::warn("interrupted: writing the final checkpoint");
+    publish_weights();
+    run_eval();
+    const std::string final_path = rec.checkpoint(snapshot(), "final");
+    publish_stats(clock_type::now());
+    spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; run dir {}", env_steps, episodes,
+                 agent.updates(), sl::format_duration(wall()), final_path, run_dir);
+    return interrupted ? 130 : 0;
+  } catch (const skyforge::ConfigError& e) {
+    std::fprintf(stderr, "skyforge_learner: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "skyforge_learner: error: %s\n", e.what());
+    return 1;
+  }
+}

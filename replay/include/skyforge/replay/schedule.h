@@ -1,0 +1,34 @@
+// The update schedule: how many learner updates the collected experience pays for. One class
+// for both the single-process trainer (which runs the updates in line) and the replay server
+// of the distributed system (which serves the learner exactly that many mini-batches), so the
+// two train with the same data-to-update ratio.
+//   PER_EPISODE (paper): each ended episode adds epochs x clamp(size / batch, 1, max_minibatches);
+//   PER_STEP: updates_per_step per environment step (fractions carried over).
+// Updates owed while the replay holds fewer than min_size transitions are dropped (the learner
+// cannot sample yet). Pure.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "skyforge/config/config.pb.h"
+
+namespace skyforge::replay {
+
+class UpdateSchedule {
+ public:
+  UpdateSchedule(const config::Schedule& cfg, std::size_t batch_size, std::size_t min_size);
+
+  // Experience of `steps` environment steps, `episodes` of them episode ends, after which the
+  // replay holds `replay_size` transitions. Returns the updates it adds.
+  std::uint64_t on_experience(std::size_t steps, std::size_t episodes, std::size_t replay_size);
+  std::uint64_t scheduled() const { return scheduled_; }
+
+ private:
+  config::Schedule cfg_;
+  std::size_t batch_, min_size_;
+  double pending_ = 0.0;
+  std::uint64_t scheduled_ = 0;
+};
+
+}  // namespace skyforge::replay
