@@ -50,6 +50,9 @@ set_tests_properties(dds_transport dds_replay_server dds_monitor PROPERTIES RESO
 # The distributed system end to end (deploy/launch.sh: replay, learner, 2 actors, monitor).
 add_test(NAME e2e_distributed COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/e2e_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_distributed PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+add_test(NAME e2e_learn_c1_vs_single
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/learn_compare_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(e2e_learn_c1_vs_single PROPERTIES TIMEOUT 600 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 
 if(SKYFORGE_BUILD_BENCHMARKS)
   skyforge_benchmark(bench_nn SOURCES bench/bench_nn.cpp DEPS skyforge::common)

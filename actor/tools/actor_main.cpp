@@ -52,6 +52,9 @@ int main(int argc, char** argv) {
   double duration = 0.0;
   sd::add_process_options(app, po);
   app.add_option("--actor-id", actor_id, "This actor's id (0..255): its seed stream and DDS key")->check(CLI::Range(0, 255));
+  bool bench_transport = false;
+  app.add_flag("--bench-transport", bench_transport,
+               "Benchmark: publish synthetic transition batches as fast as the replay's flow allows (with --duration)");
   app.add_option("--duration", duration, "Stop after this many seconds (0 = until SIGINT/SIGTERM)")->check(CLI::Range(0.0, 1e9));
   CLI11_PARSE(app, argc, argv);
 
@@ -108,7 +111,9 @@ int main(int argc, char** argv) {
         if (have_policy && w.version() < policy_version) continue;  // stale (a restarted learner re-sends)
         sd::apply_weights(w, policy);
         const std::uint64_t now = sd::steady_now_ns();
-        if (now >= w.publish_time_ns()) latencies.push_back(static_cast<double>(now - w.publish_time_ns()) * 1e-6);
+        // The first message may be a transient-local one published long before we started.
+        if (have_policy && now >= w.publish_time_ns())
+          latencies.push_back(static_cast<double>(now - w.publish_time_ns()) * 1e-6);
         if (!have_policy) spdlog::info("actor {}: first policy, version {}", actor_id, w.version());
         have_policy = true;
         policy_version = w.version();
@@ -204,6 +209,61 @@ int main(int argc, char** argv) {
       next_stats = now + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(dc.stats_period_s()));
     };
     auto expired = [&] { return duration > 0 && sd::seconds_since(t0) >= duration; };
+    // Waits for the replay's permission to publish: accepting, our window not full, and the
+    // readers matched (the learner's episode reader too unless `need_learner` is false).
+    auto wait_for_flow = [&](bool need_learner) {
+      poll_flow(ms(0));
+      while (!sd::stop_requested() && !expired() &&
+             !(flow_seen && accept && tx.matched() > 0 && (!need_learner || ep_writer.matched() > 0) &&
+               static_cast<std::int64_t>(seq) - acked_seq <= static_cast<std::int64_t>(dc.actor_window()))) {
+        const auto w0 = clock_type::now();
+        poll_flow(ms(2));
+        poll_weights();
+        waited_s += sd::seconds_since(w0);
+        if (!warned_replay && sd::seconds_since(last_flow) > dc.replay_timeout_s()) {
+          spdlog::warn("actor {}: no flow from the replay server for {:.0f} s; holding transitions", actor_id,
+                       sd::seconds_since(last_flow));
+          warned_replay = true;
+        }
+        maybe_stats();
+      }
+    };
+
+    if (bench_transport) {
+      // Transport benchmark: the same publishing path (flow gate, writer) with synthetic valid
+      // transitions and no simulation or policy, to measure what DDS and the replay sustain.
+      const std::size_t count = n * steps_per_batch;
+      for (std::size_t i = 0; i < count * obs_dim; ++i) {
+        batch.obs().push_back(static_cast<float>(rng.uniform(-1.0, 1.0)));
+        batch.next_obs().push_back(static_cast<float>(rng.uniform(-1.0, 1.0)));
+      }
+      for (std::size_t i = 0; i < count * act_dim; ++i) batch.action().push_back(static_cast<float>(rng.uniform(-1.0, 1.0)));
+      batch.reward().assign(count, -1.0f);
+      batch.done().assign(count, 0);
+      batch.count(static_cast<std::uint32_t>(count));
+      batch.episodes(0);
+      wait_for_flow(false);
+      const auto b0 = clock_type::now();
+      std::uint64_t sent = 0;
+      while (!sd::stop_requested() && !expired()) {
+        wait_for_flow(false);
+        if (sd::stop_requested() || expired()) break;
+        batch.seq(seq++);
+        while (!sd::stop_requested() && tx.write(batch) == sd::WriteResult::kTimeout) {
+        }
+        sent += count;
+        env_steps = sent;
+        maybe_stats();
+      }
+      const double secs = sd::seconds_since(b0);
+      std::printf("actor %u transport bench: %llu transitions in %llu batches of %zu, %.2f s: %.0f transitions/s, "
+                  "%.0f batches/s, %.1f MB/s, waiting for flow %.0f%%\n",
+                  actor_id, static_cast<unsigned long long>(sent), static_cast<unsigned long long>(seq), count, secs,
+                  static_cast<double>(sent) / secs, static_cast<double>(seq) / secs,
+                  static_cast<double>(sent) * (2.0 * obs_dim + act_dim + 2) * 4 / secs / 1e6, 100 * waited_s / secs);
+      return 0;
+    }
+
 
     while (!sd::stop_requested() && !expired()) {
       // Collect one batch: steps_per_batch steps of every environment.
@@ -250,22 +310,7 @@ int main(int argc, char** argv) {
       }
       if (batch.reward().empty()) continue;
 
-      // Wait for the replay's permission: accepting, and our window not full.
-      poll_flow(ms(0));
-      while (!sd::stop_requested() && !expired() &&
-             !(flow_seen && accept && tx.matched() > 0 && ep_writer.matched() > 0 &&
-               static_cast<std::int64_t>(seq) - acked_seq <= static_cast<std::int64_t>(dc.actor_window()))) {
-        const auto w0 = clock_type::now();
-        poll_flow(ms(2));
-        poll_weights();
-        waited_s += sd::seconds_since(w0);
-        if (!warned_replay && sd::seconds_since(last_flow) > dc.replay_timeout_s()) {
-          spdlog::warn("actor {}: no flow from the replay server for {:.0f} s; holding transitions", actor_id,
-                       sd::seconds_since(last_flow));
-          warned_replay = true;
-        }
-        maybe_stats();
-      }
+      wait_for_flow(true);
       if (sd::stop_requested() || expired()) break;
       batch.seq(seq++);
       batch.policy_version(policy_version);
@@ -283,8 +328,8 @@ int main(int argc, char** argv) {
       maybe_stats();
     }
     publish_stats(clock_type::now());
-    spdlog::info("actor {} stopping: {} env steps, {} episodes, {} batches, policy version {}", actor_id, env_steps,
-                 episodes, seq, policy_version);
+    spdlog::info("actor {} stopping: {} env steps, {} episodes, {} batches, policy version {}, peak RSS {:.1f} MiB",
+                 actor_id, env_steps, episodes, seq, policy_version, sd::peak_rss_mib());
     return 0;
   } catch (const skyforge::ConfigError& e) {
     std::fprintf(stderr, "skyforge_actor: %s\n", e.what());

@@ -89,6 +89,10 @@ void fields(const msg::ReplayStats& s, F&& f) {
   f("updates_served", s.updates_served());
   f("accepting", s.accepting());
   f("actors", s.actors());
+  f("policy_lag_mean", s.policy_lag_mean());
+  f("policy_lag_p50", s.policy_lag_p50());
+  f("policy_lag_p99", s.policy_lag_p99());
+  f("policy_lag_max", s.policy_lag_max());
   f("uptime_s", s.uptime_s());
 }
 

@@ -279,6 +279,7 @@ int main(int argc, char** argv) {
         r.request_id(next_request_id++);
         r.batch_size(batch_size);
         r.num_batches(dc.batches_per_request());
+        r.learner_version(static_cast<std::uint64_t>(agent.actor_updates()));
         if (request_writer.write(r) != sd::WriteResult::kOk) break;
         ++outstanding;
       }
@@ -355,8 +356,8 @@ int main(int argc, char** argv) {
     run_eval();
     const std::string final_path = rec.checkpoint(snapshot(), "final");
     publish_stats(clock_type::now());
-    spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; run dir {}", env_steps, episodes,
-                 agent.updates(), sl::format_duration(wall()), final_path, run_dir);
+    spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; run dir {}; peak RSS {:.1f} MiB",
+                 env_steps, episodes, agent.updates(), sl::format_duration(wall()), final_path, run_dir, sd::peak_rss_mib());
     return interrupted ? 130 : 0;
   } catch (const skyforge::ConfigError& e) {
     std::fprintf(stderr, "skyforge_learner: %s\n", e.what());

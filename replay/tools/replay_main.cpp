@@ -56,6 +56,7 @@ struct Shared {
   std::uint64_t served = 0;                 // mini-batches sent
   std::uint64_t episodes = 0;
   std::uint64_t rejected_requests = 0, rejected_priorities = 0;
+  std::uint64_t learner_version = 0;        // from the latest request
   explicit Shared(skyforge::replay::UpdateSchedule s) : schedule(std::move(s)) {}
 };
 
@@ -93,6 +94,8 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
         continue;
       }
       pending.push_back(req);
+      std::lock_guard<std::mutex> lock(sh.mu);
+      sh.learner_version = std::max(sh.learner_version, req.learner_version());
     }
     {
       std::lock_guard<std::mutex> lock(sh.mu);
@@ -184,12 +187,17 @@ int main(int argc, char** argv) {
 
     const auto t0 = clock_type::now();
     auto next_stats = t0, last_stats = t0, next_flow = t0;
+    std::uint32_t batches_since_flow = 0;
+    const std::uint32_t flow_every_batches = std::max<std::uint32_t>(1, dc.actor_window() / 4);
     const auto flow_period = to_ms(dc.flow_period_s());
     const auto stats_period = to_ms(dc.stats_period_s());
     sd::RejectLog bad_batches("transition batch");
     std::uint64_t inserted_at_stats = 0, sampled_at_stats = 0;
     std::map<std::uint32_t, std::uint64_t> last_seq;  // per actor
     std::vector<float> done;
+    std::vector<double> lags;  // per ingested batch, since the last stats message
+    auto first_insert = t0, last_insert = t0;  // for the ingest rate
+    std::uint64_t first_count = ~0ull;
     msg::TransitionBatch b;
     msg::ReplayFlow flow;
     flow.schema_version(msg::TYPES_VERSION);
@@ -232,6 +240,16 @@ int main(int argc, char** argv) {
         s.updates_served(sh.served);
       }
       s.accepting(accepting().first);
+      if (!lags.empty()) {
+        std::sort(lags.begin(), lags.end());
+        double sum = 0;
+        for (double l : lags) sum += l;
+        s.policy_lag_mean(sum / static_cast<double>(lags.size()));
+        s.policy_lag_p50(lags[lags.size() / 2]);
+        s.policy_lag_p99(lags[std::min(lags.size() - 1, lags.size() * 99 / 100)]);
+        s.policy_lag_max(lags.back());
+        lags.clear();
+      }
       s.actors(static_cast<std::uint32_t>(last_seq.size()));
       s.uptime_s(std::chrono::duration<double>(now - t0).count());
       stats_writer.write(s);
@@ -245,9 +263,12 @@ int main(int argc, char** argv) {
         publish_stats(now);
         next_stats = now + stats_period;
       }
-      if (now >= next_flow) {
+      // Flow goes out every flow period, and sooner once a quarter of an actor window has been
+      // ingested since the last one, so that small batches do not wait for the period.
+      if (now >= next_flow || batches_since_flow >= flow_every_batches) {
         publish_flow();
         next_flow = now + flow_period;
+        batches_since_flow = 0;
       }
       if (!reader.take(b, flow_period)) continue;
       if (const auto why = sd::validate(b, limits)) {
@@ -265,11 +286,19 @@ int main(int argc, char** argv) {
         continue;
       }
       last_seq[b.actor_id()] = b.seq();
+      ++batches_since_flow;
+      last_insert = clock_type::now();
+      if (first_count == ~0ull) {
+        first_insert = last_insert;
+        first_count = b.count();
+      }
       {
         std::lock_guard<std::mutex> lock(sh.mu);
         const std::size_t steps = b.count();  // transitions = environment steps
         sh.schedule.on_experience(steps, b.episodes(), buffer.size());
         sh.episodes += b.episodes();
+        if (sh.learner_version > 0)
+          lags.push_back(static_cast<double>(sh.learner_version) - static_cast<double>(b.policy_version()));
         if (running_norm && (cfg.normalization().freeze_after() == 0 ||
                              sh.normalizer.count() < static_cast<double>(cfg.normalization().freeze_after()))) {
           sh.normalizer.update(b.obs(), b.count());
@@ -284,8 +313,13 @@ int main(int argc, char** argv) {
     server.join();
     publish_stats(clock_type::now());
     const auto st = buffer.stats();
-    spdlog::info("replay server stopping: {} transitions stored, {} sampled, {} batches rejected", st.inserted,
-                 st.sampled, bad_batches.total());
+    const double ingest_s = std::chrono::duration<double>(last_insert - first_insert).count();
+    const double row_bytes = (2.0 * rc.obs_dim + rc.action_dim + 2) * sizeof(float);
+    spdlog::info("replay server stopping: {} transitions stored, {} sampled, {} batches rejected; ingest {:.0f} "
+                 "transitions/s over {:.1f} s; storage {:.1f} MiB for {} slots ({} B each), peak RSS {:.1f} MiB",
+                 st.inserted, st.sampled, bad_batches.total(),
+                 ingest_s > 0 ? static_cast<double>(st.inserted - first_count) / ingest_s : 0.0, ingest_s,
+                 row_bytes * static_cast<double>(rc.capacity) / (1 << 20), rc.capacity, row_bytes, sd::peak_rss_mib());
     return 0;
   } catch (const skyforge::ConfigError& e) {
     std::fprintf(stderr, "skyforge_replay: %s\n", e.what());
