@@ -26,6 +26,15 @@
           <address>127.0.0.1</address>
         </interfaceWhiteList>
       </transport_descriptor>
+      <!-- UDPv4 on every interface, for skyforge_lan and skyforge_ds_client (several hosts).
+           To pin one NIC, add <interfaceWhiteList><address>NIC_IP</address></interfaceWhiteList>
+           here, in the host's own copy of this file; see docs/DEPLOY.md. -->
+      <transport_descriptor>
+        <transport_id>skyforge_udp_lan</transport_id>
+        <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+      </transport_descriptor>
     </transport_descriptors>
 
     <participant profile_name="skyforge_local" is_default_profile="true">
@@ -54,6 +63,63 @@
         </userTransports>
         <builtin>
           <discovery_config>
+            <leaseDuration><sec>4</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- Several hosts, simple (multicast) discovery: shared memory between processes on one
+         host, UDPv4 on all interfaces between hosts. Needs multicast 239.255.0.1 between the
+         hosts. Where there is none, set ROS_DISCOVERY_SERVER=SERVER_IP:PORT: that turns this
+         profile into a discovery-server client (measured), or use skyforge_ds_client. See
+         docs/DEPLOY.md. -->
+    <participant profile_name="skyforge_lan">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>skyforge_shm</transport_id>
+          <transport_id>skyforge_udp_lan</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>4</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- Several hosts, Fast DDS discovery server: every process is a CLIENT of the server
+         started by deploy/discovery_server.sh (`fastdds discovery -i 0`, whose GUID prefix is
+         the one below). Change the address (and port) to the server host's; for server id N
+         the third prefix byte is N in hex. Unlike the SIMPLE profiles, a CLIENT profile's
+         server list is NOT replaced by $ROS_DISCOVERY_SERVER (measured; docs/DEPLOY.md).
+         If skyforge_udp_lan is pinned to a NIC, this address must be on that NIC's network:
+         a server address outside the whitelist makes the process abort (Fast DDS 2.9). -->
+    <participant profile_name="skyforge_ds_client">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>skyforge_shm</transport_id>
+          <transport_id>skyforge_udp_lan</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <discoveryProtocol>CLIENT</discoveryProtocol>
+            <discoveryServersList>
+              <RemoteServer prefix="44.53.00.5f.45.50.52.4f.53.49.4d.41">
+                <metatrafficUnicastLocatorList>
+                  <locator>
+                    <udpv4>
+                      <address>127.0.0.1</address>
+                      <port>11811</port>
+                    </udpv4>
+                  </locator>
+                </metatrafficUnicastLocatorList>
+              </RemoteServer>
+            </discoveryServersList>
             <leaseDuration><sec>4</sec></leaseDuration>
             <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
           </discovery_config>
