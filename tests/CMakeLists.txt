@@ -20,6 +20,7 @@ skyforge_test(nn_normalizer SOURCES nn/normalizer_test.cpp DEPS skyforge::common
 skyforge_test(replay_buffer SOURCES replay/replay_buffer_test.cpp DEPS skyforge::replay_core)
 skyforge_test(replay_sum_tree SOURCES replay/sum_tree_test.cpp DEPS skyforge::replay_core)
 skyforge_test(replay_rate_limiter SOURCES replay/rate_limiter_test.cpp DEPS skyforge::replay_core Threads::Threads)
+skyforge_test(replay_schedule SOURCES replay/schedule_test.cpp DEPS skyforge::replay_core)
 
 skyforge_test(td3_update SOURCES learner/td3_test.cpp DEPS skyforge::learner_core)
 skyforge_test(td3_learn_point_mass SOURCES learner/learn_point_mass_test.cpp DEPS skyforge::learner_core TIMEOUT 300
@@ -35,6 +36,7 @@ set_tests_properties(ddpg_learn_point_mass PROPERTIES TIMEOUT 300)
 
 skyforge_test(dds_transport SOURCES dds/dds_test.cpp DEPS skyforge::dds TIMEOUT 120)
 target_compile_definitions(dds_transport PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml")
+skyforge_test(dds_convert SOURCES dds/convert_test.cpp DEPS skyforge::dds_bridge)
 skyforge_test(dds_replay_server SOURCES dds/replay_server_test.cpp DEPS skyforge::dds TIMEOUT 120)
 add_dependencies(dds_replay_server skyforge_replay)
 target_compile_definitions(dds_replay_server PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"

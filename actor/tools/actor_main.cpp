@@ -58,10 +58,7 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "Stop after this many seconds (0 = until SIGINT/SIGTERM)")->check(CLI::Range(0.0, 1e9));
   CLI11_PARSE(app, argc, argv);
 
-  try {
-    skyforge::init_logging(po.log_level);
-    const auto cfg = skyforge::load_experiment(po.config_path, po.sets);
-    sd::install_stop_signals();
+  return sd::run_process("skyforge_actor", po, [&](const skyforge::config::Experiment& cfg) {
     const auto& dc = cfg.distributed();
     const std::size_t n = dc.envs_per_actor() > 0 ? dc.envs_per_actor()
                                                   : std::max<std::size_t>(1, cfg.trainer().num_envs() / dc.num_actors());
@@ -331,11 +328,5 @@ int main(int argc, char** argv) {
     spdlog::info("actor {} stopping: {} env steps, {} episodes, {} batches, policy version {}, peak RSS {:.1f} MiB",
                  actor_id, env_steps, episodes, seq, policy_version, sd::peak_rss_mib());
     return 0;
-  } catch (const skyforge::ConfigError& e) {
-    std::fprintf(stderr, "skyforge_actor: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "skyforge_actor: error: %s\n", e.what());
-    return 1;
-  }
+  });
 }

@@ -55,10 +55,7 @@ int main(int argc, char** argv) {
   app.add_option("--run-dir", run_dir, "Output directory (default: trainer.run_dir or runs/<name>)");
   CLI11_PARSE(app, argc, argv);
 
-  try {
-    skyforge::init_logging(po.log_level);
-    const auto cfg = skyforge::load_experiment(po.config_path, po.sets);
-    sd::install_stop_signals();
+  return sd::run_process("skyforge_learner", po, [&](const skyforge::config::Experiment& cfg) {
     const auto& dc = cfg.distributed();
     const auto& tc = cfg.trainer();
     if (run_dir.empty()) run_dir = tc.run_dir().empty() ? "runs/" + cfg.name() : tc.run_dir();
@@ -359,11 +356,5 @@ int main(int argc, char** argv) {
     spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; run dir {}; peak RSS {:.1f} MiB",
                  env_steps, episodes, agent.updates(), sl::format_duration(wall()), final_path, run_dir, sd::peak_rss_mib());
     return interrupted ? 130 : 0;
-  } catch (const skyforge::ConfigError& e) {
-    std::fprintf(stderr, "skyforge_learner: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "skyforge_learner: error: %s\n", e.what());
-    return 1;
-  }
+  });
 }

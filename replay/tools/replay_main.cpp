@@ -148,10 +148,7 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "Stop after this many seconds (0 = until SIGINT/SIGTERM)")->check(CLI::Range(0.0, 1e9));
   CLI11_PARSE(app, argc, argv);
 
-  try {
-    skyforge::init_logging(po.log_level);
-    const auto cfg = skyforge::load_experiment(po.config_path, po.sets);
-    sd::install_stop_signals();
+  return sd::run_process("skyforge_replay", po, [&](const skyforge::config::Experiment& cfg) {
     const auto& dc = cfg.distributed();
 
     const skyforge::sim::EnvModel model(cfg);
@@ -321,11 +318,5 @@ int main(int argc, char** argv) {
                  ingest_s > 0 ? static_cast<double>(st.inserted - first_count) / ingest_s : 0.0, ingest_s,
                  row_bytes * static_cast<double>(rc.capacity) / (1 << 20), rc.capacity, row_bytes, sd::peak_rss_mib());
     return 0;
-  } catch (const skyforge::ConfigError& e) {
-    std::fprintf(stderr, "skyforge_replay: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "skyforge_replay: error: %s\n", e.what());
-    return 1;
-  }
+  });
 }

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # e2e_learn_c1_vs_single: the distributed system (replay, learner, 2 actors as processes over
 # DDS) and the single-process trainer learn the same task from the same config and seed: TD3
-# 64-64 on C1 for 150k environment steps (as learn_c1_td3_small). Both must pass the same bar
-# (final evaluation on 20 test trials: no crash, mean final error below 1.5 m) and end within
-# 1 m of each other. Same code path apart from the transport.
+# 64-64 on C1 for 250k environment steps. Both must pass the same bar
+# (final evaluation on 20 test trials: no crash, mean final error below 1 m) and end within
+# 0.75 m of each other. Same code path apart from the transport. (At 150k steps both are still
+# mid-way: the distributed run, which is not bit-reproducible, ended at 0.48-1.58 m in four runs
+# against the single process's 1.22 m.)
 #   learn_compare_test.sh BIN_DIR SOURCE_DIR
 set -uo pipefail
 bin="$1" src="$2"
@@ -16,7 +18,7 @@ cleanup() {
 }
 trap cleanup EXIT
 fail() { echo "FAIL: $*"; exit 1; }
-sets=(--set 'trainer { total_steps: 150000 eval_interval_steps: 0 checkpoint_interval_steps: 0 eval_episodes: 20 }')
+sets=(--set 'trainer { total_steps: 250000 eval_interval_steps: 0 checkpoint_interval_steps: 0 eval_episodes: 20 }')
 cfg="$src/deploy/configs/td3_small.pbtxt"
 
 t0=$SECONDS
@@ -39,6 +41,6 @@ for who in single dist; do
   [[ -s "$tmp/$who/checkpoints/policy_final.pb" ]] || fail "$who: no final checkpoint"
 done
 [[ "$s_crash" == 0 && "$d_crash" == 0 ]] || fail "crashes in the final evaluation"
-awk -v s="$s_err" -v d="$d_err" 'BEGIN { exit !(s < 1.5 && d < 1.5 && (s - d < 1 && d - s < 1)) }' ||
-  fail "final errors not both below 1.5 m and within 1 m of each other"
+awk -v s="$s_err" -v d="$d_err" 'BEGIN { exit !(s < 1 && d < 1 && (s - d < 0.75 && d - s < 0.75)) }' ||
+  fail "final errors not both below 1 m and within 0.75 m of each other"
 echo "PASS"

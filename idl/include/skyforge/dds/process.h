@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "skyforge/common/config.h"
+#include "skyforge/common/log.h"
 #include "skyforge/dds/dds.h"
 
 namespace skyforge::dds {
@@ -53,6 +55,25 @@ inline void install_stop_signals() {
   std::signal(SIGTERM, [](int) { stop_flag() = true; });
 }
 inline bool stop_requested() { return stop_flag().load(std::memory_order_relaxed); }
+
+// The body of a process's main(): sets up logging, loads and validates the experiment config,
+// installs the stop signals and runs body(cfg); a config error exits 2 and any other error 1,
+// each with one clear line on stderr naming the program.
+template <class Body>
+int run_process(const char* program, const ProcessOptions& po, Body&& body) {
+  try {
+    init_logging(po.log_level);
+    const config::Experiment cfg = load_experiment(po.config_path, po.sets);
+    install_stop_signals();
+    return body(cfg);
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "%s: %s\n", program, e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", program, e.what());
+    return 1;
+  }
+}
 
 // Counts rejected messages of one kind and logs at most one warning a second.
 class RejectLog {
