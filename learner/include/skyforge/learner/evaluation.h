@@ -1,0 +1,149 @@
+// The paper's test protocol, for any controller (a trained policy or the PID baseline):
+// `trials` episodes from the fixed stationary start (task.fixed_start), each with its own
+// seeded random waypoint(s), in single-waypoint mode (1) or multi-waypoint mode (default 6),
+// under a condition set (measurement noise on/off, fixed or variable mass, wind on/off). Trial k
+// draws everything from derive_seed(seed, k), so two controllers evaluated with one seed fly
+// exactly the same trials. Pure: no files (see write_report), no clock, no threads.
+//
+// Metrics as the paper's tables: average cumulative reward and its std, average positional
+// error (final distance to the last tracked target, m) and precision (std of that error),
+// success ratio; plus time to reach each waypoint, control effort (integral of the squared
+// normalised action, s) and the count of each failure kind.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "skyforge/actor/policy.h"
+#include "skyforge/config/config.pb.h"
+#include "skyforge/sim/env.h"
+#include "skyforge/sim/pid.h"
+
+namespace skyforge::learner {
+
+// What the evaluator flies. act() maps n raw observations (obs_dim each, one after another) to
+// n normalised actions; reset(i) is called at the start of trial slot i.
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual std::string name() const = 0;
+  virtual void reset(std::size_t slot) = 0;
+  virtual void act(std::span<const float> obs, std::size_t n, std::span<const std::size_t> slots,
+                   std::span<float> actions) = 0;
+};
+
+class PolicyController final : public Controller {
+ public:
+  PolicyController(actor::Policy policy, std::string name) : policy_(std::move(policy)), name_(std::move(name)) {}
+  std::string name() const override { return name_; }
+  void reset(std::size_t) override {}
+  void act(std::span<const float> obs, std::size_t n, std::span<const std::size_t>, std::span<float> actions) override {
+    policy_.act(obs, n, actions);
+  }
+
+ private:
+  actor::Policy policy_;
+  std::string name_;
+};
+
+// One cascaded PID per trial slot, tuned for the nominal (dry) mass.
+class PidBaseline final : public Controller {
+ public:
+  PidBaseline(const config::Experiment& cfg, std::size_t slots);
+  std::string name() const override { return "PID"; }
+  void reset(std::size_t slot) override { pids_[slot].reset(); }
+  void act(std::span<const float> obs, std::size_t n, std::span<const std::size_t> slots,
+           std::span<float> actions) override;
+
+ private:
+  sim::EnvModel model_;
+  std::vector<sim::PidController> pids_;
+  int obs_dim_;
+};
+
+struct Conditions {
+  bool noise = false;
+  bool variable_mass = false;
+  bool wind = false;
+};
+
+struct EvalSpec {
+  int trials = 100;
+  int waypoints = 1;  // 1: single-waypoint mode; more: multi-waypoint mode
+  Conditions conditions;
+  std::uint64_t seed = 900;
+  int keep_trajectories = 3;  // full trajectories of the first trials
+};
+
+struct TrialResult {
+  int trial = 0;
+  sim::EpisodeEnd end = sim::EpisodeEnd::kNone;
+  double episode_return = 0.0;
+  double final_error = 0.0;  // m, to the last tracked target
+  sim::Vec3 final_position = sim::Vec3::Zero(), target = sim::Vec3::Zero();
+  std::size_t waypoints_reached = 0, waypoints = 0;
+  double time = 0.0;    // s
+  double effort = 0.0;  // integral of |a|^2 dt over the trial, s
+  double mass_start = 0.0, mass_end = 0.0;
+  std::vector<double> waypoint_times;  // s, when each reached waypoint was reached
+};
+
+struct TrajectoryPoint {
+  double t = 0.0;
+  sim::Vec3 position = sim::Vec3::Zero(), velocity = sim::Vec3::Zero(), euler = sim::Vec3::Zero();
+  double mass = 0.0;
+  sim::Vec3 target = sim::Vec3::Zero();
+  std::size_t waypoint_index = 0;
+  std::array<float, sim::kActionDim> action{};
+  double reward = 0.0;
+};
+
+struct EvalSummary {
+  int trials = 0;
+  double mean_return = 0.0, std_return = 0.0;
+  double mean_error = 0.0, precision = 0.0;  // precision = std of the final error
+  double success_rate = 0.0;
+  int successes = 0, crashes = 0, out_of_range = 0, time_limits = 0;
+  double mean_time = 0.0;                 // s per trial
+  double mean_waypoint_time = 0.0;        // s from the previous waypoint (or start), over reached ones
+  double mean_first_waypoint_time = 0.0;  // s, over trials that reached their first waypoint
+  double waypoint_completion = 0.0;       // reached / total waypoints
+  double mean_effort = 0.0;
+};
+
+struct EvalReport {
+  std::string controller;
+  std::string stage_name;
+  EvalSpec spec;
+  EvalSummary summary;
+  std::vector<TrialResult> trials;
+  std::vector<std::vector<TrajectoryPoint>> trajectories;  // trials 0 .. keep_trajectories-1
+};
+
+// The experiment with one stage appended that realises `spec` (waypoint count, conditions taken
+// from the curriculum's own stages: noise from the first stage with measurement noise, the
+// payload and extrusion from the first with a payload, wind from the first with wind; rewards
+// from the first stage with that many waypoints). Throws std::invalid_argument when a condition
+// is asked for that no stage defines.
+config::Experiment evaluation_config(const config::Experiment& cfg, const EvalSpec& spec, int& stage_index);
+
+// Population statistics (std with 1/N, as the paper's tables) over the trials.
+EvalSummary summarize(std::span<const TrialResult> trials);
+
+EvalReport run_evaluation(const config::Experiment& cfg, Controller& controller, const EvalSpec& spec);
+
+// Writes summary.json, summary.md, trials.csv and trajectory_<trial>.csv into `dir` (created).
+void write_report(const EvalReport& r, const std::string& dir);
+// The table row printed by skyforge_eval and used in summary.md.
+std::string format_summary_markdown(const EvalReport& r);
+
+// The reward surface of `stage` over x-y at the target's height, target at the origin, for a
+// vehicle at rest (no progress term): rows of (x, y, reward) on a (2 half_width / step + 1)^2 grid.
+std::vector<std::array<double, 3>> reward_surface(const config::Experiment& cfg, int stage, double half_width,
+                                                  double step);
+
+}  // namespace skyforge::learner
