@@ -8,6 +8,7 @@ PACKAGES=(
   libeigen3-dev libprotobuf-dev protobuf-compiler libspdlog-dev libfmt-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libfastrtps-dev fastddsgen fastdds-tools libssl-dev
+  python3 python3-matplotlib python3-numpy python3-scipy
 )
 
 missing=()
