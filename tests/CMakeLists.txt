@@ -29,6 +29,7 @@ skyforge_test(learn_curriculum SOURCES learner/curriculum_test.cpp DEPS skyforge
 skyforge_test(learn_policy SOURCES learner/policy_test.cpp DEPS skyforge::actor_core)
 skyforge_test(learn_c1_td3_small SOURCES learner/learn_c1_test.cpp DEPS skyforge::learner_core TIMEOUT 600)
 skyforge_test(learn_trainer SOURCES learner/trainer_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
+skyforge_test(eval_protocol SOURCES learner/evaluation_test.cpp DEPS skyforge::learner_core TIMEOUT 120)
 add_test(NAME learn_train_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/learner/train_cli_test.sh $<TARGET_FILE:skyforge_train>)
 set_tests_properties(learn_train_cli PROPERTIES TIMEOUT 120)
 add_test(NAME ddpg_learn_point_mass COMMAND td3_learn_point_mass --gtest_filter=*DDPG)
@@ -55,6 +56,22 @@ set_tests_properties(e2e_distributed PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_sh
 add_test(NAME e2e_learn_c1_vs_single
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/learn_compare_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_learn_c1_vs_single PROPERTIES TIMEOUT 600 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+
+# Policy export: the generated header is compiled by the system C compiler (C99) and the C++
+# compiler (C++17) and checked against actor::Policy::act; the CLI is spawned. The project does
+# not enable C; without a cc the C++ compiler compiles the C99 build (-x c).
+find_program(SKYFORGE_TEST_CC NAMES cc gcc clang)
+if(NOT SKYFORGE_TEST_CC)
+  set(SKYFORGE_TEST_CC ${CMAKE_CXX_COMPILER})
+endif()
+skyforge_test(export_roundtrip SOURCES export/export_test.cpp DEPS skyforge::actor_core TIMEOUT 180)
+add_dependencies(export_roundtrip skyforge_export)
+target_compile_definitions(export_roundtrip PRIVATE SKYFORGE_CC="${SKYFORGE_TEST_CC}" SKYFORGE_CXX="${CMAKE_CXX_COMPILER}"
+                           SKYFORGE_EXPORT_BIN="$<TARGET_FILE:skyforge_export>")
+
+# deploy/plots.py on a small generated fixture (needs python3-matplotlib, see deploy/install_deps.sh).
+add_test(NAME eval_plots COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval/plots_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(eval_plots PROPERTIES TIMEOUT 120)
 
 if(SKYFORGE_BUILD_BENCHMARKS)
   skyforge_benchmark(bench_nn SOURCES bench/bench_nn.cpp DEPS skyforge::common)

@@ -1,0 +1,281 @@
+#include "skyforge/actor/export.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "skyforge/actor/snapshot.h"
+
+namespace skyforge::actor {
+
+namespace {
+
+constexpr std::size_t kMaxPrefixLength = 48;
+constexpr int kValuesPerLine = 6;
+
+std::string upper(const std::string& s) {
+  std::string u = s;
+  for (char& c : u) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return u;
+}
+
+// A C float literal that parses back to exactly v: %.9g (9 significant digits round-trip any
+// float), a '.' so that "1" does not become the invalid "1f", then the 'f' suffix.
+std::string float_literal(float v) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(v));
+  std::string s = buf;
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s + "f";
+}
+
+// A C double literal that parses back to exactly v (%.17g).
+std::string double_literal(double v) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  std::string s = buf;
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+// Text from the snapshot made safe inside a /* */ comment: printable ASCII only, no "*/".
+std::string comment_safe(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    out += (u >= 0x20 && u < 0x7f) ? c : '?';
+  }
+  for (std::size_t p = out.find("*/"); p != std::string::npos; p = out.find("*/", p))
+    out.replace(p, 2, "* /");
+  return out.empty() ? "(none)" : out;
+}
+
+template <class Values, class Fmt>
+void append_values(std::string& out, const Values& values, Fmt fmt, const char* indent) {
+  std::size_t k = 0;
+  const std::size_t n = values.size();
+  for (auto v : values) {
+    if (k % kValuesPerLine == 0) out += indent;
+    out += fmt(v);
+    ++k;
+    if (k < n) out += k % kValuesPerLine == 0 ? ",\n" : ", ";
+  }
+  out += "\n";
+}
+
+std::string observation_note(int obs_dim) {
+  if (obs_dim == 13)
+    return " *   [a_x, a_y, a_z, dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z]\n"
+           " *   a: world kinematic acceleration (m/s^2), d = p_target - p (m), v: world velocity\n"
+           " *   (m/s), roll, pitch, yaw: ZYX Euler angles (rad), z: height (m).\n";
+  if (obs_dim == 10)
+    return " *   [dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z] (env.observe_acceleration: "
+           "false)\n"
+           " *   d = p_target - p (m), v: world velocity (m/s), roll, pitch, yaw: ZYX Euler\n"
+           " *   angles (rad), z: height (m).\n";
+  return " *   " + std::to_string(obs_dim) + " values (not one of the simulator's layouts).\n";
+}
+
+std::string action_note(int action_dim, bool tanh_out) {
+  std::string s;
+  if (action_dim == 3)
+    s = " *   [roll, pitch, thrust], normalised to [-1, 1] (docs/SIMULATOR.md): roll, pitch\n"
+        " *   -> [-max_tilt, max_tilt] rad; thrust -> 0.5 (a + 1) max_thrust N\n"
+        " *   (env.max_tilt_command, env.max_thrust_command); yaw rate held at 0.\n";
+  else
+    s = " *   " + std::to_string(action_dim) + " values (not the simulator's 3-value layout).\n";
+  s += tanh_out ? " *   The tanh output keeps every value in [-1, 1].\n"
+                : " *   Linear output: values are not bounded; clamp to [-1, 1] before use.\n";
+  return s;
+}
+
+}  // namespace
+
+bool is_valid_export_prefix(const std::string& p) {
+  if (p.empty() || p.size() > kMaxPrefixLength) return false;
+  if (!std::isalpha(static_cast<unsigned char>(p[0]))) return false;  // no digit, no reserved '_'
+  for (char c : p) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u >= 0x80 || !(std::isalnum(u) || c == '_')) return false;
+  }
+  return p.find("__") == std::string::npos;
+}
+
+std::string export_c_header(const config::PolicySnapshot& s, const std::string& prefix) {
+  if (!is_valid_export_prefix(prefix))
+    throw std::invalid_argument(
+        "export prefix '" + prefix +
+        "' is not a valid C identifier prefix (letter first, then letters, digits or '_'; "
+        "no \"__\"; at most " +
+        std::to_string(kMaxPrefixLength) + " characters)");
+  const Policy policy = policy_from_snapshot(s);  // the same checks as loading (throws)
+  const nn::Mlp& net = policy.network();
+  const auto params = net.params();
+  const int layers = net.num_layers();
+  const int obs_dim = net.inputs();
+  const int action_dim = net.outputs();
+  const bool tanh_out = net.spec().output == nn::Output::kTanh;
+  int width = obs_dim;  // widest vector held in the scratch buffers: the input or a hidden layer
+  for (int l = 0; l + 1 < layers; ++l) width = std::max(width, net.layer_out(l));
+
+  const std::string P = upper(prefix);
+  const std::string guard = P + "_H_";
+  std::string arch = std::to_string(obs_dim);
+  for (int l = 0; l < layers; ++l) arch += " -> " + std::to_string(net.layer_out(l));
+
+  std::string o;
+  o.reserve(params.size() * 18 + 8192);
+  o += "/* " + prefix +
+       ": a Skyforge policy exported by skyforge_export. Generated file: do not edit.\n"
+       " *\n"
+       " * algorithm:   " +
+       comment_safe(s.algorithm()) +
+       "\n"
+       " * version:     " +
+       (s.has_version() ? std::to_string(s.version()) : "(none)") +
+       " (actor updates)\n"
+       " * env steps:   " +
+       (s.has_env_steps() ? std::to_string(s.env_steps()) : "(none)") +
+       "\n"
+       " * stage:       " +
+       (s.has_stage() ? std::to_string(s.stage()) : "(none)") +
+       " (curriculum stage index)\n"
+       " * experiment:  " +
+       comment_safe(s.experiment()) +
+       "\n"
+       " * layers:      " +
+       arch + " (hidden ReLU, output " + (tanh_out ? "tanh" : "linear") + "), " +
+       std::to_string(params.size()) +
+       " parameters\n"
+       " *\n"
+       " * Observation (" +
+       std::to_string(obs_dim) +
+       " floats): raw observation as the simulator produces it; normalised inside\n"
+       " * as (obs - mean) / std in double, exactly as skyforge::actor::Policy::act does:\n" +
+       observation_note(obs_dim) + " * Action (" + std::to_string(action_dim) + " floats):\n" +
+       action_note(action_dim, tanh_out) +
+       " *\n"
+       " * Usage: float obs[" +
+       P + "_OBS_DIM], action[" + P + "_ACTION_DIM];  " + prefix +
+       "_forward(obs, action);\n"
+       " * C99 or C++, only <math.h> (link with -lm in C), no allocation: two float stack buffers "
+       "of\n"
+       " * " +
+       P +
+       "_MAX_WIDTH. Weights are stored row-major [out][in].\n"
+       " */\n"
+       "#ifndef " +
+       guard +
+       "\n"
+       "#define " +
+       guard +
+       "\n\n"
+       "#include <math.h>\n\n"
+       "#define " +
+       P + "_OBS_DIM " + std::to_string(obs_dim) +
+       "\n"
+       "#define " +
+       P + "_ACTION_DIM " + std::to_string(action_dim) +
+       "\n"
+       "#define " +
+       P + "_NUM_LAYERS " + std::to_string(layers) +
+       "\n"
+       "#define " +
+       P + "_MAX_WIDTH " + std::to_string(width) +
+       "\n"
+       "#define " +
+       P + "_NUM_PARAMS " + std::to_string(params.size()) + "\n\n";
+
+  o += "static const double " + prefix + "_norm_mean[" + std::to_string(obs_dim) + "] = {\n";
+  append_values(o, policy.mean(), double_literal, "  ");
+  o += "};\n";
+  o += "static const double " + prefix + "_norm_std[" + std::to_string(obs_dim) + "] = {\n";
+  append_values(o, policy.std(), double_literal, "  ");
+  o += "};\n";
+
+  std::vector<float> row;
+  for (int l = 0; l < layers; ++l) {
+    const int in = net.layer_in(l), out = net.layer_out(l);
+    const std::string L = std::to_string(l);
+    const bool last = l == layers - 1;
+    o += "\n/* layer " + L + ": " + std::to_string(in) + " -> " + std::to_string(out) + ", " +
+         (last ? (tanh_out ? "tanh" : "linear") : "ReLU") + " */\n";
+    o += "static const float " + prefix + "_w" + L + "[" + std::to_string(out) + "][" +
+         std::to_string(in) + "] = {\n";
+    // Mlp keeps W (out x in) column-major: W(r, c) at weight_offset + r + c * out.
+    const float* w = params.data() + net.weight_offset(l);
+    for (int r = 0; r < out; ++r) {
+      row.clear();
+      for (int c = 0; c < in; ++c)
+        row.push_back(w[static_cast<std::size_t>(r) +
+                        static_cast<std::size_t>(c) * static_cast<std::size_t>(out)]);
+      o += "  {\n";
+      append_values(o, row, float_literal, "    ");
+      o += r + 1 < out ? "  },\n" : "  }\n";
+    }
+    o += "};\n";
+    o += "static const float " + prefix + "_b" + L + "[" + std::to_string(out) + "] = {\n";
+    const float* b = params.data() + net.bias_offset(l);
+    row.assign(b, b + out);
+    append_values(o, row, float_literal, "  ");
+    o += "};\n";
+  }
+
+  // Casts that are clean under -Wold-style-cast (C++) and -Wconversion / -Wdouble-promotion.
+  o += "\n#ifdef __cplusplus\n"
+       "#define " +
+       P +
+       "_TO_F32_(x) static_cast<float>(x)\n"
+       "#define " +
+       P +
+       "_TO_F64_(x) static_cast<double>(x)\n"
+       "#else\n"
+       "#define " +
+       P +
+       "_TO_F32_(x) ((float)(x))\n"
+       "#define " +
+       P +
+       "_TO_F64_(x) ((double)(x))\n"
+       "#endif\n\n";
+  o += "/* obs: raw observation; action: the policy's action (see the top of this file). */\n";
+  o += "static inline void " + prefix + "_forward(const float obs[" + P +
+       "_OBS_DIM], float action[" + P + "_ACTION_DIM]) {\n";
+  o += "  float buf0[" + P + "_MAX_WIDTH];\n";
+  if (layers > 1) o += "  float buf1[" + P + "_MAX_WIDTH];\n";
+  o += "  int i, j;\n";
+  o += "  for (i = 0; i < " + P +
+       "_OBS_DIM; ++i)\n"
+       "    buf0[i] = " +
+       P + "_TO_F32_((" + P + "_TO_F64_(obs[i]) - " + prefix + "_norm_mean[i]) / " + prefix +
+       "_norm_std[i]);\n";
+  for (int l = 0; l < layers; ++l) {
+    const int in = net.layer_in(l), out = net.layer_out(l);
+    const std::string L = std::to_string(l);
+    const bool last = l == layers - 1;
+    const std::string src = (l % 2 == 0) ? "buf0" : "buf1";
+    const std::string dst = last ? "action" : ((l % 2 == 0) ? "buf1" : "buf0");
+    o += "  /* layer " + L + " */\n";
+    o += "  for (i = 0; i < " + std::to_string(out) + "; ++i) {\n";
+    o += "    float s = 0.0f;\n";
+    o += "    for (j = 0; j < " + std::to_string(in) + "; ++j) s += " + prefix + "_w" + L +
+         "[i][j] * " + src + "[j];\n";
+    o += "    s += " + prefix + "_b" + L + "[i];\n";
+    if (!last)
+      o += "    " + dst + "[i] = s > 0.0f ? s : 0.0f;\n";
+    else if (tanh_out)
+      o += "    " + dst + "[i] = tanhf(s);\n";
+    else
+      o += "    " + dst + "[i] = s;\n";
+    o += "  }\n";
+  }
+  o += "}\n\n";
+  o += "#undef " + P + "_TO_F32_\n#undef " + P + "_TO_F64_\n\n";
+  o += "#endif /* " + guard + " */\n";
+  return o;
+}
+
+}  // namespace skyforge::actor

@@ -1,0 +1,69 @@
+// skyforge_export: turns a trained policy checkpoint (PolicySnapshot .pb) into one
+// dependency-free C header for a flight controller (see skyforge/actor/export.h).
+//   skyforge_export --checkpoint runs/x/checkpoints/policy_final.pb --out policy.h [--prefix
+//   skyforge_policy]
+// Exit status: 0 written, 2 bad input (missing/corrupt/invalid checkpoint, bad prefix, bad or
+// missing options), 1 other errors (e.g. the output cannot be written).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+
+#include "skyforge/actor/export.h"
+#include "skyforge/actor/snapshot.h"
+
+namespace {
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"skyforge_export: export a policy checkpoint as a C header for flight controllers"};
+  std::string checkpoint, out_path, prefix = "skyforge_policy";
+  app.add_option("--checkpoint", checkpoint, "Policy checkpoint (PolicySnapshot, binary .pb)")
+      ->required();
+  app.add_option("--out", out_path, "Header to write (replaced atomically)")->required();
+  app.add_option("--prefix", prefix, "Prefix of every name in the header (a C identifier)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);  // prints help (rc 0) or the usage error
+    return rc == 0 ? 0 : 2;
+  }
+
+  try {
+    if (!skyforge::actor::is_valid_export_prefix(prefix))
+      throw UsageError("--prefix '" + prefix +
+                       "' is not a valid C identifier prefix (letter first, then letters, digits "
+                       "or '_'; no \"__\"; "
+                       "at most 48 characters)");
+    if (!std::filesystem::is_regular_file(checkpoint))
+      throw UsageError("checkpoint '" + checkpoint + "' not found");
+    skyforge::config::PolicySnapshot s;
+    try {
+      s = skyforge::actor::load_snapshot(checkpoint);  // parses and validates
+    } catch (const std::runtime_error& e) {
+      throw UsageError(e.what());
+    }
+    const std::string header = skyforge::actor::export_c_header(s, prefix);
+    skyforge::actor::write_file_atomic(out_path, header);
+    std::string arch;
+    for (int i = 0; i < s.layer_sizes_size(); ++i)
+      arch += (i ? "-" : "") + std::to_string(s.layer_sizes(i));
+    std::printf("wrote %s: %s policy %s (output %s), %d parameters, prefix %s, %zu bytes\n",
+                out_path.c_str(),
+                s.algorithm().empty() ? "(unknown algorithm)" : s.algorithm().c_str(), arch.c_str(),
+                s.output().c_str(), s.params_size(), prefix.c_str(), header.size());
+    return 0;
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "skyforge_export: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "skyforge_export: error: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,518 @@
+// Policy export: the generated C header, compiled as C99 and as C++17 by the system compilers
+// and run on random observations, must reproduce actor::Policy::act; its literals must give back
+// the snapshot's parameters bit for bit; bad prefixes and bad snapshots are rejected; the
+// skyforge_export CLI writes the same header and exits 2 on bad input.
+#include "skyforge/actor/export.h"
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "skyforge/actor/policy.h"
+#include "skyforge/actor/snapshot.h"
+#include "skyforge/common/rng.h"
+
+#ifndef SKYFORGE_CC
+#error "SKYFORGE_CC (the C compiler) must be defined by the build"
+#endif
+#ifndef SKYFORGE_CXX
+#error "SKYFORGE_CXX (the C++ compiler) must be defined by the build"
+#endif
+#ifndef SKYFORGE_EXPORT_BIN
+#error "SKYFORGE_EXPORT_BIN (the skyforge_export binary) must be defined by the build"
+#endif
+
+namespace skyforge::actor {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kPrefix = "tp";
+constexpr double kTolerance = 1e-5;
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void write_text(const fs::path& p, const std::string& text) {
+  std::ofstream out(p);
+  out << text;
+  ASSERT_TRUE(out.good()) << "cannot write " << p;
+}
+
+// Runs a shell command, stdout+stderr to `log`; returns the exit status (-1 if it did not exit).
+int run(const std::string& cmd, const fs::path& log) {
+  const int st = std::system((cmd + " >'" + log.string() + "' 2>&1").c_str());
+  return (st != -1 && WIFEXITED(st)) ? WEXITSTATUS(st) : -1;
+}
+
+struct Net {
+  int inputs;
+  std::vector<int> hidden;
+  int outputs;
+  nn::Output output;
+};
+
+config::PolicySnapshot random_snapshot(const Net& n, std::uint64_t seed) {
+  nn::MlpSpec spec;
+  spec.inputs = n.inputs;
+  spec.hidden = n.hidden;
+  spec.outputs = n.outputs;
+  spec.output = n.output;
+  nn::Mlp net(spec);
+  Rng rng(seed);
+  net.init(rng);
+  std::vector<double> mean(static_cast<std::size_t>(n.inputs)), sd(mean.size());
+  for (std::size_t i = 0; i < mean.size(); ++i) {
+    mean[i] = rng.uniform(-3.0, 3.0);
+    sd[i] = std::exp(rng.uniform(std::log(0.01), std::log(10.0)));  // positive, several decades
+  }
+  config::PolicySnapshot s = make_snapshot(net, mean, sd);
+  s.set_algorithm("TD3");
+  s.set_version(1234);
+  s.set_env_steps(567890);
+  s.set_stage(2);
+  s.set_experiment("export test */ #include <evil.h>\n");  // must stay inside the comment
+  return s;
+}
+
+// 200 raw observations (obs_dim each): 150 within +-3 std of the normaliser's mean, 50 far
+// outside (5 to 1000 std away), where the C code must match the reference just as well.
+std::vector<float> random_observations(const config::PolicySnapshot& s, std::size_t n,
+                                       std::uint64_t seed) {
+  Rng rng(seed);
+  const int d = s.layer_sizes(0);
+  std::vector<float> obs(n * static_cast<std::size_t>(d));
+  for (std::size_t j = 0; j < n; ++j)
+    for (int i = 0; i < d; ++i) {
+      double z = rng.uniform(-3.0, 3.0);
+      if (j >= 150)
+        z = (rng.uniform01() < 0.5 ? -1.0 : 1.0) *
+            std::exp(rng.uniform(std::log(5.0), std::log(1000.0)));
+      obs[j * static_cast<std::size_t>(d) + static_cast<std::size_t>(i)] =
+          static_cast<float>(s.norm_mean(i) + z * s.norm_std(i));
+    }
+  return obs;
+}
+
+// A driver that includes the header. `run N FILE`: N observations from FILE, prints actions.
+// `params`: prints every weight and bias (row-major, layer by layer) and the normaliser.
+std::string driver_source(int layers) {
+  std::string p = kPrefix, P = "TP";
+  std::string src =
+      "#include <stdio.h>\n#include <string.h>\n#include \"policy.h\"\n"
+      "#ifdef __cplusplus\n#define D_(x) static_cast<double>(x)\n#define I_(x) "
+      "static_cast<int>(x)\n"
+      "#else\n#define D_(x) ((double)(x))\n#define I_(x) ((int)(x))\n#endif\n"
+      "int main(int argc, char** argv) {\n"
+      "  int i, j, k, n;\n"
+      "  if (argc == 2 && strcmp(argv[1], \"params\") == 0) {\n"
+      "    for (i = 0; i < " +
+      P + "_OBS_DIM; ++i) printf(\"%.17g %.17g\\n\", " + p + "_norm_mean[i], " + p +
+      "_norm_std[i]);\n";
+  for (int l = 0; l < layers; ++l) {
+    const std::string w = p + "_w" + std::to_string(l), b = p + "_b" + std::to_string(l);
+    src += "    for (i = 0; i < I_(sizeof " + w + " / sizeof " + w +
+           "[0]); ++i)\n"
+           "      for (j = 0; j < I_(sizeof " +
+           w + "[0] / sizeof " + w + "[0][0]); ++j) printf(\"%.9g\\n\", D_(" + w +
+           "[i][j]));\n"
+           "    for (i = 0; i < I_(sizeof " +
+           b + " / sizeof " + b + "[0]); ++i) printf(\"%.9g\\n\", D_(" + b + "[i]));\n";
+  }
+  src +=
+      "    return 0;\n"
+      "  }\n"
+      "  if (argc != 4 || strcmp(argv[1], \"run\") != 0 || sscanf(argv[2], \"%d\", &n) != 1) "
+      "return 64;\n"
+      "  {\n"
+      "    FILE* f = fopen(argv[3], \"r\");\n"
+      "    if (!f) return 65;\n"
+      "    for (k = 0; k < n; ++k) {\n"
+      "      float obs[" +
+      P + "_OBS_DIM], action[" + P +
+      "_ACTION_DIM];\n"
+      "      for (i = 0; i < " +
+      P +
+      "_OBS_DIM; ++i)\n"
+      "        if (fscanf(f, \"%f\", &obs[i]) != 1) return 66;\n"
+      "      " +
+      p +
+      "_forward(obs, action);\n"
+      "      for (i = 0; i < " +
+      P + "_ACTION_DIM; ++i) printf(i + 1 < " + P +
+      "_ACTION_DIM ? \"%.9g \" : \"%.9g\\n\", D_(action[i]));\n"
+      "    }\n"
+      "    fclose(f);\n"
+      "  }\n"
+      "  return 0;\n"
+      "}\n";
+  return src;
+}
+
+std::vector<double> parse_numbers(const std::string& text) {
+  std::vector<double> v;
+  std::istringstream in(text);
+  std::string tok;
+  while (in >> tok) v.push_back(std::strtod(tok.c_str(), nullptr));
+  return v;
+}
+
+// The policy in double precision throughout (the normalised input rounded to float as in
+// Policy::act): how far the float32 implementations are from the exact result.
+std::vector<double> forward_double(const Policy& policy, std::span<const float> obs) {
+  const nn::Mlp& m = policy.network();
+  std::vector<double> x(obs.size());
+  for (std::size_t i = 0; i < obs.size(); ++i)
+    x[i] = static_cast<float>((static_cast<double>(obs[i]) - policy.mean()[i]) / policy.std()[i]);
+  for (int l = 0; l < m.num_layers(); ++l) {
+    const auto in = static_cast<std::size_t>(m.layer_in(l)),
+               out = static_cast<std::size_t>(m.layer_out(l));
+    std::vector<double> y(out);
+    for (std::size_t r = 0; r < out; ++r) {
+      double s = m.params()[m.bias_offset(l) + r];
+      for (std::size_t c = 0; c < in; ++c)
+        s += static_cast<double>(m.params()[m.weight_offset(l) + r + c * out]) * x[c];
+      const bool last = l == m.num_layers() - 1;
+      y[r] = !last ? std::max(s, 0.0) : (m.spec().output == nn::Output::kTanh ? std::tanh(s) : s);
+    }
+    x = std::move(y);
+  }
+  return x;
+}
+
+class ExportTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           ("skyforge_export_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    if (HasFailure())
+      std::printf("kept %s for inspection\n", dir_.c_str());
+    else
+      fs::remove_all(dir_);
+  }
+
+  // Compiles driver.c against policy.h with `compiler` and `flags`; returns the binary.
+  fs::path compile(const std::string& compiler, const std::string& flags, const std::string& name) {
+    const fs::path bin = dir_ / name;
+    const fs::path log = dir_ / (name + ".log");
+    const std::string cmd = "cd '" + dir_.string() + "' && '" + compiler + "' " + flags +
+                            " driver.c -o '" + bin.string() + "' -lm";
+    const int rc = run(cmd, log);
+    EXPECT_EQ(rc, 0) << cmd << "\n" << read_text(log);
+    return bin;
+  }
+
+  // The header's forward pass on `obs` vs Policy::act (batched, and one observation at a time
+  // as a flight controller calls it) and vs the exact (double) result. Fails outputs beyond
+  // tolerance(); returns the max abs differences.
+  struct Diff {
+    double in_range = 0, far = 0, exact = 0, reference_exact = 0;
+  };
+  Diff compare(const fs::path& bin, const config::PolicySnapshot& s,
+               const std::vector<float>& obs) {
+    const auto d = static_cast<std::size_t>(s.layer_sizes(0));
+    const auto a = static_cast<std::size_t>(s.layer_sizes(s.layer_sizes_size() - 1));
+    const std::size_t n = obs.size() / d;
+    std::string text;
+    char buf[32];
+    for (std::size_t k = 0; k < obs.size(); ++k) {
+      std::snprintf(buf, sizeof buf, "%.9g%c", static_cast<double>(obs[k]),
+                    (k + 1) % d ? ' ' : '\n');
+      text += buf;
+    }
+    write_text(dir_ / "obs.txt", text);
+    const fs::path out = dir_ / (bin.filename().string() + ".out");
+    const int rc = run("'" + bin.string() + "' run " + std::to_string(n) + " '" +
+                           (dir_ / "obs.txt").string() + "'",
+                       out);
+    EXPECT_EQ(rc, 0) << read_text(out);
+    const std::vector<double> got = parse_numbers(read_text(out));
+    EXPECT_EQ(got.size(), n * a);
+    if (got.size() != n * a) return {INFINITY, INFINITY, INFINITY, INFINITY};
+
+    Policy policy = policy_from_snapshot(s);
+    std::vector<float> batched(n * a), single(a);
+    policy.act(obs, n, batched);
+    Diff diff;
+    int failures = 0;
+    for (std::size_t j = 0; j < n; ++j) {
+      const auto o = std::span<const float>(obs).subspan(j * d, d);
+      policy.act(o, 1, single);
+      const std::vector<double> exact = forward_double(policy, o);
+      // Float32 rounding grows with the size of the normalised input: 1e-5 within +-3 std,
+      // scaled by |z|max / 3 beyond (and by the output's size for a linear output).
+      double zmax = 0;
+      for (std::size_t i = 0; i < d; ++i)
+        zmax = std::max(zmax,
+                        std::abs((static_cast<double>(o[i]) - policy.mean()[i]) / policy.std()[i]));
+      const bool far = zmax > 3.0;
+      for (std::size_t i = 0; i < a; ++i) {
+        const double c = got[j * a + i],
+                     e = std::max(std::abs(c - batched[j * a + i]), std::abs(c - single[i]));
+        const double tol = kTolerance * std::max({1.0, zmax / 3.0, std::abs(exact[i])});
+        (far ? diff.far : diff.in_range) = std::max(far ? diff.far : diff.in_range, e);
+        diff.exact = std::max(diff.exact, std::abs(c - exact[i]));
+        diff.reference_exact =
+            std::max({diff.reference_exact, std::abs(static_cast<double>(single[i]) - exact[i]),
+                      std::abs(static_cast<double>(batched[j * a + i]) - exact[i])});
+        if (!(e <= tol && std::abs(c - exact[i]) <= tol) && ++failures <= 10)
+          ADD_FAILURE() << bin.filename() << " observation " << j << " (|z|max " << zmax
+                        << ") action " << i << ": C " << c << ", Policy::act " << batched[j * a + i]
+                        << " (batched) " << single[i] << " (one), exact " << exact[i]
+                        << ", tolerance " << tol;
+      }
+    }
+    return diff;
+  }
+
+  // Exports, compiles as C99 and C++17 (strict warnings), checks the literals and the forward
+  // pass.
+  void roundtrip(const Net& net, std::uint64_t seed) {
+    const config::PolicySnapshot s = random_snapshot(net, seed);
+    const std::string header = export_c_header(s, kPrefix);
+    write_text(dir_ / "policy.h", header);
+    const int layers = static_cast<int>(net.hidden.size()) + 1;
+    write_text(dir_ / "driver.c", driver_source(layers));
+
+    // Self-contained: the only include is <math.h>; no allocation. The snapshot's text (the
+    // experiment name holds "*/ #include") stays inside the leading comment.
+    std::size_t includes = 0;
+    for (std::size_t p = header.find("\n#include"); p != std::string::npos;
+         p = header.find("\n#include", p + 1))
+      ++includes;
+    EXPECT_EQ(includes, 1u);
+    EXPECT_NE(header.find("\n#include <math.h>\n"), std::string::npos);
+    EXPECT_EQ(header.find("*/"), header.find(" */\n#ifndef TP_H_\n") + 1);
+    EXPECT_EQ(header.find("malloc"), std::string::npos);
+    EXPECT_NE(header.find("#define TP_OBS_DIM " + std::to_string(net.inputs) + "\n"),
+              std::string::npos);
+    EXPECT_NE(header.find("#define TP_ACTION_DIM " + std::to_string(net.outputs) + "\n"),
+              std::string::npos);
+    EXPECT_NE(header.find("raw observation as the simulator produces it; normalised inside"),
+              std::string::npos);
+
+    const std::string strict =
+        "-O2 -Wall -Wextra -Werror -pedantic -Wshadow -Wconversion -Wdouble-promotion";
+    const fs::path c_bin = compile(SKYFORGE_CC, "-std=c99 -x c " + strict, "driver_c");
+    const fs::path cxx_bin =
+        compile(SKYFORGE_CXX, "-std=c++17 -x c++ -Wold-style-cast " + strict, "driver_cxx");
+    if (::testing::Test::HasFailure()) return;
+
+    // Literals round-trip: the compiled arrays hold exactly the snapshot's values.
+    const fs::path params_out = dir_ / "params.out";
+    EXPECT_EQ(run("'" + c_bin.string() + "' params", params_out), 0);
+    const std::vector<double> vals = parse_numbers(read_text(params_out));
+    const Policy policy = policy_from_snapshot(s);
+    const nn::Mlp& m = policy.network();
+    std::vector<double> want;
+    for (int i = 0; i < net.inputs; ++i) {
+      want.push_back(s.norm_mean(i));
+      want.push_back(s.norm_std(i));
+    }
+    for (int l = 0; l < m.num_layers(); ++l) {
+      const auto out = static_cast<std::size_t>(m.layer_out(l));
+      for (std::size_t r = 0; r < out; ++r)
+        for (std::size_t c = 0; c < static_cast<std::size_t>(m.layer_in(l)); ++c)
+          want.push_back(m.params()[m.weight_offset(l) + r + c * out]);
+      for (std::size_t r = 0; r < out; ++r) want.push_back(m.params()[m.bias_offset(l) + r]);
+    }
+    EXPECT_EQ(vals.size(), want.size());
+    std::size_t mismatches = 0;
+    // The normaliser is printed with %.17g (exact for a double), weights with %.9g (exact once
+    // read back as a float).
+    const std::size_t n_norm = 2 * static_cast<std::size_t>(net.inputs);
+    for (std::size_t i = 0; i < std::min(vals.size(), want.size()); ++i)
+      mismatches += i < n_norm ? vals[i] != want[i]
+                               : static_cast<float>(vals[i]) != static_cast<float>(want[i]);
+    EXPECT_EQ(mismatches, 0u) << "literals that did not round-trip";
+
+    const std::vector<float> obs = random_observations(s, 200, seed + 1);
+    const Diff dc = compare(c_bin, s, obs);
+    const Diff dcxx = compare(cxx_bin, s, obs);
+    // In the normaliser's range the plain 1e-5 bound holds for every output.
+    EXPECT_LE(dc.in_range, kTolerance) << "C99 build";
+    EXPECT_LE(dcxx.in_range, kTolerance) << "C++17 build";
+    std::string arch = std::to_string(net.inputs);
+    for (int h : net.hidden) arch += "-" + std::to_string(h);
+    arch +=
+        "-" + std::to_string(net.outputs) + (net.output == nn::Output::kTanh ? " tanh" : " linear");
+    for (const auto& [name, r] : {std::pair{"C99  ", dc}, std::pair{"C++17", dcxx}})
+      std::printf(
+          "  %-16s %s: max |C - Policy::act| %.3g within 3 std, %.3g far outside; max |C - exact| "
+          "%.3g "
+          "(Policy::act: %.3g)\n",
+          arch.c_str(), name, r.in_range, r.far, r.exact, r.reference_exact);
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(ExportTest, MatchesPolicyAct13Inputs) {
+  roundtrip({13, {64, 48}, 3, nn::Output::kTanh}, 11);
+}
+TEST_F(ExportTest, MatchesPolicyAct10Inputs) {
+  roundtrip({10, {64, 48}, 3, nn::Output::kTanh}, 12);
+}
+TEST_F(ExportTest, MatchesPolicyActPaperSize) {
+  roundtrip({13, {400, 300}, 3, nn::Output::kTanh}, 13);
+}
+TEST_F(ExportTest, MatchesPolicyActLinearOutput) {
+  roundtrip({13, {4}, 3, nn::Output::kLinear}, 14);
+}
+TEST_F(ExportTest, MatchesPolicyActNoHiddenLayer) {
+  roundtrip({13, {}, 3, nn::Output::kTanh}, 15);
+}
+
+TEST_F(ExportTest, SpecialFloatValuesRoundTrip) {
+  config::PolicySnapshot s = random_snapshot({13, {4}, 3, nn::Output::kTanh}, 16);
+  // Integers (need a '.' before the 'f'), signed zero, denormals, extremes.
+  const float special[] = {1.0f,           -2.0f, 0.0f,       -0.0f, 1e-45f, -1.17549435e-38f,
+                           3.40282347e38f, 0.1f,  16777217.0f};
+  for (std::size_t i = 0; i < std::size(special); ++i)
+    s.set_params(static_cast<int>(i), special[i]);
+  s.set_norm_mean(0, 0.0);
+  s.set_norm_mean(1, -5.0);
+  s.set_norm_std(0, 1.0);
+  s.set_norm_std(1, 4.9406564584124654e-324);  // smallest positive double
+  write_text(dir_ / "policy.h", export_c_header(s, kPrefix));
+  write_text(dir_ / "driver.c", driver_source(2));
+  const fs::path bin =
+      compile(SKYFORGE_CC, "-std=c99 -x c -O2 -Wall -Wextra -Werror -pedantic", "driver_c");
+  ASSERT_FALSE(HasFailure());
+  ASSERT_EQ(run("'" + bin.string() + "' params", dir_ / "params.out"), 0);
+  const std::vector<double> vals = parse_numbers(read_text(dir_ / "params.out"));
+  ASSERT_GE(vals.size(), 26u + 13u);
+  EXPECT_EQ(vals[0], 0.0);
+  EXPECT_EQ(vals[1], 1.0);
+  EXPECT_EQ(vals[2], -5.0);
+  EXPECT_EQ(vals[3], 4.9406564584124654e-324);
+  // W0 is 4 x 13 column-major in params: params[i] is W0(i % 4, i / 4), row-major index (i % 4) *
+  // 13 + i / 4.
+  for (std::size_t i = 0; i < std::size(special); ++i) {
+    const auto got = static_cast<float>(vals[26 + (i % 4) * 13 + i / 4]);  // %.9g: exact as a float
+    EXPECT_EQ(got, special[i]) << "param " << i;
+    EXPECT_EQ(std::signbit(got), std::signbit(special[i])) << "param " << i;
+  }
+}
+
+TEST(Export, RejectsBadPrefix) {
+  const config::PolicySnapshot s = random_snapshot({13, {4}, 3, nn::Output::kTanh}, 17);
+  for (const std::string& bad :
+       std::vector<std::string>{"", "1abc", "a-b", "a b", "_x", "_X", "a__b", "policy.h",
+                                "caf\xc3\xa9", std::string(49, 'a'), std::string("a\0b", 3)}) {
+    EXPECT_FALSE(is_valid_export_prefix(bad)) << bad;
+    EXPECT_THROW(export_c_header(s, bad), std::invalid_argument) << bad;
+  }
+  for (const std::string& good : std::vector<std::string>{"a", "skyforge_policy", "Policy2",
+                                                          "fc_v1_", std::string(48, 'a')}) {
+    EXPECT_TRUE(is_valid_export_prefix(good)) << good;
+    EXPECT_NO_THROW(export_c_header(s, good)) << good;
+  }
+}
+
+TEST(Export, RejectsInvalidSnapshots) {
+  const config::PolicySnapshot good = random_snapshot({13, {64, 48}, 3, nn::Output::kTanh}, 18);
+  auto expect_rejected = [](const config::PolicySnapshot& s, const std::string& why) {
+    try {
+      export_c_header(s, kPrefix);
+      ADD_FAILURE() << "accepted: " << why;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
+  config::PolicySnapshot s = good;
+  s.mutable_params()->RemoveLast();
+  expect_rejected(s, "parameters, the architecture needs");
+  s = good;
+  s.add_params(0.5f);
+  expect_rejected(s, "parameters, the architecture needs");
+  s = good;
+  s.set_params(7, NAN);
+  expect_rejected(s, "non-finite parameter");
+  s = good;
+  s.set_norm_std(3, 0.0);
+  expect_rejected(s, "normaliser entry 3 invalid");
+  s = good;
+  s.mutable_norm_mean()->RemoveLast();
+  expect_rejected(s, "normaliser size");
+  s = good;
+  s.set_output("relu");
+  expect_rejected(s, "unknown output activation");
+  s = good;
+  s.set_schema_version(99);
+  expect_rejected(s, "schema_version");
+}
+
+TEST_F(ExportTest, CliWritesTheHeaderAndRejectsBadInput) {
+  const std::string bin = SKYFORGE_EXPORT_BIN;
+  const config::PolicySnapshot s = random_snapshot({13, {64, 48}, 3, nn::Output::kTanh}, 19);
+  const fs::path ckpt = dir_ / "policy.pb";
+  save_snapshot(ckpt.string(), s);
+  const fs::path out = dir_ / "out.h", log = dir_ / "cli.log";
+
+  ASSERT_EQ(run("'" + bin + "' --checkpoint '" + ckpt.string() + "' --out '" + out.string() +
+                    "' --prefix fc",
+                log),
+            0)
+      << read_text(log);
+  EXPECT_EQ(read_text(out), export_c_header(s, "fc"));
+  EXPECT_FALSE(fs::exists(out.string() + ".tmp"));
+  const std::string msg = read_text(log);
+  EXPECT_NE(msg.find(out.string()), std::string::npos) << msg;
+  EXPECT_NE(msg.find("13-64-48-3"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(std::to_string(s.params_size()) + " parameters"), std::string::npos) << msg;
+  // Default prefix.
+  ASSERT_EQ(
+      run("'" + bin + "' --checkpoint '" + ckpt.string() + "' --out '" + out.string() + "'", log),
+      0);
+  EXPECT_EQ(read_text(out), export_c_header(s, "skyforge_policy"));
+
+  const fs::path untouched = dir_ / "untouched.h";
+  auto expect_usage_error = [&](const std::string& args, const std::string& why) {
+    EXPECT_EQ(run("'" + bin + "' " + args + " --out '" + untouched.string() + "'", log), 2)
+        << args << "\n"
+        << read_text(log);
+    EXPECT_NE(read_text(log).find(why), std::string::npos) << read_text(log);
+    EXPECT_FALSE(fs::exists(untouched)) << args;
+  };
+  expect_usage_error("--checkpoint '" + (dir_ / "missing.pb").string() + "'", "not found");
+  write_text(dir_ / "corrupt.pb", "not a policy");
+  expect_usage_error("--checkpoint '" + (dir_ / "corrupt.pb").string() + "'",
+                     "not a policy snapshot");
+  config::PolicySnapshot short_params = s;
+  short_params.mutable_params()->RemoveLast();
+  {
+    std::string bytes;
+    ASSERT_TRUE(short_params.SerializeToString(&bytes));
+    write_text(dir_ / "short.pb", bytes);
+  }
+  expect_usage_error("--checkpoint '" + (dir_ / "short.pb").string() + "'",
+                     "parameters, the architecture needs");
+  expect_usage_error("--checkpoint '" + ckpt.string() + "' --prefix 9lives",
+                     "not a valid C identifier");
+  expect_usage_error("", "--checkpoint is required");
+  EXPECT_EQ(run("'" + bin + "' --help", log), 0);
+  EXPECT_NE(read_text(log).find("--prefix"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace skyforge::actor
