@@ -25,6 +25,7 @@
 #include "skyforge/dds/bridge.h"
 #include "skyforge/dds/dds.h"
 #include "skyforge/dds/process.h"
+#include "skyforge/dds/topics.h"
 #include "skyforge/dds/validate.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
 #include "skyforge/sim/batch_env.h"
@@ -80,17 +81,12 @@ int main(int argc, char** argv) {
 
     const std::string name = "skyforge_actor_" + std::to_string(actor_id);
     sd::Participant participant(po.domain_options(name));
-    sd::Writer<msg::TransitionBatch, msg::TransitionBatchPubSubType> tx(participant, sd::kTransitionsTopic,
-                                                                        "transitions_writer");
-    sd::Writer<msg::EpisodeBatch, msg::EpisodeBatchPubSubType> ep_writer(participant, sd::kEpisodesTopic,
-                                                                         "transitions_writer");
-    sd::Writer<msg::ActorStats, msg::ActorStatsPubSubType> stats_writer(participant, sd::kActorStatsTopic,
-                                                                        "stats_writer");
-    sd::Reader<msg::PolicyWeights, msg::PolicyWeightsPubSubType> weights(participant, sd::kWeightsTopic,
-                                                                         "latched_reader");
-    sd::Reader<msg::CurriculumStage, msg::CurriculumStagePubSubType> stages(participant, sd::kStageTopic,
-                                                                            "latched_reader");
-    sd::Reader<msg::ReplayFlow, msg::ReplayFlowPubSubType> flows(participant, sd::kFlowTopic, "stats_reader");
+    sd::TopicWriter<msg::TransitionBatch> tx(participant);
+    sd::TopicWriter<msg::EpisodeBatch> ep_writer(participant);
+    sd::TopicWriter<msg::ActorStats> stats_writer(participant);
+    sd::TopicReader<msg::PolicyWeights> weights(participant);
+    sd::TopicReader<msg::CurriculumStage> stages(participant);
+    sd::TopicReader<msg::ReplayFlow> flows(participant);
     spdlog::info("actor {} on domain {}: {} envs x {} steps per batch, stage {}, QoS {} ({})", actor_id, po.domain, n,
                  steps_per_batch, cfg.curriculum().stage(env.stage()).name(), po.qos_file, po.profile);
 

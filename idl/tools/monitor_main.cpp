@@ -28,6 +28,7 @@
 
 #include "skyforge/common/log.h"
 #include "skyforge/dds/dds.h"
+#include "skyforge/dds/topics.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
 
 namespace {
@@ -357,12 +358,9 @@ int main(int argc, char** argv) {
       opt.name = "skyforge_monitor";
       opt.listener = &listener;
       sd::Participant participant(opt);
-      sd::Reader<msg::ActorStats, msg::ActorStatsPubSubType> actor_reader(participant, sd::kActorStatsTopic,
-                                                                          "stats_reader");
-      sd::Reader<msg::ReplayStats, msg::ReplayStatsPubSubType> replay_reader(participant, sd::kReplayStatsTopic,
-                                                                             "stats_reader");
-      sd::Reader<msg::LearnerStats, msg::LearnerStatsPubSubType> learner_reader(participant, sd::kLearnerStatsTopic,
-                                                                                "stats_reader");
+      sd::TopicReader<msg::ActorStats> actor_reader(participant);
+      sd::TopicReader<msg::ReplayStats> replay_reader(participant);
+      sd::TopicReader<msg::LearnerStats> learner_reader(participant);
       spdlog::info("monitor on domain {} (participant profile {}, QoS {}){}", domain, profile, qos_file,
                    csv_dir.empty() ? std::string() : ", CSV in " + csv_dir);
 

@@ -23,6 +23,7 @@
 #include "skyforge/dds/bridge.h"
 #include "skyforge/dds/dds.h"
 #include "skyforge/dds/process.h"
+#include "skyforge/dds/topics.h"
 #include "skyforge/dds/validate.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
 #include "skyforge/learner/curriculum.h"
@@ -71,22 +72,14 @@ int main(int argc, char** argv) {
     sl::RunRecorder rec(run_dir, cfg);
 
     sd::Participant participant(po.domain_options("skyforge_learner"));
-    sd::Writer<msg::PolicyWeights, msg::PolicyWeightsPubSubType> weights_writer(participant, sd::kWeightsTopic,
-                                                                                "latched_writer");
-    sd::Writer<msg::CurriculumStage, msg::CurriculumStagePubSubType> stage_writer(participant, sd::kStageTopic,
-                                                                                  "latched_writer");
-    sd::Writer<msg::LearnerStats, msg::LearnerStatsPubSubType> stats_writer(participant, sd::kLearnerStatsTopic,
-                                                                            "stats_writer");
-    sd::Writer<msg::SampleRequest, msg::SampleRequestPubSubType> request_writer(participant, sd::kSampleRequestsTopic,
-                                                                                "transitions_writer");
-    sd::Writer<msg::PriorityUpdate, msg::PriorityUpdatePubSubType> priority_writer(participant, sd::kPrioritiesTopic,
-                                                                                   "transitions_writer");
-    sd::Reader<msg::SampleBatch, msg::SampleBatchPubSubType> samples(participant, sd::kSampleBatchesTopic,
-                                                                     "transitions_reader");
-    sd::Reader<msg::EpisodeBatch, msg::EpisodeBatchPubSubType> episodes_reader(participant, sd::kEpisodesTopic,
-                                                                               "transitions_reader");
-    sd::Reader<msg::ActorStats, msg::ActorStatsPubSubType> actor_stats(participant, sd::kActorStatsTopic,
-                                                                       "stats_reader");
+    sd::TopicWriter<msg::PolicyWeights> weights_writer(participant);
+    sd::TopicWriter<msg::CurriculumStage> stage_writer(participant);
+    sd::TopicWriter<msg::LearnerStats> stats_writer(participant);
+    sd::TopicWriter<msg::SampleRequest> request_writer(participant);
+    sd::TopicWriter<msg::PriorityUpdate> priority_writer(participant);
+    sd::TopicReader<msg::SampleBatch> samples(participant);
+    sd::TopicReader<msg::EpisodeBatch> episodes_reader(participant);
+    sd::TopicReader<msg::ActorStats> actor_stats(participant);
     spdlog::info("learner on domain {}: {} {}-{}, batch {}, weights every {} updates, stage {}, run dir {}", po.domain,
                  agent.is_td3() ? "TD3" : "DDPG", cfg.agent().actor_hidden(0),
                  cfg.agent().actor_hidden(cfg.agent().actor_hidden_size() - 1), batch_size, dc.weights_every_updates(),

@@ -32,6 +32,7 @@
 #include "skyforge/dds/bridge.h"
 #include "skyforge/dds/dds.h"
 #include "skyforge/dds/process.h"
+#include "skyforge/dds/topics.h"
 #include "skyforge/dds/validate.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
 #include "skyforge/nn/mlp.h"
@@ -66,12 +67,9 @@ std::chrono::milliseconds to_ms(double seconds) {
 
 void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& buffer, Shared& sh,
                 std::uint64_t seed) {
-  sd::Reader<msg::SampleRequest, msg::SampleRequestPubSubType> requests(participant, sd::kSampleRequestsTopic,
-                                                                        "transitions_reader");
-  sd::Writer<msg::SampleBatch, msg::SampleBatchPubSubType> batches(participant, sd::kSampleBatchesTopic,
-                                                                   "transitions_writer");
-  sd::Reader<msg::PriorityUpdate, msg::PriorityUpdatePubSubType> priorities(participant, sd::kPrioritiesTopic,
-                                                                            "transitions_reader");
+  sd::TopicReader<msg::SampleRequest> requests(participant);
+  sd::TopicWriter<msg::SampleBatch> batches(participant);
+  sd::TopicReader<msg::PriorityUpdate> priorities(participant);
   sd::RejectLog bad_requests("sample request"), bad_priorities("priority update");
   skyforge::Rng rng(seed);
   skyforge::replay::Batch batch;
@@ -161,11 +159,9 @@ int main(int argc, char** argv) {
     sh.normalizer = skyforge::nn::RunningNormalizer(sh.norm_mean, sh.norm_std, cfg.normalization().prior_count());
 
     sd::Participant participant(po.domain_options("skyforge_replay"));
-    sd::Reader<msg::TransitionBatch, msg::TransitionBatchPubSubType> reader(participant, sd::kTransitionsTopic,
-                                                                            "transitions_reader");
-    sd::Writer<msg::ReplayStats, msg::ReplayStatsPubSubType> stats_writer(participant, sd::kReplayStatsTopic,
-                                                                          "stats_writer");
-    sd::Writer<msg::ReplayFlow, msg::ReplayFlowPubSubType> flow_writer(participant, sd::kFlowTopic, "stats_writer");
+    sd::TopicReader<msg::TransitionBatch> reader(participant);
+    sd::TopicWriter<msg::ReplayStats> stats_writer(participant);
+    sd::TopicWriter<msg::ReplayFlow> flow_writer(participant);
     sd::TransitionLimits limits;
     limits.obs_dim = static_cast<std::uint32_t>(rc.obs_dim);
     limits.action_dim = static_cast<std::uint32_t>(rc.action_dim);
