@@ -2,10 +2,13 @@
 # Starts a local distributed Skyforge run from one config: skyforge_replay, skyforge_learner,
 # N x skyforge_actor and skyforge_monitor (CSV), each a separate process talking over DDS on
 # one domain. Ctrl-C / SIGTERM stops every process cleanly (SIGTERM, then SIGKILL after a
-# grace period); the run also ends when the learner finishes (trainer.total_steps).
+# grace period); the run also ends when the learner finishes (trainer.total_steps). An actor
+# that dies is restarted (at most --max-restarts times, default 10); any other process dying
+# stops the run.
 #
 #   deploy/launch.sh -c deploy/configs/td3_small.pbtxt [--actors N] [--domain D] [--run-dir DIR]
 #                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
+#                    [--grace SECONDS] [--max-restarts N]
 #
 # Output: the learner's run directory (metrics.csv, episodes.csv, eval.csv, checkpoints/),
 # with logs/ (one log per process) and monitor/ (actors.csv, replay.csv, learner.csv,
@@ -15,7 +18,7 @@ set -uo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
-config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15
+config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15 max_restarts=10
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
@@ -33,6 +36,7 @@ while [[ $# -gt 0 ]]; do
     --qos) qos="${2:?}"; shift 2 ;;
     --watch) watch=1; shift ;;
     --grace) grace="${2:?}"; shift 2 ;;
+    --max-restarts) max_restarts="${2:?}"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
@@ -66,12 +70,13 @@ fi
 mkdir -p "$run_dir/logs" "$run_dir/monitor" || die "cannot create $run_dir"
 logs="$run_dir/logs"
 
-pids=() names=()
+pids=() names=() cmds=()
 start() {  # start NAME CMD... : own process group, so a terminal Ctrl-C reaches only this script
   local n="$1"; shift
   setsid "$@" >"$logs/$n.log" 2>&1 </dev/null &
-  pids+=("$!"); names+=("$n")
+  pids+=("$!"); names+=("$n"); cmds+=("$(printf '%q ' "$@")")
 }
+restarts=0
 
 stopping=0
 stop_all() {
@@ -121,6 +126,16 @@ while true; do
   for i in "${!pids[@]}"; do
     if ! kill -0 "${pids[$i]}" 2>/dev/null; then
       wait "${pids[$i]}"; rc=$?
+      # A dead actor is restarted (it rejoins with the current weights and stage, which are
+      # transient-local); any other process ending stops the run.
+      if [[ "${names[$i]}" == actor_* && $restarts -lt $max_restarts ]]; then
+        restarts=$(( restarts + 1 ))
+        echo "launch.sh: ${names[$i]} exited with status $rc; restarting it ($restarts of $max_restarts restarts)" >&2
+        echo "--- restarted by launch.sh after exit status $rc ---" >>"$logs/${names[$i]}.log"
+        eval "setsid ${cmds[$i]} >>\"\$logs/${names[$i]}.log\" 2>&1 </dev/null &"
+        pids[$i]=$!
+        continue
+      fi
       failed="${names[$i]} exited with status $rc"
       break 2
     fi

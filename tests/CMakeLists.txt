@@ -56,6 +56,9 @@ set_tests_properties(e2e_distributed PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_sh
 add_test(NAME e2e_learn_c1_vs_single
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/learn_compare_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_learn_c1_vs_single PROPERTIES TIMEOUT 600 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+# Faults (issue 6): an actor killed with SIGKILL mid-run is restarted and rejoins.
+add_test(NAME fault_actor_kill COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/actor_kill_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(fault_actor_kill PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 
 # Policy export: the generated header is compiled by the system C compiler (C99) and the C++
 # compiler (C++17) and checked against actor::Policy::act; the CLI is spawned. The project does
