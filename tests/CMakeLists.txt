@@ -76,6 +76,30 @@ target_compile_definitions(export_roundtrip PRIVATE SKYFORGE_CC="${SKYFORGE_TEST
 add_test(NAME eval_plots COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval/plots_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(eval_plots PROPERTIES TIMEOUT 120)
 
+# Fuzz targets over everything that parses outside bytes (tests/fuzz/fuzz.h). With
+# -DSKYFORGE_FUZZ=ON (clang) they are libFuzzer binaries and the tests run 20k libFuzzer
+# iterations; otherwise a deterministic driver runs the seeds and thousands of mutations of each.
+set(SKYFORGE_FUZZ_DEPS_config skyforge::common)
+set(SKYFORGE_FUZZ_DEPS_snapshot skyforge::actor_core)
+set(SKYFORGE_FUZZ_DEPS_samples skyforge::dds_bridge)
+set(SKYFORGE_FUZZ_MUTATIONS_config 3000)
+set(SKYFORGE_FUZZ_MUTATIONS_snapshot 50000)
+set(SKYFORGE_FUZZ_MUTATIONS_samples 50000)
+# Extra seed files for the driver (libFuzzer would write into a corpus directory: not the sources).
+set(SKYFORGE_FUZZ_CORPUS_config ${PROJECT_SOURCE_DIR}/deploy/configs ${PROJECT_SOURCE_DIR}/deploy/experiments
+    ${PROJECT_SOURCE_DIR}/common/config)
+foreach(t config snapshot samples)
+  if(SKYFORGE_FUZZ)
+    skyforge_executable(fuzz_${t} SOURCES fuzz/fuzz_${t}.cpp DEPS ${SKYFORGE_FUZZ_DEPS_${t}})
+    target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
+    add_test(NAME fuzz_${t} COMMAND fuzz_${t} -runs=20000 -max_len=65536 -rss_limit_mb=2048)
+  else()
+    skyforge_executable(fuzz_${t} SOURCES fuzz/fuzz_${t}.cpp fuzz/fuzz_driver.cpp DEPS ${SKYFORGE_FUZZ_DEPS_${t}})
+    add_test(NAME fuzz_${t} COMMAND fuzz_${t} --mutations ${SKYFORGE_FUZZ_MUTATIONS_${t}} ${SKYFORGE_FUZZ_CORPUS_${t}})
+  endif()
+  set_tests_properties(fuzz_${t} PROPERTIES TIMEOUT 300)
+endforeach()
+
 if(SKYFORGE_BUILD_BENCHMARKS)
   skyforge_benchmark(bench_nn SOURCES bench/bench_nn.cpp DEPS skyforge::common)
   skyforge_benchmark(bench_learner SOURCES bench/bench_learner.cpp DEPS skyforge::learner_core)

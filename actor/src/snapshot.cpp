@@ -1,5 +1,6 @@
 #include "skyforge/actor/snapshot.h"
 
+#include <cstdint>
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -33,6 +34,13 @@ Policy policy_from_snapshot(const config::PolicySnapshot& s) {
   if (s.layer_sizes_size() < 2) fail("needs at least input and output sizes");
   for (int v : s.layer_sizes())
     if (v <= 0 || v > 65536) fail("layer size " + std::to_string(v) + " out of range");
+  // Check the parameter count against the architecture before building anything: a corrupt
+  // file must not make us allocate a network of its own choosing.
+  std::uint64_t needed = 0;
+  for (int i = 1; i < s.layer_sizes_size(); ++i)
+    needed += static_cast<std::uint64_t>(s.layer_sizes(i)) * (static_cast<std::uint64_t>(s.layer_sizes(i - 1)) + 1);
+  if (needed != static_cast<std::uint64_t>(s.params_size()))
+    fail(std::to_string(s.params_size()) + " parameters, the architecture needs " + std::to_string(needed));
   nn::MlpSpec spec;
   spec.inputs = s.layer_sizes(0);
   spec.outputs = s.layer_sizes(s.layer_sizes_size() - 1);
@@ -43,11 +51,14 @@ Policy policy_from_snapshot(const config::PolicySnapshot& s) {
   nn::Mlp net(spec);
   if (static_cast<std::size_t>(s.params_size()) != net.num_params())
     fail(std::to_string(s.params_size()) + " parameters, the architecture needs " + std::to_string(net.num_params()));
+  // Same bounds as validate(PolicyWeights): finite, and no weight or normaliser value so
+  // extreme that a forward pass could overflow to inf/NaN.
   for (float p : s.params())
-    if (!std::isfinite(p)) fail("non-finite parameter");
+    if (!std::isfinite(p) || std::abs(p) > 1e6f) fail("parameter not finite or beyond 1e6 in magnitude");
   if (s.norm_mean_size() != spec.inputs || s.norm_std_size() != spec.inputs) fail("normaliser size does not match the inputs");
   for (int i = 0; i < spec.inputs; ++i)
-    if (!std::isfinite(s.norm_mean(i)) || !(s.norm_std(i) > 0) || !std::isfinite(s.norm_std(i)))
+    if (!std::isfinite(s.norm_mean(i)) || std::abs(s.norm_mean(i)) > 1e6 || !(s.norm_std(i) >= 1e-6) ||
+        !(s.norm_std(i) <= 1e6))
       fail("normaliser entry " + std::to_string(i) + " invalid");
   std::copy(s.params().begin(), s.params().end(), net.params().begin());
   return Policy(std::move(net), {s.norm_mean().begin(), s.norm_mean().end()}, {s.norm_std().begin(), s.norm_std().end()});

@@ -60,8 +60,9 @@ std::optional<std::string> validate(const msg::PolicyWeights& w, std::uint32_t e
   if (w.norm_mean().size() != expected_inputs || w.norm_std().size() != expected_inputs)
     return std::string("normaliser size does not match the inputs");
   for (std::size_t i = 0; i < w.norm_std().size(); ++i)
-    if (!std::isfinite(w.norm_mean()[i]) || !(w.norm_std()[i] > 0) || !std::isfinite(w.norm_std()[i]))
-      return "normaliser entry " + str(i) + " invalid";
+    if (!std::isfinite(w.norm_mean()[i]) || std::abs(w.norm_mean()[i]) > 1e6 || !(w.norm_std()[i] >= 1e-6) ||
+        !(w.norm_std()[i] <= 1e6))
+      return "normaliser entry " + str(i) + " invalid (mean beyond 1e6, or std outside [1e-6, 1e6])";
   return std::nullopt;
 }
 
@@ -96,8 +97,9 @@ std::optional<std::string> validate(const msg::SampleBatch& b, std::uint32_t obs
   if (b.norm_mean().size() != obs_dim || b.norm_std().size() != obs_dim)
     return std::string("normaliser size does not match obs_dim");
   for (std::size_t i = 0; i < obs_dim; ++i)
-    if (!std::isfinite(b.norm_mean()[i]) || !(b.norm_std()[i] > 0) || !std::isfinite(b.norm_std()[i]))
-      return "normaliser entry " + str(i) + " invalid";
+    if (!std::isfinite(b.norm_mean()[i]) || std::abs(b.norm_mean()[i]) > 1e6 || !(b.norm_std()[i] >= 1e-6) ||
+        !(b.norm_std()[i] <= 1e6))
+      return "normaliser entry " + str(i) + " invalid (mean beyond 1e6, or std outside [1e-6, 1e6])";
   if (auto e = check_values(b.obs(), 1e4f, "obs")) return e;
   if (auto e = check_values(b.next_obs(), 1e4f, "next_obs")) return e;
   if (auto e = check_values(b.action(), 1.0f, "action")) return e;

@@ -384,15 +384,15 @@ TEST_F(ExportTest, MatchesPolicyActNoHiddenLayer) {
 
 TEST_F(ExportTest, SpecialFloatValuesRoundTrip) {
   config::PolicySnapshot s = random_snapshot({13, {4}, 3, nn::Output::kTanh}, 16);
-  // Integers (need a '.' before the 'f'), signed zero, denormals, extremes.
-  const float special[] = {1.0f,           -2.0f, 0.0f,       -0.0f, 1e-45f, -1.17549435e-38f,
-                           3.40282347e38f, 0.1f,  16777217.0f};
+  // Integers (need a '.' before the 'f'), signed zero, denormals, the extremes snapshots allow
+  // (|param| <= 1e6).
+  const float special[] = {1.0f, -2.0f, 0.0f, -0.0f, 1e-45f, -1.17549435e-38f, 1e6f, 0.1f, -999999.94f};
   for (std::size_t i = 0; i < std::size(special); ++i)
     s.set_params(static_cast<int>(i), special[i]);
   s.set_norm_mean(0, 0.0);
   s.set_norm_mean(1, -5.0);
   s.set_norm_std(0, 1.0);
-  s.set_norm_std(1, 4.9406564584124654e-324);  // smallest positive double
+  s.set_norm_std(1, 1.0000000000000002e-6);  // just above the smallest std snapshots allow
   write_text(dir_ / "policy.h", export_c_header(s, kPrefix));
   write_text(dir_ / "driver.c", driver_source(2));
   const fs::path bin =
@@ -404,7 +404,7 @@ TEST_F(ExportTest, SpecialFloatValuesRoundTrip) {
   EXPECT_EQ(vals[0], 0.0);
   EXPECT_EQ(vals[1], 1.0);
   EXPECT_EQ(vals[2], -5.0);
-  EXPECT_EQ(vals[3], 4.9406564584124654e-324);
+  EXPECT_EQ(vals[3], 1.0000000000000002e-6);
   // W0 is 4 x 13 column-major in params: params[i] is W0(i % 4, i / 4), row-major index (i % 4) *
   // 13 + i / 4.
   for (std::size_t i = 0; i < std::size(special); ++i) {
@@ -447,7 +447,13 @@ TEST(Export, RejectsInvalidSnapshots) {
   expect_rejected(s, "parameters, the architecture needs");
   s = good;
   s.set_params(7, NAN);
-  expect_rejected(s, "non-finite parameter");
+  expect_rejected(s, "parameter not finite");
+  s = good;
+  s.set_params(7, 2e6f);
+  expect_rejected(s, "beyond 1e6");
+  s = good;
+  s.set_norm_std(3, 1e-9);
+  expect_rejected(s, "normaliser entry 3 invalid");
   s = good;
   s.set_norm_std(3, 0.0);
   expect_rejected(s, "normaliser entry 3 invalid");

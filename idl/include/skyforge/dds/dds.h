@@ -53,6 +53,22 @@ struct DomainOptions {
 // Path of the QoS file: $SKYFORGE_QOS_FILE if set, else `fallback`.
 std::string qos_file_from_env(const std::string& fallback);
 
+// The generated type support with a deserialize() that never throws. fastddsgen's code lets
+// some fastcdr exceptions escape (BadParamException on a corrupt encapsulation header, found by
+// fuzz_samples), which would unwind through Fast DDS into a reader's take() and end the
+// process: a peer must not be able to do that. A payload that does not deserialize is dropped.
+template <class PubSub>
+class SafeType : public PubSub {
+ public:
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    try {
+      return PubSub::deserialize(payload, data);
+    } catch (...) {
+      return false;
+    }
+  }
+};
+
 class Participant {
  public:
   explicit Participant(const DomainOptions& opt);
@@ -68,7 +84,7 @@ class Participant {
   eprosima::fastdds::dds::Topic* topic(const std::string& name) {
     auto it = topics_.find(name);
     if (it != topics_.end()) return it->second;
-    eprosima::fastdds::dds::TypeSupport type(new PubSub());
+    eprosima::fastdds::dds::TypeSupport type(new SafeType<PubSub>());
     if (type.register_type(participant_) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
       throw DdsError("cannot register type " + type.get_type_name());
     auto* t = participant_->create_topic(name, type.get_type_name(), eprosima::fastdds::dds::TOPIC_QOS_DEFAULT);
