@@ -3,9 +3,10 @@
 # DDS) and the single-process trainer learn the same task from the same config and seed: TD3
 # 64-64 on C1 for 250k environment steps. Both must pass the same bar (final evaluation on 20
 # test trials: mean final error below 1.5 m, the bar of learn_c1_td3_small, where the untrained
-# policy ends more than 3 m away; at most 2 crashes) and end within 1 m of each other. Same code path apart from the transport. The single process is bit-reproducible (0.61 m,
-# no crash); the distributed run is not (timing decides what is in the replay when): 0.32,
-# 0.62, 0.83 (one crash) and 1.02 m in four runs, the last two on a machine loaded by other jobs. At 150k steps
+# policy ends more than 3 m away; at most 2 crashes) and end within 1 m of each other. Same code
+# path apart from the transport. The single process is bit-reproducible (0.61 m, no crash); the
+# distributed run is not (timing decides what is in the replay when): 0.32, 0.62, 0.83 (one
+# crash) and 1.02 m in four runs, the last two on a machine loaded by other jobs. At 150k steps
 # both were still mid-way (distributed 0.48-1.58 m against the single process's 1.22 m).
 #   learn_compare_test.sh BIN_DIR SOURCE_DIR
 set -uo pipefail
