@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "child_util.h"
 #include "skyforge/dds/dds.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
 
@@ -144,15 +145,7 @@ TEST(Monitor, RecordsStatsRejectsBadVersionExitsCleanly) {
   const int spawned = posix_spawn(&pid, SKYFORGE_MONITOR_BIN, &actions, nullptr, const_cast<char**>(argv), environ);
   posix_spawn_file_actions_destroy(&actions);
   ASSERT_EQ(0, spawned);
-  struct Reaper {  // never leave the monitor running, whatever happens below
-    pid_t pid;
-    ~Reaper() {
-      if (pid > 0 && ::kill(pid, 0) == 0) {
-        ::kill(pid, SIGKILL);
-        ::waitpid(pid, nullptr, 0);
-      }
-    }
-  } reaper{pid};
+  testing::ChildReaper reaper{pid};  // never leave the monitor running, whatever happens below
 
   std::set<std::string> ours;  // shared-memory files of this process and the monitor
   {

@@ -14,6 +14,7 @@
 #include <string>
 #include <thread>
 
+#include "child_util.h"
 #include "skyforge/dds/dds.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
 #include "batch_util.h"
@@ -45,15 +46,7 @@ TEST(ReplayServer, StoresGoodRejectsBadShutsDownCleanly) {
                         "--log-level", "warn", nullptr};
   pid_t pid = 0;
   ASSERT_EQ(0, posix_spawn(&pid, SKYFORGE_REPLAY_BIN, nullptr, nullptr, const_cast<char**>(argv), environ));
-  struct Reaper {  // never leave the server running, whatever happens below
-    pid_t pid;
-    ~Reaper() {
-      if (pid > 0 && ::kill(pid, 0) == 0) {
-        ::kill(pid, SIGKILL);
-        ::waitpid(pid, nullptr, 0);
-      }
-    }
-  } reaper{pid};
+  testing::ChildReaper reaper{pid};  // never leave the server running, whatever happens below
 
   {
     DomainOptions o;

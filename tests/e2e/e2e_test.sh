@@ -8,16 +8,8 @@
 #   e2e_test.sh BIN_DIR SOURCE_DIR
 set -uo pipefail
 bin="$1" src="$2"
-domain=$(( 20 + $$ % 200 ))
-tmp="$(mktemp -d)"
-run="$tmp/run"
-launcher_pid=""
-fail() { echo "FAIL: $*"; [[ -d "$run/logs" ]] && tail -n 5 "$run"/logs/*.log; exit 1; }
-cleanup() {
-  [[ -n "$launcher_pid" ]] && kill -TERM "$launcher_pid" 2>/dev/null && wait "$launcher_pid" 2>/dev/null
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
+source "$(dirname "${BASH_SOURCE[0]}")/run_lib.sh"
+setup_run 0
 
 ls /dev/shm > "$tmp/shm_before"
 # Curriculum that promotes after every 5 episodes whatever their outcome: stage changes happen
@@ -30,9 +22,6 @@ SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/de
   --run-dir "$run" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
 
-col() {  # col FILE NAME -> column index of NAME in the CSV header
-  head -1 "$1" | tr ',' '\n' | grep -n -x "$2" | cut -d: -f1
-}
 ready() {  # both actors at stage >= 1 with policy versions that moved, learner updating
   local a="$run/monitor/actors.csv" l="$run/monitor/learner.csv"
   [[ -s "$a" && -s "$l" ]] || return 1
@@ -60,8 +49,7 @@ cat "$tmp/launch.log" | grep -v '\[info\] step' | tail -n 5
 grep -q "every process stopped" "$tmp/launch.log" || fail "launcher did not report a clean stop"
 
 # No process of this run is left (only this domain's processes are looked at).
-# (The pattern's \x00 are NUL bytes only in real command lines, so grep never matches itself.)
-left=$(grep -l -a -P "skyforge_(replay|learner|actor|monitor)\x00.*--domain\x00${domain}\x00" /proc/[0-9]*/cmdline 2>/dev/null || true)
+left=$(left_processes)
 [[ -z "$left" ]] || fail "processes left: $left"
 for f in replay learner actor_0 actor_1 monitor; do
   grep -q -i "killing" "$tmp/launch.log" && fail "launcher had to SIGKILL a process"

@@ -11,15 +11,8 @@
 #   learn_compare_test.sh BIN_DIR SOURCE_DIR
 set -uo pipefail
 bin="$1" src="$2"
-domain=$(( 20 + ($$ + 7) % 200 ))
-tmp="$(mktemp -d)"
-launcher_pid=""
-cleanup() {
-  [[ -n "$launcher_pid" ]] && kill -TERM "$launcher_pid" 2>/dev/null && wait "$launcher_pid" 2>/dev/null
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/run_lib.sh"
+setup_run 7
 sets=(--set 'trainer { total_steps: 250000 eval_interval_steps: 0 checkpoint_interval_steps: 0 eval_episodes: 20 }')
 cfg="$src/deploy/configs/td3_small.pbtxt"
 

@@ -8,21 +8,9 @@
 #   actor_kill_test.sh BIN_DIR SOURCE_DIR
 set -uo pipefail
 bin="$1" src="$2"
-domain=$(( 20 + ($$ + 13) % 200 ))
-tmp="$(mktemp -d)"
-run="$tmp/run"
-launcher_pid=""
-fail() { echo "FAIL: $*"; [[ -d "$run/logs" ]] && tail -n 5 "$run"/logs/*.log; exit 1; }
-cleanup() {
-  [[ -n "$launcher_pid" ]] && kill -TERM "$launcher_pid" 2>/dev/null && wait "$launcher_pid" 2>/dev/null
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
+source "$(dirname "${BASH_SOURCE[0]}")/../e2e/run_lib.sh"
+setup_run 13
 now_ms() { date +%s%3N; }
-col() { head -1 "$1" | tr ',' '\n' | grep -n -x "$2" | cut -d: -f1; }
-max_of() {  # max_of FILE COLUMN
-  awk -F, -v c="$(col "$1" "$2")" 'NR > 1 && $c + 0 > m { m = $c + 0 } END { print m + 0 }' "$1"
-}
 actor_pid() {  # the running skyforge_actor of this domain with --actor-id $1
   grep -l -a -P "skyforge_actor\x00.*--domain\x00${domain}\x00.*--actor-id\x00$1\x00" /proc/[0-9]*/cmdline 2>/dev/null |
     head -1 | cut -d/ -f3
@@ -80,7 +68,7 @@ rej=$(max_of "$run/monitor/replay.csv" rejected)
 
 kill -INT "$launcher_pid"; wait "$launcher_pid"; rc=$?; launcher_pid=""
 [[ $rc -eq 130 ]] || fail "launcher exit status $rc after SIGINT, expected 130"
-left=$(grep -l -a -P "skyforge_(replay|learner|actor|monitor)\x00.*--domain\x00${domain}\x00" /proc/[0-9]*/cmdline 2>/dev/null || true)
+left=$(left_processes)
 [[ -z "$left" ]] || fail "processes left: $left"
 
 # Only the killed actor could leave shared-memory files (no other DDS test runs beside this

@@ -1,0 +1,23 @@
+# Shared by the tests that run the distributed system through deploy/launch.sh (sourced):
+#   setup_run OFFSET   domain from the pid + OFFSET, a temp dir ($tmp, $run), cleanup on exit
+#   fail MSG           print, show the tail of every process log, exit 1
+#   col FILE NAME      column index of NAME in a CSV header;  max_of FILE NAME  its maximum
+#   left_processes     command-line files of Skyforge processes still running on $domain
+launcher_pid=""
+setup_run() {
+  domain=$(( 20 + ($$ + $1) % 200 ))
+  tmp="$(mktemp -d)"
+  run="$tmp/run"
+  trap cleanup EXIT
+}
+cleanup() {
+  [[ -n "$launcher_pid" ]] && kill -TERM "$launcher_pid" 2>/dev/null && wait "$launcher_pid" 2>/dev/null
+  rm -rf "$tmp"
+}
+fail() { echo "FAIL: $*"; [[ -d "$run/logs" ]] && tail -n 5 "$run"/logs/*.log; exit 1; }
+col() { head -1 "$1" | tr ',' '\n' | grep -n -x "$2" | cut -d: -f1; }
+max_of() { awk -F, -v c="$(col "$1" "$2")" 'NR > 1 && $c + 0 > m { m = $c + 0 } END { print m + 0 }' "$1"; }
+# (The pattern's \x00 are NUL bytes only in real command lines, so grep never matches itself.)
+left_processes() {
+  grep -l -a -P "skyforge_(replay|learner|actor|monitor)\x00.*--domain\x00${domain}\x00" /proc/[0-9]*/cmdline 2>/dev/null || true
+}
