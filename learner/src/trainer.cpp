@@ -70,7 +70,7 @@ void Trainer::iterate() {
     throw std::logic_error("Trainer: replay refused the insert and the learner cannot sample: replay.error_buffer "
                            "is too small for this batch size and number of environments");
   if (cfg_.normalization().mode() == config::Normalization::RUNNING &&
-      (cfg_.normalization().freeze_after() == 0 || normalizer_.count() < static_cast<double>(cfg_.normalization().freeze_after())))
+      !normalizer_.frozen(cfg_.normalization().freeze_after()))
     normalizer_.update(obs_, n);
   counters_.env_steps += n;
 
@@ -181,16 +181,20 @@ EvalResult Trainer::evaluate(int stage, int episodes, std::uint64_t seed) {
   return evaluate_policy(cfg_, policy, stage, episodes, seed);
 }
 
-config::PolicySnapshot Trainer::snapshot() const {
-  const auto mean = norm_mean(), std = norm_std();
-  config::PolicySnapshot s = actor::make_snapshot(agent_->actor(), mean, std);
-  s.set_algorithm(agent_->is_td3() ? "TD3" : "DDPG");
-  s.set_version(static_cast<std::uint64_t>(agent_->actor_updates()));
-  s.set_env_steps(counters_.env_steps);
-  s.set_stage(counters_.stage);
-  s.set_observe_acceleration(cfg_.env().observe_acceleration());
-  s.set_experiment(cfg_.name());
+config::PolicySnapshot policy_snapshot(const config::Experiment& cfg, const Td3& agent, std::span<const double> mean,
+                                       std::span<const double> std, std::uint64_t env_steps, int stage) {
+  config::PolicySnapshot s = actor::make_snapshot(agent.actor(), mean, std);
+  s.set_algorithm(agent.is_td3() ? "TD3" : "DDPG");
+  s.set_version(static_cast<std::uint64_t>(agent.actor_updates()));
+  s.set_env_steps(env_steps);
+  s.set_stage(stage);
+  s.set_observe_acceleration(cfg.env().observe_acceleration());
+  s.set_experiment(cfg.name());
   return s;
+}
+
+config::PolicySnapshot Trainer::snapshot() const {
+  return policy_snapshot(cfg_, *agent_, norm_mean(), norm_std(), counters_.env_steps, counters_.stage);
 }
 
 }  // namespace skyforge::learner

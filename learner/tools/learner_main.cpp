@@ -16,7 +16,6 @@
 #include <map>
 
 #include "skyforge/actor/policy.h"
-#include "skyforge/actor/snapshot.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
 #include "skyforge/common/rng.h"
@@ -103,16 +102,7 @@ int main(int argc, char** argv) {
     publish_stage();
     publish_weights();
 
-    auto snapshot = [&] {
-      auto s = skyforge::actor::make_snapshot(agent.actor(), norm_mean, norm_std);
-      s.set_algorithm(agent.is_td3() ? "TD3" : "DDPG");
-      s.set_version(static_cast<std::uint64_t>(agent.actor_updates()));
-      s.set_env_steps(env_steps);
-      s.set_stage(curriculum.stage());
-      s.set_observe_acceleration(cfg.env().observe_acceleration());
-      s.set_experiment(cfg.name());
-      return s;
-    };
+    auto snapshot = [&] { return sl::policy_snapshot(cfg, agent, norm_mean, norm_std, env_steps, curriculum.stage()); };
     const auto t0 = clock_type::now();
     auto wall = [&] { return sd::seconds_since(t0); };
     std::deque<skyforge::sim::EpisodeSummary> recent;

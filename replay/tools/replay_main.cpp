@@ -52,8 +52,9 @@ struct Shared {
   std::mutex mu;
   std::condition_variable cv;
   skyforge::replay::UpdateSchedule schedule;
-  skyforge::nn::RunningNormalizer normalizer;
-  std::vector<double> norm_mean, norm_std;  // what the learner gets
+  skyforge::nn::RunningNormalizer normalizer;  // over every ingested observation (RUNNING mode)
+  bool running_norm = false;
+  std::vector<double> static_mean, static_std;  // the environment's (STATIC mode)
   std::uint64_t served = 0;                 // mini-batches sent
   std::uint64_t episodes = 0;
   std::uint64_t rejected_requests = 0, rejected_priorities = 0;
@@ -114,8 +115,14 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
       k = static_cast<std::uint32_t>(std::min<std::uint64_t>(owed, pending.front().num_batches()));
       if (k == 0) continue;
       sh.served += k;
-      out.norm_mean(sh.norm_mean);
-      out.norm_std(sh.norm_std);
+      // What the learner normalises with: derived here, once per served batch.
+      if (sh.running_norm) {
+        out.norm_mean(std::vector<double>(sh.normalizer.mean().begin(), sh.normalizer.mean().end()));
+        out.norm_std(sh.normalizer.stddev());
+      } else {
+        out.norm_mean(sh.static_mean);
+        out.norm_std(sh.static_std);
+      }
     }
     const msg::SampleRequest r = pending.front();
     pending.pop_front();
@@ -153,10 +160,10 @@ int main(int argc, char** argv) {
     const skyforge::replay::ReplayConfig rc = skyforge::replay::replay_config(cfg.replay(), model.obs_dim(), 3);
     skyforge::replay::ReplayBuffer buffer(rc);
     Shared sh(skyforge::replay::UpdateSchedule(cfg.schedule(), cfg.agent().batch_size(), rc.min_size_to_sample));
-    const bool running_norm = cfg.normalization().mode() == skyforge::config::Normalization::RUNNING;
-    sh.norm_mean.assign(model.norm_mean().begin(), model.norm_mean().end());
-    sh.norm_std.assign(model.norm_std().begin(), model.norm_std().end());
-    sh.normalizer = skyforge::nn::RunningNormalizer(sh.norm_mean, sh.norm_std, cfg.normalization().prior_count());
+    sh.running_norm = cfg.normalization().mode() == skyforge::config::Normalization::RUNNING;
+    sh.static_mean.assign(model.norm_mean().begin(), model.norm_mean().end());
+    sh.static_std.assign(model.norm_std().begin(), model.norm_std().end());
+    sh.normalizer = skyforge::nn::RunningNormalizer(sh.static_mean, sh.static_std, cfg.normalization().prior_count());
 
     sd::Participant participant(po.domain_options("skyforge_replay"));
     sd::TopicReader<msg::TransitionBatch> reader(participant);
@@ -292,12 +299,8 @@ int main(int argc, char** argv) {
         sh.episodes += b.episodes();
         if (sh.learner_version > 0)
           lags.push_back(static_cast<double>(sh.learner_version) - static_cast<double>(b.policy_version()));
-        if (running_norm && (cfg.normalization().freeze_after() == 0 ||
-                             sh.normalizer.count() < static_cast<double>(cfg.normalization().freeze_after()))) {
+        if (sh.running_norm && !sh.normalizer.frozen(cfg.normalization().freeze_after()))
           sh.normalizer.update(b.obs(), b.count());
-          sh.norm_mean.assign(sh.normalizer.mean().begin(), sh.normalizer.mean().end());
-          sh.norm_std = sh.normalizer.stddev();
-        }
       }
       sh.cv.notify_all();
     }

@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 #include <Eigen/StdVector>
 #include <cstddef>
+#include <cstdint>
 #include <span>
 #include <string>
 #include <vector>
@@ -138,6 +139,10 @@ class RunningNormalizer {
 
   std::size_t dim() const { return mean_.size(); }
   double count() const { return count_; }
+  // True once `freeze_after` samples have been seen (0 = never): callers stop updating then.
+  bool frozen(std::uint64_t freeze_after) const {
+    return freeze_after > 0 && count_ >= static_cast<double>(freeze_after);
+  }
   // Adds a batch of samples: data is (dim, n) column-major floats.
   void update(std::span<const float> data, std::size_t n);
   std::span<const double> mean() const { return mean_; }

@@ -50,6 +50,11 @@ struct TrainerCounters {
 EvalResult evaluate_policy(const config::Experiment& cfg, actor::Policy& policy, int stage, int episodes,
                            std::uint64_t seed);
 
+// The checkpoint of a trained agent's policy (actor, the normaliser it was trained with, and
+// where in training it was taken), as both trainers write it.
+config::PolicySnapshot policy_snapshot(const config::Experiment& cfg, const Td3& agent, std::span<const double> mean,
+                                       std::span<const double> std, std::uint64_t env_steps, int stage);
+
 class Trainer {
  public:
   explicit Trainer(const config::Experiment& cfg);
