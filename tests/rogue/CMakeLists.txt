@@ -1,0 +1,9 @@
+# A rogue participant (separate process, byte-level garbage under the real type names) against
+# the real skyforge_replay and skyforge_actor.
+skyforge_test(rogue_publisher SOURCES rogue_test.cpp DEPS skyforge::dds TIMEOUT 180)
+add_dependencies(rogue_publisher skyforge_replay skyforge_actor)
+target_compile_definitions(rogue_publisher PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
+                           SKYFORGE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           SKYFORGE_REPLAY_BIN="$<TARGET_FILE:skyforge_replay>"
+                           SKYFORGE_ACTOR_BIN="$<TARGET_FILE:skyforge_actor>")
+set_tests_properties(rogue_publisher PROPERTIES RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
