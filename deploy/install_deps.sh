@@ -7,7 +7,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libprotobuf-dev protobuf-compiler libspdlog-dev libfmt-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libfastrtps-dev fastddsgen fastdds-tools libssl-dev
+  libfastrtps-dev fastddsgen fastdds-tools libssl-dev iproute2
   python3 python3-matplotlib python3-numpy python3-scipy
 )
 
