@@ -182,6 +182,9 @@ stop() {  # stop NAME EXPECTED_STATUS
   [[ $rc -eq $2 ]] || fail "$1 exited with status $rc, expected $2"
 }
 stop actor_0 0; stop actor_1 0; stop monitor 0; stop learner 130; stop replay 0; stop discovery 0
+left_shm=""
+for f in $(printf '%s\n' "${shm_files[@]}" | sort -u); do [[ -e "$f" ]] && left_shm+="$f "; done
+[[ -z "$left_shm" ]] || fail "after a clean stop, shared-memory files of these processes are left (removed on exit): $left_shm"
 
 r="$run/monitor/replay.csv" l="$run/monitor/learner.csv" a="$run/monitor/actors.csv"
 inserted=$(max_of "$r" inserted); rejected=$(max_of "$r" rejected); updates=$(max_of "$l" updates)
