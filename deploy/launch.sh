@@ -8,7 +8,10 @@
 #
 #   deploy/launch.sh -c deploy/configs/td3_small.pbtxt [--actors N] [--domain D] [--run-dir DIR]
 #                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
-#                    [--grace SECONDS] [--max-restarts N]
+#                    [--grace SECONDS] [--max-restarts N] [--secure DIR]
+#
+# --secure DIR: DDS Security for every process (authentication, access control, encryption)
+# with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode").
 #
 # Output: the learner's run directory (metrics.csv, episodes.csv, eval.csv, checkpoints/),
 # with logs/ (one log per process) and monitor/ (actors.csv, replay.csv, learner.csv,
@@ -19,10 +22,11 @@ set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15 max_restarts=10
+secure=""
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
-usage() { sed -n '2,15p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,19p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 die() { echo "launch.sh: $*" >&2; exit 2; }
 
 while [[ $# -gt 0 ]]; do
@@ -37,6 +41,7 @@ while [[ $# -gt 0 ]]; do
     --watch) watch=1; shift ;;
     --grace) grace="${2:?}"; shift 2 ;;
     --max-restarts) max_restarts="${2:?}"; shift 2 ;;
+    --secure) secure="${2:?}"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
@@ -47,6 +52,13 @@ for b in replay/skyforge_replay learner/skyforge_learner actor/skyforge_actor id
 done
 [[ -z "$config" || -f "$config" ]] || die "config file '$config' not found"
 [[ -f "$qos" ]] || die "QoS file '$qos' not found"
+if [[ -n "$secure" ]]; then  # every process's files, checked before anything starts
+  [[ -d "$secure" ]] || die "--secure: '$secure' is not a directory (create it with deploy/security.sh $secure)"
+  secure="$(cd "$secure" && pwd)"
+  for f in identity_ca.pem permissions_ca.pem governance.p7s {replay,learner,actor,monitor}/{cert.pem,key.pem,permissions.p7s}; do
+    [[ -s "$secure/$f" ]] || die "--secure: $secure/$f missing (run deploy/security.sh $secure)"
+  done
+fi
 if [[ -n "$actors" ]]; then
   [[ "$actors" =~ ^[0-9]+$ && "$actors" -ge 1 && "$actors" -le 256 ]] || die "--actors must be 1..256, got '$actors'"
   sets+=("distributed { num_actors: $actors }")
@@ -60,6 +72,7 @@ for s in "${sets[@]}"; do common+=(--set "$s"); done
 
 # Resolve the config once (validates it, and gives the actor count and run name).
 resolved="$("$bin/learner/skyforge_train" "${common[@]:6}" --print-config 2>&1)" || { echo "$resolved" >&2; exit 2; }
+[[ -n "$secure" ]] && common+=(--security "$secure")  # after the slice above: skyforge_train has no DDS
 n_actors=$(awk '/^distributed \{/{d=1} d && /num_actors:/{print $2; exit}' <<<"$resolved")
 n_actors="${n_actors:-2}"
 name=$(awk -F'"' '/^name:/{print $2; exit}' <<<"$resolved")
@@ -98,17 +111,18 @@ interrupted=0
 trap 'interrupted=1' INT TERM
 
 echo "skyforge: domain $domain, $n_actors actors, profile $profile, run dir $run_dir"
+[[ -n "$secure" ]] && echo "skyforge: secure mode (DDS Security), files in $secure"
 start replay "$bin/replay/skyforge_replay" "${common[@]}"
 start learner "$bin/learner/skyforge_learner" "${common[@]}" --run-dir "$run_dir"
 learner_pid="${pids[1]}"
 for (( a = 0; a < n_actors; a++ )); do
   start "actor_$a" "$bin/actor/skyforge_actor" "${common[@]}" --actor-id "$a"
 done
-start monitor "$bin/idl/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" \
+start monitor "$bin/idl/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} \
   --csv-dir "$run_dir/monitor" --quiet
 view_pid=""
 if [[ $watch -eq 1 ]]; then
-  "$bin/idl/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" &
+  "$bin/idl/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} &
   view_pid=$!
 else
   tail -n +1 -F "$logs/learner.log" 2>/dev/null &

@@ -3,6 +3,8 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <mutex>
 #include <set>
 
@@ -29,7 +31,41 @@ void load_profiles(const std::string& path) {
   loaded.insert(path);
 }
 
+// The file `name` under `dir` as a file:// URI of its absolute path (Fast DDS strips
+// "file://" and opens the rest, so a relative one would depend on the working directory).
+std::string security_file(const std::filesystem::path& dir, const std::string& name, const std::string& role) {
+  const std::filesystem::path p = std::filesystem::absolute(dir / name).lexically_normal();
+  std::ifstream f(p);
+  if (!f || f.peek() == std::ifstream::traits_type::eof())
+    throw DdsError("secure mode (role " + role + "): " + p.string() +
+                   " is missing, empty or unreadable (create the files with deploy/security.sh " + dir.string() + ")");
+  return "file://" + p.string();
+}
+
 }  // namespace
+
+std::vector<std::pair<std::string, std::string>> security_properties(const std::string& dir, const std::string& role) {
+  bool known = false;
+  for (const char* r : kSecurityRoles) known = known || role == r;
+  if (!known)
+    throw DdsError("secure mode: unknown role '" + role + "' (expected replay, learner, actor or monitor)");
+  if (!std::filesystem::is_directory(dir))
+    throw DdsError("secure mode: security directory '" + dir + "' does not exist (create it with deploy/security.sh " +
+                   dir + ")");
+  const std::filesystem::path d(dir);
+  const std::string auth = "dds.sec.auth.builtin.PKI-DH.", access = "dds.sec.access.builtin.Access-Permissions.";
+  return {
+      {"dds.sec.auth.plugin", "builtin.PKI-DH"},
+      {auth + "identity_ca", security_file(d, "identity_ca.pem", role)},
+      {auth + "identity_certificate", security_file(d, role + "/cert.pem", role)},
+      {auth + "private_key", security_file(d, role + "/key.pem", role)},
+      {"dds.sec.access.plugin", "builtin.Access-Permissions"},
+      {access + "permissions_ca", security_file(d, "permissions_ca.pem", role)},
+      {access + "governance", security_file(d, "governance.p7s", role)},
+      {access + "permissions", security_file(d, role + "/permissions.p7s", role)},
+      {"dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC"},
+  };
+}
 
 Participant::Participant(const DomainOptions& opt) {
   if (opt.domain_id < 0 || opt.domain_id > 232)
@@ -41,8 +77,19 @@ Participant::Participant(const DomainOptions& opt) {
   if (factory->get_participant_qos_from_profile(opt.participant_profile, qos) != ReturnCode_t::RETCODE_OK)
     throw DdsError("no participant profile '" + opt.participant_profile + "' in " + opt.profiles_file);
   qos.name(opt.name);
+  const bool secure = !opt.security_dir.empty();
+  if (secure)
+    for (auto& [k, v] : security_properties(opt.security_dir, opt.role)) qos.properties().properties().emplace_back(k, v);
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(opt.domain_id), qos, opt.listener,
                                              fdds::StatusMask::none());
+  if (!participant_ && secure)
+    // Fast DDS logs at most the failing function here (validate_local_identity), never the reason.
+    throw DdsError("cannot create a secure DDS participant on domain " + std::to_string(opt.domain_id) + " as role " +
+                   opt.role + " from " + opt.security_dir +
+                   ": the DDS Security plugins rejected the files (identity not signed by identity_ca.pem, key not "
+                   "matching the certificate, an expired certificate or grant, permissions whose subject is not the "
+                   "certificate's, a domain outside the governance/permissions range, or a bad signature); rerun "
+                   "deploy/security.sh on that directory");
   if (!participant_) throw DdsError("cannot create a DDS participant on domain " + std::to_string(opt.domain_id));
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);

@@ -4,7 +4,9 @@
 // (rate-limited log), and records which participants come and go (discovery listener). Shows a
 // terminal view every --refresh seconds (unless --quiet) and, with --csv-dir, appends every
 // accepted sample and every discovery event to actors.csv, replay.csv, learner.csv and
-// participants.csv (column t_s: seconds since the monitor started, then every field). Prints a
+// participants.csv (column t_s: seconds since the monitor started, then every field). In secure
+// mode (--security DIR, role monitor: it may only subscribe to the stats topics) a participant
+// that fails authentication is logged and recorded with status "unauthorized". Prints a
 // one-line summary on exit, which scripts grep:
 //   monitor: participants=<distinct names> actors=<n> replay=<yes|no> learner=<yes|no> rejected=<n>
 #include <CLI/CLI.hpp>
@@ -28,6 +30,7 @@
 
 #include "skyforge/common/log.h"
 #include "skyforge/dds/dds.h"
+#include "skyforge/dds/process.h"
 #include "skyforge/dds/topics.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
 
@@ -204,6 +207,20 @@ class DiscoveryListener : public fdds::DomainParticipantListener {
     pending_.push_back(std::move(e));
   }
 
+#if HAVE_SECURITY
+  // Secure mode: a participant that failed authentication (foreign CA, bad or expired
+  // certificate) never gets a discovery event; record it here so the monitor shows it. Only
+  // the GUID is known. Authorized ones are reported again by on_participant_discovery.
+  void onParticipantAuthentication(fdds::DomainParticipant*, rtps::ParticipantAuthenticationInfo&& info) override {
+    if (info.status != rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT) return;
+    std::ostringstream guid;
+    guid << info.guid.guidPrefix;
+    DiscoveryEvent e{clock_type::now(), guid.str(), "", "unauthorized"};
+    std::lock_guard<std::mutex> lock(mu_);
+    pending_.push_back(std::move(e));
+  }
+#endif
+
   // Events since the last call, oldest first.
   std::vector<DiscoveryEvent> drain() {
     std::lock_guard<std::mutex> lock(mu_);
@@ -310,7 +327,7 @@ std::string render(const State& st, clock_type::time_point now, double uptime, i
 int main(int argc, char** argv) {
   CLI::App app{"skyforge_monitor: live view of a Skyforge training run (DDS stats topics and participants)"};
   std::string qos_file = sd::qos_file_from_env("deploy/qos/skyforge_qos.xml"), profile = "skyforge_local",
-              csv_dir, log_level = "info";
+              csv_dir, log_level = "info", security_dir = sd::security_dir_from_env();
   int domain = 0;
   double refresh = 1.0, duration = 0.0;
   bool quiet = false;
@@ -322,6 +339,9 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "Stop after this many seconds (0 = until SIGINT/SIGTERM)")->check(CLI::Range(0.0, 1e9));
   app.add_flag("--quiet", quiet, "No terminal view (CSV and the exit summary only)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
+  app.add_option("--security", security_dir,
+                 "Secure mode: DDS Security files made by deploy/security.sh, used with the monitor role "
+                 "(default: $SKYFORGE_SECURITY_DIR; empty = off)");
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -357,6 +377,10 @@ int main(int argc, char** argv) {
       opt.participant_profile = profile;
       opt.name = "skyforge_monitor";
       opt.listener = &listener;
+      if (!security_dir.empty()) {
+        opt.security_dir = security_dir;
+        opt.role = "monitor";
+      }
       sd::Participant participant(opt);
       sd::TopicReader<msg::ActorStats> actor_reader(participant);
       sd::TopicReader<msg::ReplayStats> replay_reader(participant);

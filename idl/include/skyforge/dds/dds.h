@@ -1,6 +1,7 @@
 // Thin RAII layer over Fast DDS 2.9 for Skyforge's processes: a participant created from the
 // QoS profile file, and typed writers/readers created from named profiles. Every blocking call
-// takes a timeout. Processes own these; no core library includes this header.
+// takes a timeout. Processes own these; no core library includes this header. Optional secure
+// mode: DomainOptions::security_dir turns on DDS Security (builtin plugins) for the participant.
 #pragma once
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -19,6 +20,8 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 namespace skyforge::dds {
 
@@ -48,7 +51,20 @@ struct DomainOptions {
   // Optional; must outlive the Participant. Attached with StatusMask::none(): Fast DDS calls
   // on_participant_discovery regardless of the mask, and no entity status is routed to it.
   eprosima::fastdds::dds::DomainParticipantListener* listener = nullptr;
+  // Secure mode (DDS Security with the builtin plugins; docs/DEPLOY.md "Secure mode"): the
+  // directory made by deploy/security.sh, and this process's role in it (replay, learner,
+  // actor, monitor: its identity and permissions). Empty = no security.
+  std::string security_dir;
+  std::string role;
 };
+
+// The roles deploy/security.sh makes identities and permissions for.
+inline constexpr const char* kSecurityRoles[] = {"replay", "learner", "actor", "monitor"};
+
+// The dds.sec.* participant properties for `role` under `dir` (file:// URIs of absolute
+// paths), in the order Fast DDS documents them. Throws DdsError naming the first missing or
+// unreadable file, or an unknown role.
+std::vector<std::pair<std::string, std::string>> security_properties(const std::string& dir, const std::string& role);
 
 // Path of the QoS file: $SKYFORGE_QOS_FILE if set, else `fallback`.
 std::string qos_file_from_env(const std::string& fallback);

@@ -1,5 +1,6 @@
 // What every Skyforge DDS process shares: the command-line options that place it in a run
-// (config, domain, QoS), stop signals, and a rate-limited counter for rejected messages.
+// (config, domain, QoS, secure mode), stop signals, and a rate-limited counter for rejected
+// messages.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -10,6 +11,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdint>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -19,6 +21,25 @@
 
 namespace skyforge::dds {
 
+// $SKYFORGE_SECURITY_DIR, or "" (no security): the default of --security.
+inline std::string security_dir_from_env() {
+  const char* env = std::getenv("SKYFORGE_SECURITY_DIR");
+  return env && *env ? std::string(env) : std::string();
+}
+
+// The security role of a process from its participant name: skyforge_replay -> replay,
+// skyforge_learner -> learner, skyforge_actor_<id> -> actor, skyforge_monitor -> monitor. The
+// participant name is already each process's fixed identity, so deriving the role from it
+// keeps one source of truth (an actor can never be started with the learner's permissions
+// by a mistyped flag). Throws DdsError for any other name.
+inline std::string role_of_participant(const std::string& name) {
+  for (const char* r : kSecurityRoles) {
+    const std::string base = std::string("skyforge_") + r;
+    if (name == base || (std::string(r) == "actor" && name.rfind(base + "_", 0) == 0)) return r;
+  }
+  throw DdsError("no security role for participant '" + name + "'");
+}
+
 struct ProcessOptions {
   std::string config_path;
   std::vector<std::string> sets;
@@ -26,6 +47,7 @@ struct ProcessOptions {
   std::string qos_file = qos_file_from_env("deploy/qos/skyforge_qos.xml");
   std::string profile = "skyforge_local";
   std::string log_level = "info";
+  std::string security_dir = security_dir_from_env();  // empty: no DDS Security
 
   DomainOptions domain_options(const std::string& participant_name) const {
     DomainOptions o;
@@ -33,6 +55,10 @@ struct ProcessOptions {
     o.profiles_file = qos_file;
     o.participant_profile = profile;
     o.name = participant_name;
+    if (!security_dir.empty()) {
+      o.security_dir = security_dir;
+      o.role = role_of_participant(participant_name);
+    }
     return o;
   }
 };
@@ -44,6 +70,9 @@ inline void add_process_options(CLI::App& app, ProcessOptions& o) {
   app.add_option("--qos", o.qos_file, "QoS profile file (default: $SKYFORGE_QOS_FILE or deploy/qos/skyforge_qos.xml)");
   app.add_option("--profile", o.profile, "Participant profile in the QoS file (skyforge_local, skyforge_udp_only, ...)");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off");
+  app.add_option("--security", o.security_dir,
+                 "Secure mode: DDS Security files made by deploy/security.sh (default: $SKYFORGE_SECURITY_DIR; "
+                 "empty = off)");
 }
 
 inline std::atomic<bool>& stop_flag() {

@@ -1,0 +1,13 @@
+# Secure mode (DDS Security, docs/DEPLOY.md "Secure mode"). Each test makes its own certificates
+# with deploy/security.sh in a temp directory and uses its own domain; like every DDS test they
+# run one at a time so the checks that no /dev/shm files are left behind are exact.
+skyforge_test(security_reject SOURCES reject_test.cpp DEPS skyforge::dds TIMEOUT 180)
+add_dependencies(security_reject skyforge_replay skyforge_actor)
+target_compile_definitions(security_reject PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
+                           SKYFORGE_SECURITY_SH="${PROJECT_SOURCE_DIR}/deploy/security.sh"
+                           SKYFORGE_REPLAY_BIN="$<TARGET_FILE:skyforge_replay>"
+                           SKYFORGE_ACTOR_BIN="$<TARGET_FILE:skyforge_actor>")
+# A secure deploy/launch.sh run trains as a plain one does.
+add_test(NAME security_run COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(security_run PROPERTIES TIMEOUT 240)
+set_tests_properties(security_reject security_run PROPERTIES RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
