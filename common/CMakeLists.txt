@@ -2,7 +2,7 @@
 # forward pass every process shares). Depends on nothing of ours.
 set(PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
 set(PROTOS ${PROTO_DIR}/skyforge/config/options.proto ${PROTO_DIR}/skyforge/config/config.proto
-           ${PROTO_DIR}/skyforge/config/policy.proto)
+           ${PROTO_DIR}/skyforge/config/policy.proto ${PROTO_DIR}/skyforge/config/checkpoint.proto)
 
 skyforge_embed_text(EMBED_DEFAULTS ${CMAKE_CURRENT_SOURCE_DIR}/config/defaults.pbtxt default_experiment_pbtxt)
 skyforge_embed_text(EMBED_PAPER ${CMAKE_CURRENT_SOURCE_DIR}/config/airframes/paper_100g.pbtxt airframe_paper_100g_pbtxt)
@@ -28,5 +28,5 @@ target_include_directories(skyforge_config_proto PUBLIC ${PROTO_OUT})
 target_link_libraries(skyforge_config_proto PUBLIC protobuf::libprotobuf)
 
 skyforge_library(common
-  SOURCES src/config.cpp src/log.cpp src/nn/mlp.cpp src/nn/optim.cpp src/nn/normalizer.cpp ${EMBED_DEFAULTS} ${EMBED_PAPER} ${EMBED_CF2}
+  SOURCES src/checkpoint.cpp src/config.cpp src/log.cpp src/nn/mlp.cpp src/nn/optim.cpp src/nn/normalizer.cpp ${EMBED_DEFAULTS} ${EMBED_PAPER} ${EMBED_CF2}
   DEPS skyforge_config_proto spdlog::spdlog Eigen3::Eigen)

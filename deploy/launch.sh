@@ -2,13 +2,16 @@
 # Starts a local distributed Skyforge run from one config: skyforge_replay, skyforge_learner,
 # N x skyforge_actor and skyforge_monitor (CSV), each a separate process talking over DDS on
 # one domain. Ctrl-C / SIGTERM stops every process cleanly (SIGTERM, then SIGKILL after a
-# grace period); the run also ends when the learner finishes (trainer.total_steps). An actor
-# that dies is restarted (at most --max-restarts times, default 10); any other process dying
-# stops the run.
+# grace period); the run also ends when the learner finishes (trainer.total_steps). A process
+# that dies (killed or crashed; at most --max-restarts restarts in all, default 10) is
+# restarted: an actor rejoins with the current weights and stage; the replay reloads its
+# snapshot (RUN_DIR/replay); the learner resumes from its newest checkpoint
+# (RUN_DIR/checkpoints/learner_<updates>.ckpt). A process exiting with an error stops the run.
+# --resume continues a stopped run in --run-dir the same way.
 #
 #   deploy/launch.sh -c deploy/configs/td3_small.pbtxt [--actors N] [--domain D] [--run-dir DIR]
 #                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
-#                    [--grace SECONDS] [--max-restarts N] [--secure DIR]
+#                    [--grace SECONDS] [--max-restarts N] [--secure DIR] [--resume]
 #
 # --secure DIR: DDS Security for every process (authentication, access control, encryption)
 # with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode").
@@ -22,11 +25,11 @@ set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15 max_restarts=10
-secure=""
+secure="" resume=0
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
-usage() { sed -n '2,19p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,22p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 die() { echo "launch.sh: $*" >&2; exit 2; }
 
 while [[ $# -gt 0 ]]; do
@@ -42,6 +45,7 @@ while [[ $# -gt 0 ]]; do
     --grace) grace="${2:?}"; shift 2 ;;
     --max-restarts) max_restarts="${2:?}"; shift 2 ;;
     --secure) secure="${2:?}"; shift 2 ;;
+    --resume) resume=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
@@ -112,9 +116,21 @@ trap 'interrupted=1' INT TERM
 
 echo "skyforge: domain $domain, $n_actors actors, profile $profile, run dir $run_dir"
 [[ -n "$secure" ]] && echo "skyforge: secure mode (DDS Security), files in $secure"
-start replay "$bin/replay/skyforge_replay" "${common[@]}"
-start learner "$bin/learner/skyforge_learner" "${common[@]}" --run-dir "$run_dir"
-learner_pid="${pids[1]}"
+# The learner resumes from its newest checkpoint when there is one (a restart, or --resume).
+learner_resume() { compgen -G "$run_dir/checkpoints/learner_*.ckpt" >/dev/null && printf ' --resume %q' "$run_dir"; }
+if [[ $resume -eq 1 ]]; then
+  [[ -n "$(learner_resume)" ]] || die "--resume: no learner checkpoint in $run_dir/checkpoints"
+  echo "skyforge: resuming the run in $run_dir"
+else
+  rm -f "$run_dir"/replay/replay_*.ckpt  # a new run starts with an empty replay
+fi
+start replay "$bin/replay/skyforge_replay" "${common[@]}" --snapshot-dir "$run_dir/replay"
+if [[ $resume -eq 1 ]]; then
+  start learner "$bin/learner/skyforge_learner" "${common[@]}" --run-dir "$run_dir" --resume "$run_dir"
+  cmds[1]="$(printf '%q ' "$bin/learner/skyforge_learner" "${common[@]}" --run-dir "$run_dir")"  # restarts add it
+else
+  start learner "$bin/learner/skyforge_learner" "${common[@]}" --run-dir "$run_dir"
+fi
 for (( a = 0; a < n_actors; a++ )); do
   start "actor_$a" "$bin/actor/skyforge_actor" "${common[@]}" --actor-id "$a"
 done
@@ -133,20 +149,21 @@ fi
 status=0 failed=""
 while true; do
   if [[ $interrupted -eq 1 ]]; then status=130; break; fi
-  if ! kill -0 "$learner_pid" 2>/dev/null; then
-    wait "$learner_pid"; status=$?
-    break
-  fi
   for i in "${!pids[@]}"; do
     if ! kill -0 "${pids[$i]}" 2>/dev/null; then
       wait "${pids[$i]}"; rc=$?
-      # A dead actor is restarted (it rejoins with the current weights and stage, which are
-      # transient-local); any other process ending stops the run.
-      if [[ "${names[$i]}" == actor_* && $restarts -lt $max_restarts ]]; then
+      # The learner ending on its own (done: 0, interrupted: 130) ends the run.
+      if [[ "${names[$i]}" == learner && ( $rc -eq 0 || $rc -eq 130 ) ]]; then status=$rc; break 2; fi
+      # Killed or crashed (status > 128): restart it. An actor rejoins with the current weights
+      # and stage (transient-local), the replay reloads its snapshot, the learner resumes from
+      # its checkpoint. Any other ending (an error) stops the run.
+      if [[ ( "${names[$i]}" == actor_* || $rc -gt 128 ) && $rc -ne 130 && $restarts -lt $max_restarts ]]; then
         restarts=$(( restarts + 1 ))
-        echo "launch.sh: ${names[$i]} exited with status $rc; restarting it ($restarts of $max_restarts restarts)" >&2
+        extra=""
+        [[ "${names[$i]}" == learner ]] && extra="$(learner_resume)"
+        echo "launch.sh: ${names[$i]} exited with status $rc; restarting it ($restarts of $max_restarts restarts)${extra:+ with$extra}" >&2
         echo "--- restarted by launch.sh after exit status $rc ---" >>"$logs/${names[$i]}.log"
-        eval "setsid ${cmds[$i]} >>\"\$logs/${names[$i]}.log\" 2>&1 </dev/null &"
+        eval "setsid ${cmds[$i]}${extra} >>\"\$logs/${names[$i]}.log\" 2>&1 </dev/null &"
         pids[$i]=$!
         continue
       fi

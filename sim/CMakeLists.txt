@@ -7,6 +7,7 @@ skyforge_library(sim
     src/rotor_model.cpp
     src/env.cpp
     src/batch_env.cpp
+    src/env_state.cpp
     src/pid.cpp
     src/trajectory.cpp
   DEPS skyforge::common Eigen3::Eigen)

@@ -59,6 +59,16 @@ set_tests_properties(e2e_learn_c1_vs_single PROPERTIES TIMEOUT 600 RESOURCE_LOCK
 # Faults (issue 6): an actor killed with SIGKILL mid-run is restarted and rejoins.
 add_test(NAME fault_actor_kill COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/actor_kill_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(fault_actor_kill PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+# kill -9 the learner (resumes from its checkpoint) or the replay (reloads its snapshot); an
+# actor stopped with SIGSTOP is reported silent by the learner (fault/process_kill_test.sh).
+foreach(mode learner replay silent)
+  set(name fault_${mode}_kill)
+  if(mode STREQUAL "silent")
+    set(name fault_silent_actor)
+  endif()
+  add_test(NAME ${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/process_kill_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${mode})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+endforeach()
 
 # Policy export: the generated header is compiled by the system C compiler (C99) and the C++
 # compiler (C++17) and checked against actor::Policy::act; the CLI is spawned. The project does
@@ -109,6 +119,11 @@ if(SKYFORGE_BUILD_BENCHMARKS)
   skyforge_benchmark(bench_sim SOURCES bench/bench_sim.cpp bench/bench_sim_rotor.cpp DEPS skyforge::sim)
 endif()
 add_subdirectory(rogue)
+add_subdirectory(security)
+
+# Checkpoints and --resume (issue 6): resumed runs match uninterrupted ones bit for bit.
+skyforge_test(resume_trainer_exact SOURCES resume/trainer_resume_test.cpp DEPS skyforge::learner_core TIMEOUT 120)
+add_test(NAME resume_train_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume/train_resume_test.sh $<TARGET_FILE:skyforge_train>)
+set_tests_properties(resume_train_cli PROPERTIES TIMEOUT 240)
 add_subdirectory(netns)
 add_subdirectory(soak)
-add_subdirectory(security)

@@ -1,5 +1,7 @@
 #include "skyforge/actor/policy.h"
 
+#include "skyforge/common/checkpoint.h"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -44,6 +46,24 @@ ExplorationNoise::ExplorationNoise(const config::Exploration& cfg, std::size_t n
 void ExplorationNoise::reset(std::size_t env) {
   const auto a = static_cast<std::size_t>(action_dim_);
   std::fill(x_.begin() + static_cast<std::ptrdiff_t>(env * a), x_.begin() + static_cast<std::ptrdiff_t>((env + 1) * a), 0.0);
+}
+
+config::NoiseState ExplorationNoise::save_state() const {
+  config::NoiseState s;
+  s.set_std(std_);
+  s.mutable_x()->Add(x_.begin(), x_.end());
+  return s;
+}
+
+void ExplorationNoise::restore_state(const config::NoiseState& s) {
+  if (static_cast<std::size_t>(s.x_size()) != x_.size())
+    throw CheckpointError("exploration noise state for " + std::to_string(s.x_size()) + " action values, expected " +
+                          std::to_string(x_.size()));
+  if (!std::isfinite(s.std()) || s.std() < 0) throw CheckpointError("exploration noise std is invalid");
+  for (double v : s.x())
+    if (!std::isfinite(v)) throw CheckpointError("exploration noise state is not finite");
+  std_ = s.std();
+  x_.assign(s.x().begin(), s.x().end());
 }
 
 void ExplorationNoise::apply(std::span<float> actions, Rng& rng) {

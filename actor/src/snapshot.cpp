@@ -1,12 +1,7 @@
 #include "skyforge/actor/snapshot.h"
 
 #include <cstdint>
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <cerrno>
 #include <cmath>
-#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -62,26 +57,6 @@ Policy policy_from_snapshot(const config::PolicySnapshot& s) {
       fail("normaliser entry " + std::to_string(i) + " invalid");
   std::copy(s.params().begin(), s.params().end(), net.params().begin());
   return Policy(std::move(net), {s.norm_mean().begin(), s.norm_mean().end()}, {s.norm_std().begin(), s.norm_std().end()});
-}
-
-void write_file_atomic(const std::string& path, const std::string& bytes) {
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write '" + tmp + "': " + std::strerror(errno));
-  std::size_t off = 0;
-  while (off < bytes.size()) {
-    const ssize_t w = ::write(fd, bytes.data() + off, bytes.size() - off);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      const std::string err = std::strerror(errno);
-      ::close(fd);
-      throw std::runtime_error("cannot write '" + tmp + "': " + err);
-    }
-    off += static_cast<std::size_t>(w);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) throw std::runtime_error("cannot flush '" + tmp + "'");
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    throw std::runtime_error("cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(errno));
 }
 
 void save_snapshot(const std::string& path, const config::PolicySnapshot& s) {

@@ -90,8 +90,25 @@ int main(int argc, char** argv) {
     spdlog::info("actor {} on domain {}: {} envs x {} steps per batch, stage {}, QoS {} ({})", actor_id, po.domain, n,
                  steps_per_batch, cfg.curriculum().stage(env.stage()).name(), po.qos_file, po.profile);
 
+    sd::TopicReader<msg::LearnerStats> learner_stats(participant);
     sd::RejectLog bad_weights("weights"), bad_stage("curriculum stage"), bad_flow("replay flow");
-    std::uint64_t weights_received = 0;
+    std::uint64_t weights_received = 0, learner_instance = 0;
+    // Learner liveness: its LearnerStats (every stats_period_s) and weights are its heartbeat.
+    auto last_learner = clock_type::now();
+    bool learner_lost = false, learner_seen = false;
+    const bool pause_without_learner = dc.on_learner_loss() == skyforge::config::Distributed::PAUSE;
+    msg::LearnerStats ls;
+    auto learner_alive = [&] {
+      while (learner_stats.take(ls, ms(0)))
+        if (ls.schema_version() == msg::TYPES_VERSION) last_learner = clock_type::now();
+      const bool alive = sd::seconds_since(last_learner) <= dc.liveness_timeout_s();
+      if (!alive && !learner_lost)
+        spdlog::warn("actor {}: no learner heard for {:.1f} s; {}", actor_id, sd::seconds_since(last_learner),
+                     pause_without_learner ? "pausing until it is back" : "flying the last policy");
+      if (alive && learner_lost) spdlog::info("actor {}: learner back", actor_id);
+      learner_lost = !alive;
+      return alive;
+    };
     std::vector<double> latencies;  // ms, since the last stats message
     msg::PolicyWeights w;
     msg::CurriculumStage stage_msg;
@@ -101,7 +118,14 @@ int main(int argc, char** argv) {
           bad_weights.reject(*why);
           continue;
         }
-        if (have_policy && w.version() < policy_version) continue;  // stale (a restarted learner re-sends)
+        // A lower version from the same learner is stale; a new learner instance (restarted from
+        // its checkpoint, so usually with a lower version) is taken at once.
+        if (have_policy && w.instance() == learner_instance && w.version() < policy_version) continue;
+        if (have_policy && w.instance() != learner_instance)
+          spdlog::info("actor {}: weights from a new learner instance (version {}, was flying {})", actor_id,
+                       w.version(), policy_version);
+        learner_instance = w.instance();
+        last_learner = clock_type::now();
         sd::apply_weights(w, policy);
         const std::uint64_t now = sd::steady_now_ns();
         // The first message may be a transient-local one published long before we started.
@@ -126,7 +150,9 @@ int main(int argc, char** argv) {
 
     // Flow control state from the replay.
     bool accept = false;
+    std::uint64_t seq = 0;        // next transition batch
     std::int64_t acked_seq = -1;  // last of our batches the replay ingested
+    std::uint64_t replay_instance = 0, lost_in_flight = 0;
     auto last_flow = clock_type::now();
     bool flow_seen = false, warned_replay = false;
     msg::ReplayFlow flow;
@@ -139,8 +165,19 @@ int main(int argc, char** argv) {
           continue;
         }
         accept = flow.accept();
+        if (flow.instance() != replay_instance) {
+          // A (re)started replay: what was in flight to the old one is gone; restart the window.
+          if (replay_instance != 0) {
+            const auto lost = static_cast<std::uint64_t>(static_cast<std::int64_t>(seq) - 1 - acked_seq);
+            lost_in_flight += lost;
+            spdlog::warn("actor {}: replay restarted; {} batches in flight to the old one are lost", actor_id, lost);
+          }
+          replay_instance = flow.instance();
+          acked_seq = static_cast<std::int64_t>(seq) - 1;
+        }
         for (std::size_t i = 0; i < flow.actor_id().size(); ++i)
-          if (flow.actor_id()[i] == actor_id) acked_seq = static_cast<std::int64_t>(flow.last_seq()[i]);
+          if (flow.actor_id()[i] == actor_id)
+            acked_seq = std::max(acked_seq, static_cast<std::int64_t>(flow.last_seq()[i]));
         last_flow = clock_type::now();
         flow_seen = true;
         warned_replay = false;
@@ -154,7 +191,7 @@ int main(int argc, char** argv) {
     batch.action_dim(static_cast<std::uint32_t>(act_dim));
     msg::EpisodeBatch episodes_msg;
     episodes_msg.actor_id(actor_id);
-    std::uint64_t seq = 0, ep_seq = 0, env_steps = 0, episodes = 0;
+    std::uint64_t ep_seq = 0, env_steps = 0, episodes = 0;
     std::deque<skyforge::sim::EpisodeSummary> recent;
     std::vector<skyforge::sim::EpisodeSummary> finished;
     std::vector<float> obs, actions(n * act_dim);
@@ -206,8 +243,18 @@ int main(int argc, char** argv) {
     // readers matched (the learner's episode reader too unless `need_learner` is false).
     auto wait_for_flow = [&](bool need_learner) {
       poll_flow(ms(0));
+      // The learner must have been there once (its episode reader matched), so that the
+      // first episodes reach the curriculum; after that, losing it means keep flying
+      // (KEEP_FLYING) or waiting for it (PAUSE).
+      auto learner_ok = [&] {
+        if (!need_learner) return true;
+        if (ep_writer.matched() > 0) learner_seen = true;
+        if (pause_without_learner) return learner_alive() && ep_writer.matched() > 0;
+        return learner_seen;
+      };
+      if (need_learner) learner_alive();
       while (!sd::stop_requested() && !expired() &&
-             !(flow_seen && accept && tx.matched() > 0 && (!need_learner || ep_writer.matched() > 0) &&
+             !(flow_seen && accept && tx.matched() > 0 && learner_ok() &&
                static_cast<std::int64_t>(seq) - acked_seq <= static_cast<std::int64_t>(dc.actor_window()))) {
         const auto w0 = clock_type::now();
         poll_flow(ms(2));
@@ -321,8 +368,9 @@ int main(int argc, char** argv) {
       maybe_stats();
     }
     publish_stats(clock_type::now());
-    spdlog::info("actor {} stopping: {} env steps, {} episodes, {} batches, policy version {}, peak RSS {:.1f} MiB",
-                 actor_id, env_steps, episodes, seq, policy_version, sd::peak_rss_mib());
+    spdlog::info("actor {} stopping: {} env steps, {} episodes, {} batches ({} lost in flight to a replay that "
+                 "restarted), policy version {}, peak RSS {:.1f} MiB",
+                 actor_id, env_steps, episodes, seq, lost_in_flight, policy_version, sd::peak_rss_mib());
     return 0;
   });
 }

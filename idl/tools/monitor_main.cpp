@@ -119,6 +119,8 @@ void fields(const msg::LearnerStats& s, F&& f) {
   f("samples_per_second", s.samples_per_second());
   f("wait_fraction", s.wait_fraction());
   f("uptime_s", s.uptime_s());
+  f("actors_alive", s.actors_alive());
+  f("actors_silent", s.actors_silent());
 }
 
 std::string csv_value(bool v) { return v ? "1" : "0"; }

@@ -1,35 +1,89 @@
 #include "skyforge/learner/run_recorder.h"
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <stdexcept>
 
 #include "skyforge/actor/snapshot.h"
+#include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
 
 namespace skyforge::learner {
 
 namespace fs = std::filesystem;
 
-RunRecorder::RunRecorder(const std::string& dir, const config::Experiment& cfg) : dir_(dir) {
-  std::error_code ec;
-  fs::create_directories(fs::path(dir) / "checkpoints", ec);
-  if (ec) throw std::runtime_error("cannot create run directory " + dir + ": " + ec.message());
-  {
-    std::ofstream c(fs::path(dir) / "config.pbtxt");
-    c << to_text(cfg);
-    if (!c) throw std::runtime_error("cannot write " + (fs::path(dir) / "config.pbtxt").string());
+namespace {
+
+constexpr const char* kMetricsHeader =
+    "env_steps,episodes,updates,stage,recent_return,recent_success,recent_error,critic_loss,actor_loss,"
+    "mean_q,replay_size,wall_s\n";
+constexpr const char* kEvalHeader =
+    "env_steps,stage,episodes,success_rate,mean_return,std_return,mean_error,std_error,crashes,mean_time\n";
+constexpr const char* kEpisodesHeader =
+    "episode,env_steps,env,stage,return,steps,end,waypoints_reached,waypoints,final_distance,mass_start,"
+    "mass_end,actor\n";
+
+// Keeps the header and the rows whose column `col` (env_steps) is <= max_steps; returns the
+// rows kept. A missing file gets just the header.
+std::uint64_t trim_csv(const fs::path& path, const char* header, int col, std::uint64_t max_steps) {
+  std::ifstream in(path);
+  std::string out = header, line;
+  std::uint64_t kept = 0;
+  if (in && std::getline(in, line)) {
+    while (std::getline(in, line)) {
+      std::size_t start = 0;
+      for (int c = 0; c < col && start != std::string::npos; ++c) {
+        start = line.find(',', start);
+        if (start != std::string::npos) ++start;
+      }
+      if (start == std::string::npos) continue;
+      char* end = nullptr;
+      const unsigned long long v = std::strtoull(line.c_str() + start, &end, 10);
+      if (end == line.c_str() + start || v > max_steps) continue;
+      out += line;
+      out += '\n';
+      ++kept;
+    }
   }
+  in.close();
+  write_file_atomic(path.string(), out);
+  return kept;
+}
+
+void write_config(const fs::path& dir, const config::Experiment& cfg) {
+  std::error_code ec;
+  fs::create_directories(dir / "checkpoints", ec);
+  if (ec) throw std::runtime_error("cannot create run directory " + dir.string() + ": " + ec.message());
+  std::ofstream c(dir / "config.pbtxt");
+  c << to_text(cfg);
+  if (!c) throw std::runtime_error("cannot write " + (dir / "config.pbtxt").string());
+}
+
+}  // namespace
+
+RunRecorder::RunRecorder(const std::string& dir, const config::Experiment& cfg) : dir_(dir) {
+  write_config(dir, cfg);
   metrics_.open(fs::path(dir) / "metrics.csv");
   episodes_.open(fs::path(dir) / "episodes.csv");
   evals_.open(fs::path(dir) / "eval.csv");
   if (!metrics_ || !episodes_ || !evals_) throw std::runtime_error("cannot write the CSV files in " + dir);
-  metrics_ << "env_steps,episodes,updates,stage,recent_return,recent_success,recent_error,critic_loss,actor_loss,"
-              "mean_q,replay_size,wall_s\n";
-  evals_ << "env_steps,stage,episodes,success_rate,mean_return,std_return,mean_error,std_error,crashes,mean_time\n";
-  episodes_ << "episode,env_steps,env,stage,return,steps,end,waypoints_reached,waypoints,final_distance,mass_start,"
-               "mass_end,actor\n";
+  metrics_ << kMetricsHeader;
+  evals_ << kEvalHeader;
+  episodes_ << kEpisodesHeader;
+}
+
+RunRecorder::RunRecorder(const std::string& dir, const config::Experiment& cfg, Resume from) : dir_(dir) {
+  write_config(dir, cfg);
+  const fs::path d(dir);
+  trim_csv(d / "metrics.csv", kMetricsHeader, 0, from.env_steps);
+  trim_csv(d / "eval.csv", kEvalHeader, 0, from.env_steps);
+  episode_no_ = trim_csv(d / "episodes.csv", kEpisodesHeader, 1, from.env_steps);
+  metrics_.open(d / "metrics.csv", std::ios::app);
+  episodes_.open(d / "episodes.csv", std::ios::app);
+  evals_.open(d / "eval.csv", std::ios::app);
+  if (!metrics_ || !episodes_ || !evals_) throw std::runtime_error("cannot append to the CSV files in " + dir);
 }
 
 void RunRecorder::episode(std::uint64_t env_steps, const sim::EpisodeSummary& e, int actor) {
@@ -57,6 +111,15 @@ std::string RunRecorder::checkpoint(const config::PolicySnapshot& s, const std::
   actor::save_snapshot(p.string(), s);
   actor::save_snapshot((fs::path(dir_) / "checkpoints" / "policy_latest.pb").string(), s);
   return p.string();
+}
+
+std::string RunRecorder::state_checkpoint(const google::protobuf::MessageLite& state, const std::string& kind,
+                                          const std::string& prefix, std::uint64_t number, std::size_t keep) {
+  const CheckpointRotation rot(fs::path(dir_) / "checkpoints", prefix, keep);
+  const std::string path = rot.path(number);
+  write_checkpoint(path, kind, state);
+  rot.prune();
+  return path;
 }
 
 std::string format_count(double v) {

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "skyforge/common/checkpoint.h"
+
 namespace skyforge::learner {
 namespace {
 
@@ -146,6 +148,60 @@ std::vector<float> Td3::q_values(const replay::Batch& b) {
   build_critic_input(b.obs, act_, b.size, q_in_);
   critics_[0].forward(q_in_, ws_critic_);
   return {ws_critic_.output().data(), ws_critic_.output().data() + ws_critic_.output().size()};
+}
+
+config::AgentState Td3::save_state() const {
+  config::AgentState s;
+  s.set_algorithm(twin_ ? "TD3" : "DDPG");
+  s.set_obs_dim(obs_dim_);
+  s.set_action_dim(action_dim_);
+  s.mutable_actor()->Add(actor_.params().begin(), actor_.params().end());
+  s.mutable_actor_target()->Add(actor_target_.params().begin(), actor_target_.params().end());
+  *s.mutable_actor_opt() = save_adam(actor_opt_);
+  for (std::size_t i = 0; i < critics_.size(); ++i) {
+    auto* c = s.add_critics();
+    c->mutable_params()->Add(critics_[i].params().begin(), critics_[i].params().end());
+    c->mutable_target()->Add(critic_targets_[i].params().begin(), critic_targets_[i].params().end());
+    *c->mutable_opt() = save_adam(critic_opts_[i]);
+  }
+  *s.mutable_rng() = save_rng(rng_);
+  s.set_updates(updates_);
+  s.set_actor_updates(actor_updates_);
+  return s;
+}
+
+void Td3::restore_state(const config::AgentState& s) {
+  const std::string algo = twin_ ? "TD3" : "DDPG";
+  if (s.algorithm() != algo)
+    throw CheckpointError("agent checkpoint is " + s.algorithm() + ", this run trains " + algo);
+  if (s.obs_dim() != obs_dim_ || s.action_dim() != action_dim_)
+    throw CheckpointError("agent checkpoint has " + std::to_string(s.obs_dim()) + " observations and " +
+                          std::to_string(s.action_dim()) + " actions, this run has " + std::to_string(obs_dim_) +
+                          " and " + std::to_string(action_dim_));
+  if (s.critics_size() != num_critics())
+    throw CheckpointError("agent checkpoint has " + std::to_string(s.critics_size()) + " critics, expected " +
+                          std::to_string(num_critics()));
+  if (s.updates() < 0 || s.actor_updates() < 0 || s.actor_updates() > s.updates())
+    throw CheckpointError("agent checkpoint has inconsistent update counters");
+  // Restore into copies and swap in only when everything fitted.
+  Td3 next = *this;
+  load_floats(s.actor(), next.actor_.params(), "agent.actor");
+  load_floats(s.actor_target(), next.actor_target_.params(), "agent.actor_target");
+  load_adam(s.actor_opt(), next.actor_opt_, "agent.actor_opt");
+  for (int i = 0; i < s.critics_size(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const std::string what = "agent.critics[" + std::to_string(i) + "]";
+    load_floats(s.critics(i).params(), next.critics_[k].params(), what + ".params");
+    load_floats(s.critics(i).target(), next.critic_targets_[k].params(), what + ".target");
+    load_adam(s.critics(i).opt(), next.critic_opts_[k], what + ".opt");
+  }
+  for (auto* net : {&next.actor_, &next.actor_target_})
+    for (float p : net->params())
+      if (!std::isfinite(p)) throw CheckpointError("agent checkpoint holds non-finite actor parameters");
+  next.rng_ = load_rng(s.rng(), "agent.rng");
+  next.updates_ = s.updates();
+  next.actor_updates_ = s.actor_updates();
+  *this = std::move(next);
 }
 
 void normalize_batch(replay::Batch& b, std::span<const double> mean, std::span<const double> std) {

@@ -5,6 +5,8 @@
 #include <stdexcept>
 
 #include "skyforge/actor/snapshot.h"
+#include "skyforge/common/checkpoint.h"
+#include "skyforge/common/config.h"
 
 namespace skyforge::learner {
 namespace {
@@ -89,6 +91,11 @@ void Trainer::iterate() {
   const std::uint64_t updates_now = schedule_.on_experience(n, step_.finished.size(), replay_.size());
   if (updates_now > 0) run_updates(updates_now);
 
+  update_recent_means();
+  counters_.replay_size = replay_.size();
+}
+
+void Trainer::update_recent_means() {
   double ret = 0, succ = 0, err = 0;
   for (const auto& e : recent_) {
     ret += e.episode_return;
@@ -101,7 +108,6 @@ void Trainer::iterate() {
     counters_.recent_success = succ / k;
     counters_.recent_error = err / k;
   }
-  counters_.replay_size = replay_.size();
 }
 
 std::uint64_t Trainer::run_updates(std::uint64_t n) {
@@ -195,6 +201,112 @@ config::PolicySnapshot policy_snapshot(const config::Experiment& cfg, const Td3&
 
 config::PolicySnapshot Trainer::snapshot() const {
   return policy_snapshot(cfg_, *agent_, norm_mean(), norm_std(), counters_.env_steps, counters_.stage);
+}
+
+namespace {
+
+config::EpisodeRecord save_episode(const sim::EpisodeSummary& e) {
+  config::EpisodeRecord r;
+  r.set_env(e.env);
+  r.set_stage(e.stage);
+  r.set_episode_return(e.episode_return);
+  r.set_steps(e.steps);
+  r.set_end(static_cast<int>(e.end));
+  r.set_waypoints_reached(e.waypoints_reached);
+  r.set_waypoints(e.waypoints);
+  r.set_final_distance(e.final_distance);
+  r.set_mass_start(e.mass_start);
+  r.set_mass_end(e.mass_end);
+  return r;
+}
+
+sim::EpisodeSummary load_episode(const config::EpisodeRecord& r) {
+  if (r.end() < 0 || r.end() > static_cast<int>(sim::EpisodeEnd::kTimeLimit))
+    throw CheckpointError("episode record with an unknown end kind " + std::to_string(r.end()));
+  sim::EpisodeSummary e;
+  e.env = r.env();
+  e.stage = r.stage();
+  e.episode_return = r.episode_return();
+  e.steps = r.steps();
+  e.end = static_cast<sim::EpisodeEnd>(r.end());
+  e.waypoints_reached = r.waypoints_reached();
+  e.waypoints = r.waypoints();
+  e.final_distance = r.final_distance();
+  e.mass_start = r.mass_start();
+  e.mass_end = r.mass_end();
+  return e;
+}
+
+}  // namespace
+
+config::TrainerCheckpoint Trainer::save_checkpoint(bool with_replay) const {
+  config::TrainerCheckpoint c;
+  c.set_config(to_text(cfg_));
+  c.set_env_steps(counters_.env_steps);
+  c.set_episodes(counters_.episodes);
+  c.set_updates(counters_.updates);
+  c.set_stage(counters_.stage);
+  c.set_promotions(counters_.promotions);
+  *c.mutable_agent() = agent_->save_state();
+  *c.mutable_normalizer() = save_normalizer(normalizer_);
+  auto* cur = c.mutable_curriculum();
+  cur->set_stage(curriculum_.stage());
+  for (bool b : curriculum_.window()) cur->add_window(b);
+  *c.mutable_schedule() = schedule_.save_state();
+  if (with_replay) *c.mutable_replay() = replay_.save_state();
+  *c.mutable_env() = env_.save_state();
+  *c.mutable_noise() = noise_.save_state();
+  *c.mutable_explore_rng() = save_rng(explore_rng_);
+  *c.mutable_sample_rng() = save_rng(sample_rng_);
+  const auto params = policy_.network().params();
+  c.mutable_policy_params()->Add(params.begin(), params.end());
+  c.mutable_policy_mean()->Add(policy_.mean().begin(), policy_.mean().end());
+  c.mutable_policy_std()->Add(policy_.std().begin(), policy_.std().end());
+  for (const auto& e : recent_) *c.add_recent() = save_episode(e);
+  auto* u = c.mutable_last_update();
+  u->set_critic_loss(counters_.last_update.critic_loss);
+  u->set_actor_loss(counters_.last_update.actor_loss);
+  u->set_mean_q(counters_.last_update.mean_q);
+  u->set_mean_target(counters_.last_update.mean_target);
+  u->set_critic_grad_norm(counters_.last_update.critic_grad_norm);
+  u->set_actor_grad_norm(counters_.last_update.actor_grad_norm);
+  u->set_actor_updated(counters_.last_update.actor_updated);
+  return c;
+}
+
+void Trainer::restore_checkpoint(const config::TrainerCheckpoint& c) {
+  agent_->restore_state(c.agent());
+  load_normalizer(c.normalizer(), normalizer_, "normalizer");
+  const auto& cur = c.curriculum();
+  if (cur.stage() < 0 || cur.stage() >= curriculum_.num_stages())
+    throw CheckpointError("curriculum stage " + std::to_string(cur.stage()) + " does not exist in this config");
+  curriculum_.restore(cur.stage(), std::deque<bool>(cur.window().begin(), cur.window().end()));
+  schedule_.restore_state(c.schedule());
+  if (c.has_replay()) replay_.restore_state(c.replay());
+  env_.restore_state(c.env());
+  noise_.restore_state(c.noise());
+  explore_rng_ = load_rng(c.explore_rng(), "explore_rng");
+  sample_rng_ = load_rng(c.sample_rng(), "sample_rng");
+  if (static_cast<std::size_t>(c.policy_params_size()) != policy_.network().num_params() ||
+      static_cast<std::size_t>(c.policy_mean_size()) != policy_.mean().size() ||
+      static_cast<std::size_t>(c.policy_std_size()) != policy_.std().size())
+    throw CheckpointError("acting policy of the wrong size");
+  policy_.set({c.policy_params().data(), static_cast<std::size_t>(c.policy_params_size())},
+              {c.policy_mean().data(), static_cast<std::size_t>(c.policy_mean_size())},
+              {c.policy_std().data(), static_cast<std::size_t>(c.policy_std_size())});
+  recent_.clear();
+  for (const auto& r : c.recent()) recent_.push_back(load_episode(r));
+  finished_.clear();
+  counters_.env_steps = c.env_steps();
+  counters_.episodes = c.episodes();
+  counters_.updates = c.updates();
+  counters_.stage = c.stage();
+  counters_.promotions = c.promotions();
+  const auto& u = c.last_update();
+  counters_.last_update = {u.critic_loss(), u.actor_loss(), u.mean_q(), u.mean_target(),
+                           u.critic_grad_norm(), u.actor_grad_norm(), u.actor_updated()};
+  counters_.replay_size = replay_.size();
+  update_recent_means();
 }
 
 }  // namespace skyforge::learner

@@ -7,6 +7,7 @@
 //   - runs the curriculum controller on the episodes the actors report and publishes the stage;
 //   - writes the run directory (RunRecorder: metrics, episodes, evaluations, checkpoints) and
 //     LearnerStats; stops at trainer.total_steps environment steps over all actors.
+#include <google/protobuf/text_format.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -16,6 +17,7 @@
 #include <map>
 
 #include "skyforge/actor/policy.h"
+#include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
 #include "skyforge/common/rng.h"
@@ -43,6 +45,8 @@ struct ActorView {
   std::uint64_t env_steps = 0;
   std::uint64_t policy_version = 0;
   bool has_stats = false;
+  clock_type::time_point last_heard{};  // latest ActorStats (the actor's heartbeat)
+  bool silent = false;
 };
 
 }  // namespace
@@ -50,9 +54,11 @@ struct ActorView {
 int main(int argc, char** argv) {
   CLI::App app{"skyforge_learner: the Skyforge learner process (TD3/DDPG over DDS)"};
   sd::ProcessOptions po;
-  std::string run_dir;
+  std::string run_dir, resume_path;
   sd::add_process_options(app, po);
   app.add_option("--run-dir", run_dir, "Output directory (default: trainer.run_dir or runs/<name>)");
+  app.add_option("--resume", resume_path,
+                 "Continue from a learner checkpoint (a learner_<updates>.ckpt file, or a run directory: its newest)");
   CLI11_PARSE(app, argc, argv);
 
   return sd::run_process("skyforge_learner", po, [&](const skyforge::config::Experiment& cfg) {
@@ -68,7 +74,29 @@ int main(int argc, char** argv) {
     std::vector<double> norm_std(model.norm_std().begin(), model.norm_std().end());
     const bool prioritized = cfg.replay().prioritized();
     const std::uint32_t batch_size = cfg.agent().batch_size();
-    sl::RunRecorder rec(run_dir, cfg);
+    // --resume: agent, curriculum, counters and the last normaliser from the checkpoint.
+    skyforge::config::LearnerCheckpoint ckpt;
+    std::string resume_file;
+    if (!resume_path.empty()) {
+      resume_file = skyforge::resolve_resume_path(resume_path, "learner_");
+      skyforge::read_checkpoint(resume_file, "learner", ckpt);
+      skyforge::config::Experiment saved;
+      if (!google::protobuf::TextFormat::ParseFromString(ckpt.config(), &saved))
+        throw skyforge::CheckpointError(resume_file + ": its config does not parse");
+      skyforge::check_resume_config(saved, cfg);
+      agent.restore_state(ckpt.agent());
+      const auto& cur = ckpt.curriculum();
+      if (cur.stage() < 0 || cur.stage() >= curriculum.num_stages())
+        throw skyforge::CheckpointError(resume_file + ": curriculum stage " + std::to_string(cur.stage()) + " out of range");
+      curriculum.restore(cur.stage(), std::deque<bool>(cur.window().begin(), cur.window().end()));
+      if (ckpt.norm_mean_size() == obs_dim && ckpt.norm_std_size() == obs_dim) {
+        norm_mean.assign(ckpt.norm_mean().begin(), ckpt.norm_mean().end());
+        norm_std.assign(ckpt.norm_std().begin(), ckpt.norm_std().end());
+      }
+    }
+    sl::RunRecorder rec = resume_file.empty() ? sl::RunRecorder(run_dir, cfg)
+                                              : sl::RunRecorder(run_dir, cfg, {ckpt.env_steps()});
+    const std::uint64_t instance = sd::process_instance_id();
 
     sd::Participant participant(po.domain_options("skyforge_learner"));
     sd::TopicWriter<msg::PolicyWeights> weights_writer(participant);
@@ -84,11 +112,16 @@ int main(int argc, char** argv) {
                  cfg.agent().actor_hidden(cfg.agent().actor_hidden_size() - 1), batch_size, dc.weights_every_updates(),
                  cfg.curriculum().stage(curriculum.stage()).name(), run_dir);
 
-    std::uint64_t env_steps = 0, episodes = 0, samples_received = 0;
+    std::uint64_t env_steps = ckpt.env_steps(), episodes = ckpt.episodes(), samples_received = 0;
     std::map<std::uint32_t, ActorView> actors;
+    for (const auto& a : ckpt.actors()) actors[a.actor_id()].env_steps = a.env_steps();
+    if (!resume_file.empty())
+      spdlog::info("resumed from {}: {} updates, policy version {}, {} env steps, stage {}", resume_file, agent.updates(),
+                   agent.actor_updates(), env_steps, cfg.curriculum().stage(curriculum.stage()).name());
     auto publish_weights = [&] {
-      const auto w = sd::to_weights(agent.actor(), norm_mean, norm_std, static_cast<std::uint64_t>(agent.actor_updates()),
+      auto w = sd::to_weights(agent.actor(), norm_mean, norm_std, static_cast<std::uint64_t>(agent.actor_updates()),
                                     env_steps);
+      w.instance(instance);
       weights_writer.write(w);
     };
     auto publish_stage = [&] {
@@ -104,7 +137,33 @@ int main(int argc, char** argv) {
 
     auto snapshot = [&] { return sl::policy_snapshot(cfg, agent, norm_mean, norm_std, env_steps, curriculum.stage()); };
     const auto t0 = clock_type::now();
-    auto wall = [&] { return sd::seconds_since(t0); };
+    const double wall_offset = ckpt.wall_s();
+    auto wall = [&] { return wall_offset + sd::seconds_since(t0); };
+    // The learner's state (--resume): written with every policy checkpoint and every
+    // distributed.learner_checkpoint_period_s, the newest trainer.keep_checkpoints kept.
+    auto last_state = clock_type::now();
+    auto save_state = [&] {
+      skyforge::config::LearnerCheckpoint c;
+      c.set_config(skyforge::to_text(cfg));
+      *c.mutable_agent() = agent.save_state();
+      auto* cur = c.mutable_curriculum();
+      cur->set_stage(curriculum.stage());
+      for (bool b : curriculum.window()) cur->add_window(b);
+      c.set_updates(static_cast<std::uint64_t>(agent.updates()));
+      c.set_env_steps(env_steps);
+      c.set_episodes(episodes);
+      c.set_weights_version(static_cast<std::uint64_t>(agent.actor_updates()));
+      c.mutable_norm_mean()->Add(norm_mean.begin(), norm_mean.end());
+      c.mutable_norm_std()->Add(norm_std.begin(), norm_std.end());
+      c.set_wall_s(wall());
+      for (const auto& [id, a] : actors) {
+        auto* e = c.add_actors();
+        e->set_actor_id(id);
+        e->set_env_steps(a.env_steps);
+      }
+      rec.state_checkpoint(c, "learner", "learner_", static_cast<std::uint64_t>(agent.updates()), tc.keep_checkpoints());
+      last_state = clock_type::now();
+    };
     std::deque<skyforge::sim::EpisodeSummary> recent;
     double recent_return = 0, recent_success = 0, recent_error = 0;
     sl::UpdateStats last_update;
@@ -127,13 +186,15 @@ int main(int argc, char** argv) {
 
     sd::RejectLog bad_samples("sample batch"), bad_episodes("episode batch"), bad_stats("actor stats");
     const auto num_stages = static_cast<std::uint32_t>(cfg.curriculum().stage_size());
-    std::uint64_t next_request_id = 0, outstanding = 0, weights_at = 0;
+    std::uint64_t next_request_id = 0, outstanding = 0, weights_at = static_cast<std::uint64_t>(agent.updates());
     auto last_sample = clock_type::now();
     double wait_s = 0.0, wait_at_stats = 0.0;
-    std::uint64_t next_metrics = tc.metrics_interval_steps(), next_eval = tc.eval_interval_steps(),
-                  next_ckpt = tc.checkpoint_interval_steps();
+    auto next_after = [&](std::uint64_t interval) { return interval == 0 ? 0 : (env_steps / interval + 1) * interval; };
+    std::uint64_t next_metrics = next_after(tc.metrics_interval_steps()), next_eval = next_after(tc.eval_interval_steps()),
+                  next_ckpt = next_after(tc.checkpoint_interval_steps());
     auto next_stats = t0, last_stats = t0, last_print = t0;
-    std::uint64_t updates_at_stats = 0, samples_at_stats = 0, updates_at_print = 0, steps_at_print = 0;
+    std::uint64_t updates_at_stats = static_cast<std::uint64_t>(agent.updates()), samples_at_stats = 0,
+                  updates_at_print = updates_at_stats, steps_at_print = env_steps;
     msg::SampleBatch sb;
     msg::EpisodeBatch eb;
     msg::ActorStats as;
@@ -181,6 +242,13 @@ int main(int argc, char** argv) {
       s.samples_per_second(static_cast<double>(samples_received - samples_at_stats) / dt);
       s.wait_fraction((wait_s - wait_at_stats) / dt);
       s.uptime_s(std::chrono::duration<double>(now - t0).count());
+      std::uint32_t alive = 0, silent = 0;
+      for (const auto& [id, a] : actors) {
+        if (!a.has_stats) continue;
+        (a.silent ? silent : alive) += 1;
+      }
+      s.actors_alive(alive);
+      s.actors_silent(silent);
       stats_writer.write(s);
       last_stats = now;
       updates_at_stats = static_cast<std::uint64_t>(agent.updates());
@@ -229,6 +297,19 @@ int main(int argc, char** argv) {
         a.env_steps = std::max(a.env_steps, as.env_steps());
         a.policy_version = as.policy_version();
         a.has_stats = true;
+        const auto heard = clock_type::now();
+        if (a.silent)
+          spdlog::info("liveness: actor {} back after {:.1f} s of silence", as.actor_id(),
+                       std::chrono::duration<double>(heard - a.last_heard).count());
+        a.silent = false;
+        a.last_heard = heard;
+      }
+      // Liveness: an actor whose heartbeat stopped is reported once, within the timeout.
+      for (auto& [id, a] : actors) {
+        if (!a.has_stats || a.silent || sd::seconds_since(a.last_heard) <= dc.liveness_timeout_s()) continue;
+        a.silent = true;
+        spdlog::warn("liveness: actor {} silent for {:.1f} s (last policy version {})", id, sd::seconds_since(a.last_heard),
+                     a.policy_version);
       }
       env_steps = total_env_steps();
       if (!recent.empty()) {
@@ -312,7 +393,10 @@ int main(int argc, char** argv) {
       if (tc.checkpoint_interval_steps() > 0 && env_steps >= next_ckpt) {
         next_ckpt = (env_steps / tc.checkpoint_interval_steps() + 1) * tc.checkpoint_interval_steps();
         rec.checkpoint(snapshot(), std::to_string(env_steps));
+        save_state();
       }
+      if (dc.learner_checkpoint_period_s() > 0 && sd::seconds_since(last_state) >= dc.learner_checkpoint_period_s())
+        save_state();
       const double since = std::chrono::duration<double>(now - last_print).count();
       if (since >= tc.progress_interval_s()) {
         const double ups = static_cast<double>(static_cast<std::uint64_t>(agent.updates()) - updates_at_print) / since;
@@ -335,6 +419,7 @@ int main(int argc, char** argv) {
     publish_weights();
     run_eval();
     const std::string final_path = rec.checkpoint(snapshot(), "final");
+    save_state();
     publish_stats(clock_type::now());
     spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; run dir {}; peak RSS {:.1f} MiB",
                  env_steps, episodes, agent.updates(), sl::format_duration(wall()), final_path, run_dir, sd::peak_rss_mib());

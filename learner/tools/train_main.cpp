@@ -10,7 +10,10 @@
 #include <filesystem>
 #include <fstream>
 
+#include <google/protobuf/text_format.h>
+
 #include "skyforge/actor/snapshot.h"
+#include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
 #include "skyforge/learner/run_recorder.h"
@@ -32,7 +35,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   std::uint64_t seed = 0, steps = 0;
   bool seed_given = false, steps_given = false, print_config = false;
-  std::string evaluate_path;
+  std::string evaluate_path, resume_path;
   app.add_option("-c,--config", config_path, "Experiment config (protobuf text format)");
   app.add_option("--set", sets, "Config snippet laid over the file (repeatable)");
   app.add_option("--run-dir", run_dir, "Output directory (default: trainer.run_dir or runs/<name>)");
@@ -41,6 +44,9 @@ int main(int argc, char** argv) {
   app.add_flag("--print-config", print_config, "Print the resolved config and exit");
   app.add_option("--evaluate", evaluate_path,
                  "Evaluate this policy checkpoint with the training evaluation protocol (trainer.eval_*) and exit");
+  app.add_option("--resume", resume_path,
+                 "Continue a run from a state checkpoint (a state_<steps>.ckpt file, or a run directory: its newest). "
+                 "The run's own config is used; --config/--set/--steps may change only how long and how loudly it runs");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
   CLI11_PARSE(app, argc, argv);
 
@@ -48,7 +54,26 @@ int main(int argc, char** argv) {
     skyforge::init_logging(log_level);
     if (seed_given) sets.push_back("seed: " + std::to_string(seed));
     if (steps_given) sets.push_back("trainer { total_steps: " + std::to_string(steps) + " }");
+    // --resume: the checkpoint's config, with the overlays given now on top (config file, then
+    // --set snippets), checked to change nothing the state depends on.
+    skyforge::config::TrainerCheckpoint ckpt;
+    std::string resume_file;
+    if (!resume_path.empty()) {
+      resume_file = skyforge::resolve_resume_path(resume_path, "state_");
+      skyforge::read_checkpoint(resume_file, "trainer", ckpt);
+      std::vector<std::string> layered{ckpt.config()};
+      if (!config_path.empty()) layered.push_back(skyforge::read_file(config_path));
+      layered.insert(layered.end(), sets.begin(), sets.end());
+      sets = layered;
+      config_path.clear();
+    }
     const skyforge::config::Experiment cfg = skyforge::load_experiment(config_path, sets);
+    if (!resume_file.empty()) {
+      skyforge::config::Experiment saved;
+      if (!google::protobuf::TextFormat::ParseFromString(ckpt.config(), &saved))
+        throw skyforge::CheckpointError(resume_file + ": its config does not parse");
+      skyforge::check_resume_config(saved, cfg);
+    }
     if (print_config) {
       std::printf("%s", skyforge::to_text(cfg).c_str());
       return 0;
@@ -65,13 +90,28 @@ int main(int argc, char** argv) {
                   r.mean_return, r.std_return, r.mean_error, r.std_error, r.crashes, r.mean_time);
       return 0;
     }
+    if (run_dir.empty() && !resume_file.empty()) {  // the run the checkpoint belongs to
+      const std::filesystem::path p = std::filesystem::path(resume_file).parent_path();
+      run_dir = (p.filename() == "checkpoints" ? p.parent_path() : p).string();
+      if (run_dir.empty()) run_dir = ".";
+    }
     if (run_dir.empty()) run_dir = cfg.trainer().run_dir().empty() ? "runs/" + cfg.name() : cfg.trainer().run_dir();
-    skyforge::learner::RunRecorder rec(run_dir, cfg);
+    skyforge::learner::RunRecorder rec = resume_file.empty()
+                                             ? skyforge::learner::RunRecorder(run_dir, cfg)
+                                             : skyforge::learner::RunRecorder(run_dir, cfg, {ckpt.env_steps()});
 
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
 
     skyforge::learner::Trainer trainer(cfg);
+    if (!resume_file.empty()) {
+      trainer.restore_checkpoint(ckpt);
+      spdlog::info("resumed from {} at {} env steps, {} updates, stage {}", resume_file, ckpt.env_steps(),
+                   ckpt.updates(), cfg.curriculum().stage(ckpt.stage()).name());
+      if (!ckpt.has_replay()) spdlog::warn("the checkpoint holds no replay contents: the replay refills from empty");
+    }
+    const double wall_offset = ckpt.wall_s();
+    ckpt.Clear();  // may hold the whole replay
     const auto& tc = cfg.trainer();
     spdlog::info("training {} {}-{} on {} envs ({} model, stage {}), {} steps, run dir {}",
                  cfg.agent().algorithm() == skyforge::config::Agent::TD3 ? "TD3" : "DDPG",
@@ -82,11 +122,22 @@ int main(int argc, char** argv) {
     using clock = std::chrono::steady_clock;
     const auto t0 = clock::now();
     auto last_print = t0;
-    std::uint64_t next_metrics = tc.metrics_interval_steps(), next_eval = tc.eval_interval_steps(),
-                  next_ckpt = tc.checkpoint_interval_steps(), updates_at_print = 0, steps_at_print = 0;
+    // The next multiple of each interval after the steps done (a resumed run keeps the grid).
+    const std::uint64_t steps0 = trainer.counters().env_steps;
+    auto next_after = [&](std::uint64_t interval) { return interval == 0 ? 0 : (steps0 / interval + 1) * interval; };
+    std::uint64_t next_metrics = next_after(tc.metrics_interval_steps()), next_eval = next_after(tc.eval_interval_steps()),
+                  next_ckpt = next_after(tc.checkpoint_interval_steps()), updates_at_print = trainer.counters().updates,
+                  steps_at_print = steps0;
     bool stop_success = false;
-    auto wall = [&] { return std::chrono::duration<double>(clock::now() - t0).count(); };
-    auto checkpoint = [&](const std::string& tag) { return rec.checkpoint(trainer.snapshot(), tag); };
+    auto wall = [&] { return wall_offset + std::chrono::duration<double>(clock::now() - t0).count(); };
+    // A policy snapshot (to fly, evaluate or export) and the full state (to resume).
+    auto checkpoint = [&](const std::string& tag) {
+      const auto& c = trainer.counters();
+      auto state = trainer.save_checkpoint(tc.checkpoint_replay());
+      state.set_wall_s(wall());
+      rec.state_checkpoint(state, "trainer", "state_", c.env_steps, tc.keep_checkpoints());
+      return rec.checkpoint(trainer.snapshot(), tag);
+    };
     std::uint64_t last_eval_step = ~0ull;
     auto run_eval = [&] {
       const auto& c = trainer.counters();
@@ -127,7 +178,7 @@ int main(int argc, char** argv) {
         const double sps = static_cast<double>(c.env_steps - steps_at_print) / since;
         const double ups = static_cast<double>(c.updates - updates_at_print) / since;
         const double eta = static_cast<double>(tc.total_steps() - std::min(tc.total_steps(), c.env_steps)) /
-                           std::max(1.0, static_cast<double>(c.env_steps) / t);
+                           std::max(1.0, static_cast<double>(c.env_steps - steps0) / (t - wall_offset));
         spdlog::info("step {}/{} ({:.0f}%) ep {} ret {:.1f} succ {:.0f}% err {:.3f} m stage {} | upd {} ({:.0f}/s) "
                      "{} steps/s q {:.2f} | {} ETA {}",
                      format_count(static_cast<double>(c.env_steps)), format_count(static_cast<double>(tc.total_steps())),
@@ -152,6 +203,9 @@ int main(int argc, char** argv) {
     return g_stop ? 130 : 0;
   } catch (const skyforge::ConfigError& e) {
     std::fprintf(stderr, "skyforge_train: %s\n", e.what());
+    return 2;
+  } catch (const skyforge::CheckpointError& e) {
+    std::fprintf(stderr, "skyforge_train: cannot resume: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "skyforge_train: error: %s\n", e.what());

@@ -2,6 +2,8 @@
 // sampling and a samples-per-insert rate limiter. See replay.h for the semantics.
 #include "skyforge/replay/replay.h"
 
+#include "skyforge/common/checkpoint.h"
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -368,6 +370,82 @@ ReplayConfig replay_config(const config::Replay& cfg, int obs_dim, int action_di
   r.samples_per_insert = cfg.samples_per_insert();
   r.error_buffer = cfg.error_buffer();
   return r;
+}
+
+config::ReplayState ReplayBuffer::save_state() const {
+  std::lock_guard lock(mu_);
+  config::ReplayState s;
+  s.set_capacity(cfg_.capacity);
+  s.set_obs_dim(cfg_.obs_dim);
+  s.set_action_dim(cfg_.action_dim);
+  s.set_prioritized(cfg_.prioritized);
+  s.set_next(next_);
+  s.set_size(size_);
+  const auto od = static_cast<std::size_t>(cfg_.obs_dim), ad = static_cast<std::size_t>(cfg_.action_dim);
+  s.mutable_obs()->Add(obs_.begin(), obs_.begin() + static_cast<std::ptrdiff_t>(size_ * od));
+  s.mutable_action()->Add(action_.begin(), action_.begin() + static_cast<std::ptrdiff_t>(size_ * ad));
+  s.mutable_reward()->Add(reward_.begin(), reward_.begin() + static_cast<std::ptrdiff_t>(size_));
+  s.mutable_next_obs()->Add(next_obs_.begin(), next_obs_.begin() + static_cast<std::ptrdiff_t>(size_ * od));
+  s.mutable_done()->Add(done_.begin(), done_.begin() + static_cast<std::ptrdiff_t>(size_));
+  if (cfg_.prioritized)
+    for (std::size_t i = 0; i < size_; ++i) s.add_priority(tree_.get(i));
+  s.set_max_priority(max_priority_);
+  s.set_inserted(stats_.inserted);
+  s.set_sampled(stats_.sampled);
+  s.set_insert_waits(stats_.insert_waits);
+  s.set_sample_waits(stats_.sample_waits);
+  return s;
+}
+
+void ReplayBuffer::restore_state(const config::ReplayState& s) {
+  auto fail = [](const std::string& why) { throw CheckpointError("replay state: " + why); };
+  if (s.obs_dim() != cfg_.obs_dim || s.action_dim() != cfg_.action_dim)
+    fail("transitions of " + std::to_string(s.obs_dim()) + "/" + std::to_string(s.action_dim()) +
+         " observation/action values, this replay stores " + std::to_string(cfg_.obs_dim) + "/" +
+         std::to_string(cfg_.action_dim));
+  if (s.prioritized() != cfg_.prioritized) fail("prioritized setting differs from this replay's");
+  const std::uint64_t n = s.size();
+  if (n > s.capacity() || s.next() >= std::max<std::uint64_t>(s.capacity(), 1) || (n < s.capacity() && s.next() != n))
+    fail("inconsistent ring position (size " + std::to_string(n) + ", next " + std::to_string(s.next()) +
+         ", capacity " + std::to_string(s.capacity()) + ")");
+  if (s.capacity() > cfg_.capacity)
+    fail("capacity " + std::to_string(s.capacity()) + " is larger than this replay's " + std::to_string(cfg_.capacity));
+  const auto od = static_cast<std::uint64_t>(cfg_.obs_dim), ad = static_cast<std::uint64_t>(cfg_.action_dim);
+  if (static_cast<std::uint64_t>(s.obs_size()) != n * od || static_cast<std::uint64_t>(s.next_obs_size()) != n * od ||
+      static_cast<std::uint64_t>(s.action_size()) != n * ad || static_cast<std::uint64_t>(s.reward_size()) != n ||
+      static_cast<std::uint64_t>(s.done_size()) != n ||
+      (cfg_.prioritized && static_cast<std::uint64_t>(s.priority_size()) != n))
+    fail("array sizes do not match its size of " + std::to_string(n) + " transitions");
+  auto finite = [](const auto& field) {
+    return std::all_of(field.begin(), field.end(), [](auto v) { return std::isfinite(v); });
+  };
+  if (!finite(s.obs()) || !finite(s.next_obs()) || !finite(s.action()) || !finite(s.reward()) || !finite(s.done()))
+    fail("non-finite transition values");
+  if (cfg_.prioritized &&
+      (!finite(s.priority()) || std::any_of(s.priority().begin(), s.priority().end(), [](double p) { return p < 0; }) ||
+       !(s.max_priority() > 0) || !std::isfinite(s.max_priority())))
+    fail("invalid priorities");
+  std::lock_guard lock(mu_);
+  std::copy(s.obs().begin(), s.obs().end(), obs_.begin());
+  std::copy(s.action().begin(), s.action().end(), action_.begin());
+  std::copy(s.reward().begin(), s.reward().end(), reward_.begin());
+  std::copy(s.next_obs().begin(), s.next_obs().end(), next_obs_.begin());
+  std::copy(s.done().begin(), s.done().end(), done_.begin());
+  if (cfg_.prioritized) {
+    tree_ = SumTree(cfg_.capacity);
+    for (std::uint64_t i = 0; i < n; ++i) tree_.set(i, s.priority(static_cast<int>(i)));
+    max_priority_ = s.max_priority();
+  }
+  size_ = n;
+  // A full ring of the same capacity continues where it was; otherwise writing resumes after
+  // the restored transitions.
+  next_ = (n == cfg_.capacity && s.capacity() == cfg_.capacity) ? s.next() : n % cfg_.capacity;
+  stats_.inserted = s.inserted();
+  stats_.sampled = s.sampled();
+  stats_.insert_waits = s.insert_waits();
+  stats_.sample_waits = s.sample_waits();
+  stats_.size = size_;
+  cv_.notify_all();
 }
 
 }  // namespace skyforge::replay

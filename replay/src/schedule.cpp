@@ -1,6 +1,9 @@
 #include "skyforge/replay/schedule.h"
 
 #include <algorithm>
+#include <cmath>
+
+#include "skyforge/common/checkpoint.h"
 
 namespace skyforge::replay {
 
@@ -20,6 +23,20 @@ std::uint64_t UpdateSchedule::on_experience(std::size_t steps, std::size_t episo
   if (replay_size < min_size_) return 0;
   scheduled_ += updates;
   return updates;
+}
+
+config::ScheduleState UpdateSchedule::save_state() const {
+  config::ScheduleState s;
+  s.set_pending(pending_);
+  s.set_scheduled(scheduled_);
+  return s;
+}
+
+void UpdateSchedule::restore_state(const config::ScheduleState& s) {
+  if (!std::isfinite(s.pending()) || s.pending() < 0.0 || s.pending() >= 1.0)
+    throw CheckpointError("schedule state: pending fraction " + std::to_string(s.pending()) + " outside [0, 1)");
+  pending_ = s.pending();
+  scheduled_ = s.scheduled();
 }
 
 }  // namespace skyforge::replay

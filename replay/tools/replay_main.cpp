@@ -24,8 +24,11 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <filesystem>
+#include <memory>
 #include <thread>
 
+#include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
 #include "skyforge/common/rng.h"
@@ -59,6 +62,8 @@ struct Shared {
   std::uint64_t episodes = 0;
   std::uint64_t rejected_requests = 0, rejected_priorities = 0;
   std::uint64_t learner_version = 0;        // from the latest request
+  clock_type::time_point learner_seen = clock_type::now();  // latest SampleRequest
+  std::uint64_t backlog_cap = 0;            // distributed.max_update_backlog (0 = none)
   explicit Shared(skyforge::replay::UpdateSchedule s) : schedule(std::move(s)) {}
 };
 
@@ -95,6 +100,7 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
       pending.push_back(req);
       std::lock_guard<std::mutex> lock(sh.mu);
       sh.learner_version = std::max(sh.learner_version, req.learner_version());
+      sh.learner_seen = clock_type::now();
     }
     {
       std::lock_guard<std::mutex> lock(sh.mu);
@@ -111,6 +117,10 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
     {
       std::unique_lock<std::mutex> lock(sh.mu);
       sh.cv.wait_for(lock, ms(20), [&] { return sh.schedule.scheduled() > sh.served; });
+      // Updates owed while no learner was there are capped at max_update_backlog: a returning
+      // learner resumes the data-to-update ratio instead of replaying the whole outage.
+      if (sh.backlog_cap > 0 && sh.schedule.scheduled() - sh.served > sh.backlog_cap)
+        sh.served = sh.schedule.scheduled() - sh.backlog_cap;
       const std::uint64_t owed = sh.schedule.scheduled() - sh.served;
       k = static_cast<std::uint32_t>(std::min<std::uint64_t>(owed, pending.front().num_batches()));
       if (k == 0) continue;
@@ -149,7 +159,13 @@ int main(int argc, char** argv) {
   CLI::App app{"skyforge_replay: the Skyforge replay server (DDS)"};
   sd::ProcessOptions po;
   double duration = 0.0;
+  std::string snapshot_dir;
+  bool fresh = false;
   sd::add_process_options(app, po);
+  app.add_option("--snapshot-dir", snapshot_dir,
+                 "Write snapshots of the replay (replay_<n>.ckpt, every distributed.replay_snapshot_period_s and at "
+                 "exit) here, and reload the newest at start");
+  app.add_flag("--fresh", fresh, "Start empty even if --snapshot-dir holds a snapshot");
   app.add_option("--duration", duration, "Stop after this many seconds (0 = until SIGINT/SIGTERM)")->check(CLI::Range(0.0, 1e9));
   CLI11_PARSE(app, argc, argv);
 
@@ -165,6 +181,44 @@ int main(int argc, char** argv) {
     sh.static_std.assign(model.norm_std().begin(), model.norm_std().end());
     sh.normalizer = skyforge::nn::RunningNormalizer(sh.static_mean, sh.static_std, cfg.normalization().prior_count());
 
+    sh.backlog_cap = 4 * dc.max_update_backlog();
+    const bool keep_flying = dc.on_learner_loss() == skyforge::config::Distributed::KEEP_FLYING;
+    std::map<std::uint32_t, std::uint64_t> last_seq;  // per actor
+    std::uint64_t restored_rejected = 0;
+
+    // Snapshots: the newest valid one is reloaded; a corrupt one is reported and skipped.
+    std::unique_ptr<skyforge::CheckpointRotation> snapshots;
+    if (!snapshot_dir.empty()) {
+      std::error_code ec;
+      std::filesystem::create_directories(snapshot_dir, ec);
+      if (ec) throw std::runtime_error("cannot create --snapshot-dir " + snapshot_dir + ": " + ec.message());
+      snapshots = std::make_unique<skyforge::CheckpointRotation>(snapshot_dir, "replay_", 2);
+      auto all = snapshots->list();
+      for (auto it = all.rbegin(); it != all.rend() && !fresh; ++it) {
+        skyforge::config::ReplaySnapshot snap;
+        try {
+          const auto t_load = clock_type::now();
+          skyforge::read_checkpoint(it->second, "replay", snap);
+          buffer.restore_state(snap.replay());
+          sh.schedule.restore_state(snap.schedule());
+          skyforge::load_normalizer(snap.normalizer(), sh.normalizer, "replay normalizer");
+          sh.served = snap.served_updates();
+          sh.episodes = snap.episodes();
+          restored_rejected = snap.rejected();
+          for (const auto& a : snap.actors()) last_seq[a.actor_id()] = a.last_seq();
+          spdlog::info("replay: reloaded {} ({} transitions, {} inserted in all, {} updates served) in {:.0f} ms",
+                       it->second, buffer.size(), buffer.stats().inserted, sh.served,
+                       1e3 * sd::seconds_since(t_load));
+          break;
+        } catch (const skyforge::CheckpointError& e) {
+          spdlog::error("replay: cannot reload {}: {}", it->second, e.what());
+          if (std::next(it) == all.rend())
+            throw std::runtime_error("no usable snapshot in " + snapshot_dir + " (start with --fresh to discard them)");
+        }
+      }
+    }
+
+    const std::uint64_t instance = sd::process_instance_id();
     sd::Participant participant(po.domain_options("skyforge_replay"));
     sd::TopicReader<msg::TransitionBatch> reader(participant);
     sd::TopicWriter<msg::ReplayStats> stats_writer(participant);
@@ -193,7 +247,6 @@ int main(int argc, char** argv) {
     const auto stats_period = to_ms(dc.stats_period_s());
     sd::RejectLog bad_batches("transition batch");
     std::uint64_t inserted_at_stats = 0, sampled_at_stats = 0;
-    std::map<std::uint32_t, std::uint64_t> last_seq;  // per actor
     std::vector<float> done;
     std::vector<double> lags;  // per ingested batch, since the last stats message
     auto first_insert = t0, last_insert = t0;  // for the ingest rate
@@ -201,11 +254,71 @@ int main(int argc, char** argv) {
     msg::TransitionBatch b;
     msg::ReplayFlow flow;
     flow.schema_version(msg::TYPES_VERSION);
+    flow.instance(instance);
+    bool learner_lost = false;
     auto accepting = [&] {
       std::lock_guard<std::mutex> lock(sh.mu);
       const std::uint64_t backlog = sh.schedule.scheduled() - sh.served;
-      return std::pair<bool, std::uint64_t>{dc.max_update_backlog() == 0 || backlog <= dc.max_update_backlog(), backlog};
+      // With KEEP_FLYING, a silent learner does not stop the actors: their transitions are
+      // stored (the ring keeps the newest) and the owed updates are capped when it returns.
+      const bool absent = std::chrono::duration<double>(clock_type::now() - sh.learner_seen).count() >
+                          dc.liveness_timeout_s();
+      if (absent != learner_lost)
+        spdlog::warn("replay: {}", absent ? "no sample request from a learner for a while: learner silent"
+                                          : "learner back");
+      learner_lost = absent;
+      const bool ok = dc.max_update_backlog() == 0 || backlog <= dc.max_update_backlog() || (absent && keep_flying);
+      return std::pair<bool, std::uint64_t>{ok, backlog};
     };
+    // Snapshot: the state is copied here (the ingest thread owns the schedule, normaliser and
+    // sequence numbers; the buffer copy holds its lock briefly), serialised and written by a
+    // background thread so ingestion continues; a period is skipped while one is being written.
+    std::thread snapshot_writer;
+    std::atomic<bool> snapshot_busy{false};
+    std::uint64_t snapshots_written = 0;
+    auto take_snapshot = [&] {
+      auto snap = std::make_shared<skyforge::config::ReplaySnapshot>();
+      snap->set_config(skyforge::to_text(cfg));
+      *snap->mutable_replay() = buffer.save_state();
+      {
+        std::lock_guard<std::mutex> lock(sh.mu);
+        *snap->mutable_schedule() = sh.schedule.save_state();
+        *snap->mutable_normalizer() = skyforge::save_normalizer(sh.normalizer);
+        snap->set_served_updates(sh.served);
+        snap->set_episodes(sh.episodes);
+        snap->set_rejected(restored_rejected + bad_batches.total() + sh.rejected_requests + sh.rejected_priorities);
+      }
+      for (const auto& [a, q] : last_seq) {
+        auto* e = snap->add_actors();
+        e->set_actor_id(a);
+        e->set_last_seq(q);
+      }
+      return snap;
+    };
+    auto write_snapshot = [&](std::shared_ptr<skyforge::config::ReplaySnapshot> snap) {
+      const auto t_w = clock_type::now();
+      const std::string path = snapshots->path(snap->replay().inserted());
+      skyforge::write_checkpoint(path, "replay", *snap);
+      snapshots->prune();
+      spdlog::info("replay: snapshot {} ({} transitions) written in {:.0f} ms", path, snap->replay().size(),
+                   1e3 * sd::seconds_since(t_w));
+    };
+    auto snapshot_async = [&] {
+      if (!snapshots || snapshot_busy.exchange(true)) return;
+      if (snapshot_writer.joinable()) snapshot_writer.join();
+      auto snap = take_snapshot();
+      ++snapshots_written;
+      snapshot_writer = std::thread([&, snap] {
+        try {
+          write_snapshot(snap);
+        } catch (const std::exception& e) {
+          spdlog::error("replay: snapshot failed: {}", e.what());
+        }
+        snapshot_busy = false;
+      });
+    };
+    const double snapshot_period = dc.replay_snapshot_period_s();
+    auto next_snapshot = t0 + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(snapshot_period));
     auto publish_flow = [&] {
       const auto [ok, backlog] = accepting();
       flow.accept(ok);
@@ -234,7 +347,7 @@ int main(int argc, char** argv) {
       s.sample_waits(st.sample_waits);
       {
         std::lock_guard<std::mutex> lock(sh.mu);
-        s.rejected(bad_batches.total() + sh.rejected_requests + sh.rejected_priorities);
+        s.rejected(restored_rejected + bad_batches.total() + sh.rejected_requests + sh.rejected_priorities);
         s.episodes(sh.episodes);
         s.updates_scheduled(sh.schedule.scheduled());
         s.updates_served(sh.served);
@@ -262,6 +375,10 @@ int main(int argc, char** argv) {
       if (now >= next_stats) {
         publish_stats(now);
         next_stats = now + stats_period;
+      }
+      if (snapshots && snapshot_period > 0 && now >= next_snapshot) {
+        snapshot_async();
+        next_snapshot = now + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(snapshot_period));
       }
       // Flow goes out every flow period, and sooner once a quarter of an actor window has been
       // ingested since the last one, so that small batches do not wait for the period.
@@ -307,6 +424,8 @@ int main(int argc, char** argv) {
     sd::stop_flag() = true;
     buffer.close();
     server.join();
+    if (snapshot_writer.joinable()) snapshot_writer.join();
+    if (snapshots) write_snapshot(take_snapshot());  // a clean stop loses nothing
     publish_stats(clock_type::now());
     const auto st = buffer.stats();
     const double ingest_s = std::chrono::duration<double>(last_insert - first_insert).count();

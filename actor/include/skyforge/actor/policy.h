@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "skyforge/common/rng.h"
+#include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
 #include "skyforge/nn/mlp.h"
 
@@ -49,6 +50,9 @@ class ExplorationNoise {
   void apply(std::span<float> actions, Rng& rng);
   double current_std() const { return std_; }
   std::span<const double> state() const { return x_; }
+  // Checkpoints: the decayed std and every process's state (CheckpointError on a size mismatch).
+  config::NoiseState save_state() const;
+  void restore_state(const config::NoiseState& s);
 
  private:
   config::Exploration cfg_;

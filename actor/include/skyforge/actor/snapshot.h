@@ -6,6 +6,7 @@
 #include <string>
 
 #include "skyforge/actor/policy.h"
+#include "skyforge/common/checkpoint.h"
 #include "skyforge/config/policy.pb.h"
 
 namespace skyforge::actor {
@@ -19,7 +20,7 @@ Policy policy_from_snapshot(const config::PolicySnapshot& s);
 void save_snapshot(const std::string& path, const config::PolicySnapshot& s);
 config::PolicySnapshot load_snapshot(const std::string& path);
 
-// Writes `bytes` to `path` atomically (tmp + fsync + rename). Throws std::runtime_error.
-void write_file_atomic(const std::string& path, const std::string& bytes);
+// Atomic file writes live in common (skyforge/common/checkpoint.h).
+using skyforge::write_file_atomic;
 
 }  // namespace skyforge::actor

@@ -83,6 +83,25 @@ class Rng {
 
   bool operator==(const Rng&) const = default;
 
+  // The full generator state, for checkpoints: restoring it continues the same stream.
+  struct State {
+    std::uint64_t s[4]{};
+    double spare = 0.0;
+    bool has_spare = false;
+  };
+  State state() const {
+    State st;
+    for (int i = 0; i < 4; ++i) st.s[i] = s_[i];
+    st.spare = spare_;
+    st.has_spare = has_spare_;
+    return st;
+  }
+  void set_state(const State& st) {
+    for (int i = 0; i < 4; ++i) s_[i] = st.s[i];
+    spare_ = st.spare;
+    has_spare_ = st.has_spare;
+  }
+
  private:
   static constexpr std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
   std::uint64_t s_[4]{};

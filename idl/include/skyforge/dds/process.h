@@ -11,10 +11,13 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdint>
+#include <random>
+#include <unistd.h>
 #include <cstdlib>
 #include <string>
 #include <vector>
 
+#include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
 #include "skyforge/dds/dds.h"
@@ -98,6 +101,9 @@ int run_process(const char* program, const ProcessOptions& po, Body&& body) {
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "%s: %s\n", program, e.what());
     return 2;
+  } catch (const CheckpointError& e) {
+    std::fprintf(stderr, "%s: cannot resume: %s\n", program, e.what());
+    return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", program, e.what());
     return 1;
@@ -136,6 +142,16 @@ inline double peak_rss_mib() {
     if (std::sscanf(line, "VmHWM: %lf kB", &kib) == 1) break;
   std::fclose(f);
   return kib / 1024.0;
+}
+
+// A random id for this process start (ReplayFlow.instance, PolicyWeights.instance): peers
+// tell a restarted process from the one they knew. Never 0.
+inline std::uint64_t process_instance_id() {
+  std::random_device rd;
+  const std::uint64_t r = (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^
+                          static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
+                          (static_cast<std::uint64_t>(::getpid()) << 16);
+  return r == 0 ? 1 : r;
 }
 
 inline double seconds_since(std::chrono::steady_clock::time_point t) {

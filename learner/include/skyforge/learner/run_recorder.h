@@ -1,11 +1,13 @@
 // A run directory, as both trainers (skyforge_train and the distributed skyforge_learner) write
 // it: config.pbtxt, metrics.csv, episodes.csv, eval.csv and checkpoints/policy_<tag>.pb (plus
-// policy_latest.pb). One writer so that plots and evaluation tools read one format.
+// policy_latest.pb, and the state checkpoints <prefix><n>.ckpt that --resume reads). One writer so that plots and evaluation tools read one format.
 #pragma once
 
 #include <cstdint>
 #include <fstream>
 #include <string>
+
+#include <google/protobuf/message_lite.h>
 
 #include "skyforge/config/config.pb.h"
 #include "skyforge/config/policy.pb.h"
@@ -27,6 +29,13 @@ class RunRecorder {
  public:
   // Creates `dir` (and checkpoints/) and writes config.pbtxt and the CSV headers.
   RunRecorder(const std::string& dir, const config::Experiment& cfg);
+  // Continues the run in `dir` from a checkpoint taken at `env_steps`: the CSVs keep their
+  // rows up to that step (rows a crashed process wrote after its checkpoint are dropped, so
+  // every step appears once) and new rows are appended.
+  struct Resume {
+    std::uint64_t env_steps = 0;
+  };
+  RunRecorder(const std::string& dir, const config::Experiment& cfg, Resume from);
   const std::string& dir() const { return dir_; }
 
   void episode(std::uint64_t env_steps, const sim::EpisodeSummary& e, int actor = -1);
@@ -34,6 +43,10 @@ class RunRecorder {
   void eval(std::uint64_t env_steps, const EvalResult& r);
   // Writes checkpoints/policy_<tag>.pb and policy_latest.pb atomically; returns the first path.
   std::string checkpoint(const config::PolicySnapshot& s, const std::string& tag);
+  // Full training state: checkpoints/<prefix><number>.ckpt, atomically, keeping the newest
+  // `keep` of that prefix; returns the path.
+  std::string state_checkpoint(const google::protobuf::MessageLite& state, const std::string& kind,
+                               const std::string& prefix, std::uint64_t number, std::size_t keep);
 
  private:
   std::string dir_;

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "skyforge/common/rng.h"
+#include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
 #include "skyforge/nn/mlp.h"
 #include "skyforge/replay/replay.h"
@@ -50,6 +51,12 @@ class Td3 {
   const nn::Mlp& critic_target(int i) const { return critic_targets_[static_cast<std::size_t>(i)]; }
   // Q_1(s, a) for a normalised batch (diagnostics and tests).
   std::vector<float> q_values(const replay::Batch& batch);
+
+  // Checkpoints: networks, targets, optimizer moments, the smoothing RNG and the counters.
+  // restore_state() checks the algorithm and every size against this agent's config and
+  // throws CheckpointError naming the mismatch; on error the agent is unchanged.
+  config::AgentState save_state() const;
+  void restore_state(const config::AgentState& s);
 
  private:
   void build_critic_input(std::span<const float> obs, const nn::Matrix& actions, std::size_t n, nn::Matrix& out) const;

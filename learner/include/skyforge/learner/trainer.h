@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "skyforge/actor/policy.h"
+#include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
 #include "skyforge/config/policy.pb.h"
 #include "skyforge/learner/curriculum.h"
@@ -76,10 +77,19 @@ class Trainer {
   config::PolicySnapshot snapshot() const;
   const config::Experiment& config() const { return cfg_; }
 
+  // The whole training state (TrainerCheckpoint): a Trainer built from the same config and
+  // given it continues bit for bit as this one would. Without the replay contents the resumed
+  // run refills its replay and is no longer exact.
+  config::TrainerCheckpoint save_checkpoint(bool with_replay = true) const;
+  // Throws CheckpointError naming what does not fit this trainer's config (check the config
+  // first with check_resume_config()). The trainer is unusable after an error.
+  void restore_checkpoint(const config::TrainerCheckpoint& ckpt);
+
  private:
   // Up to n updates (fewer if the replay refuses a sample); returns how many ran.
   std::uint64_t run_updates(std::uint64_t n);
   void sync_policy();
+  void update_recent_means();
 
   config::Experiment cfg_;
   sim::BatchEnv env_;

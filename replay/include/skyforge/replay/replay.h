@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "skyforge/common/rng.h"
+#include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
 
 namespace skyforge::replay {
@@ -103,6 +104,13 @@ class ReplayBuffer {
 
   std::size_t size() const;
   ReplayStats stats() const;
+
+  // Snapshots: the stored transitions (and priorities), the ring position and the counters the
+  // rate limiter runs on. restore_state() refuses a state of other dimensions or a larger
+  // size than this buffer's capacity (CheckpointError); a smaller capacity than the state's is
+  // refused too, a larger one is fine (the ring then continues at `size`).
+  config::ReplayState save_state() const;
+  void restore_state(const config::ReplayState& s);
   const ReplayConfig& config() const { return cfg_; }
 
  private:

@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
 
 namespace skyforge::replay {
@@ -23,6 +24,9 @@ class UpdateSchedule {
   // replay holds `replay_size` transitions. Returns the updates it adds.
   std::uint64_t on_experience(std::size_t steps, std::size_t episodes, std::size_t replay_size);
   std::uint64_t scheduled() const { return scheduled_; }
+
+  config::ScheduleState save_state() const;
+  void restore_state(const config::ScheduleState& s);
 
  private:
   config::Schedule cfg_;

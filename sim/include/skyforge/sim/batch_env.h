@@ -11,6 +11,7 @@
 #include <span>
 #include <vector>
 
+#include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/sim/env.h"
 
 namespace skyforge::sim {
@@ -55,6 +56,12 @@ class BatchEnv {
   void step(std::span<const float> actions, BatchStep& out);
   // Current raw observations, n * obs_dim (after any automatic resets).
   std::span<const float> observations() const { return obs_; }
+
+  // Checkpoints: every environment's episode state and random stream, and the current
+  // observations, so stepping on from a restored batch gives the same bits as never stopping.
+  // restore_state() checks the batch size and observation size (CheckpointError).
+  config::BatchEnvState save_state() const;
+  void restore_state(const config::BatchEnvState& s);
 
  private:
   void reset_one(std::size_t i);

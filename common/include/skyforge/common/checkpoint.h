@@ -1,0 +1,91 @@
+// Checkpoint files (skyforge/config/checkpoint.proto): the sealed envelope, atomic writes,
+// rotation of the last K files, and the state of the common pieces (Rng, Adam, normaliser).
+//
+// A checkpoint is written to a temporary file, fsynced, renamed over the target and the
+// directory fsynced, so a crash leaves either the old file or the new one, never half of one.
+// Reading checks the envelope (kind, schema version, CRC-32C of the payload) before the
+// payload is parsed, and every component's restore checks sizes against the running config:
+// a corrupt, foreign or mismatched file is refused with a CheckpointError that says why.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <google/protobuf/message_lite.h>
+
+#include "skyforge/common/rng.h"
+#include "skyforge/config/checkpoint.pb.h"
+#include "skyforge/config/config.pb.h"
+#include "skyforge/nn/mlp.h"
+
+namespace skyforge {
+
+inline constexpr std::uint32_t kCheckpointSchemaVersion = 1;
+
+class CheckpointError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// CRC-32C (Castagnoli), as used by ext4, iSCSI and LevelDB.
+std::uint32_t crc32c(std::string_view bytes);
+
+// Envelope bytes of `payload` as a `kind` checkpoint.
+std::string seal_checkpoint(std::string_view kind, const google::protobuf::MessageLite& payload);
+// Parses sealed bytes into `payload`; `source` names them in errors (usually the path).
+void open_checkpoint(std::string_view bytes, std::string_view kind, google::protobuf::MessageLite& payload,
+                     const std::string& source);
+
+// Writes `bytes` to `path` atomically (tmp + fsync + rename + directory fsync). Throws
+// std::runtime_error naming the path and the system error.
+void write_file_atomic(const std::string& path, std::string_view bytes);
+std::string read_file(const std::string& path);
+
+void write_checkpoint(const std::string& path, std::string_view kind, const google::protobuf::MessageLite& payload);
+void read_checkpoint(const std::string& path, std::string_view kind, google::protobuf::MessageLite& payload);
+
+// Numbered checkpoints <dir>/<prefix><number>.ckpt: the newest `keep` survive each add.
+class CheckpointRotation {
+ public:
+  CheckpointRotation(std::filesystem::path dir, std::string prefix, std::size_t keep);
+  // Path for checkpoint `number` (not yet written).
+  std::string path(std::uint64_t number) const;
+  // Deletes all but the newest `keep` (call after writing one).
+  void prune() const;
+  // Existing checkpoints, oldest first.
+  std::vector<std::pair<std::uint64_t, std::string>> list() const;
+  std::optional<std::string> latest() const;
+
+ private:
+  std::filesystem::path dir_;
+  std::string prefix_;
+  std::size_t keep_;
+};
+
+// The checkpoint that `--resume PATH` means: PATH itself if it is a file, else the newest
+// <prefix><n>.ckpt in PATH/checkpoints or PATH. Throws CheckpointError when there is none.
+std::string resolve_resume_path(const std::string& path, const std::string& prefix);
+
+// Refuses to resume a run under a config that changes what the state means: every setting
+// must match the checkpoint's except the ones that only say how long or how loudly to run
+// (trainer.total_steps, max_wall_time_s, progress/metrics/eval/checkpoint intervals, run_dir,
+// stop_at_success; distributed timing). The error names the first differing field.
+void check_resume_config(const config::Experiment& saved, const config::Experiment& now);
+
+// Common component states.
+config::RngState save_rng(const Rng& rng);
+Rng load_rng(const config::RngState& s, const std::string& what);
+config::AdamState save_adam(const nn::Adam& opt);
+void load_adam(const config::AdamState& s, nn::Adam& opt, const std::string& what);
+config::NormalizerState save_normalizer(const nn::RunningNormalizer& n);
+void load_normalizer(const config::NormalizerState& s, nn::RunningNormalizer& n, const std::string& what);
+// Copies `src` into `dst`, which must have the same size (names `what` otherwise).
+void load_floats(const google::protobuf::RepeatedField<float>& src, std::span<float> dst, const std::string& what);
+
+}  // namespace skyforge

@@ -1,0 +1,110 @@
+// EnvState <-> EnvRecord (checkpoints). One visit() walks every field of an episode's state in
+// a fixed order; saving and loading are the same walk with a writer or a reader, so the two
+// can never disagree about the layout. Adding a field to EnvState means adding it here (and
+// bumping kCheckpointSchemaVersion when the layout changes).
+#include <cmath>
+#include <string>
+
+#include "skyforge/common/checkpoint.h"
+#include "skyforge/sim/batch_env.h"
+
+namespace skyforge::sim {
+namespace {
+
+template <class F>
+void visit(EnvState& s, F&& f) {
+  VehicleState& v = s.vehicle;
+  f(v.position), f(v.velocity), f(v.acceleration), f(v.attitude), f(v.euler), f(v.rates), f(v.thrust);
+  for (double& w : v.motor_omega) f(w);
+  for (double& p : v.motor_pwm) f(p);
+  EpisodeConditions& c = s.cond;
+  f(c.start), f(c.payload), f(c.extrude), f(c.extrude_start_time), f(c.steady_wind);
+  f(s.stage), f(s.waypoint_index), f(s.segment_start), f(s.time), f(s.time_limit), f(s.payload), f(s.mass),
+      f(s.extruding), f(s.gust), f(s.last_force);
+  for (double& a : s.last_action) f(a);
+  f(s.episode_return), f(s.steps), f(s.end);
+}
+
+struct Writer {
+  config::EnvRecord* out;
+  void operator()(double& x) const { out->add_values(x); }
+  void operator()(bool& x) const { out->add_values(x ? 1.0 : 0.0); }
+  void operator()(int& x) const { out->add_values(static_cast<double>(x)); }
+  void operator()(std::size_t& x) const { out->add_values(static_cast<double>(x)); }
+  void operator()(EpisodeEnd& x) const { out->add_values(static_cast<double>(static_cast<int>(x))); }
+  void operator()(Vec3& x) const { for (int i = 0; i < 3; ++i) out->add_values(x[i]); }
+  void operator()(Quat& q) const { out->add_values(q.w()), out->add_values(q.x()), out->add_values(q.y()), out->add_values(q.z()); }
+};
+
+struct Reader {
+  const config::EnvRecord* in;
+  int* pos;
+  double next() const {
+    if (*pos >= in->values_size()) throw CheckpointError("environment state is shorter than this build's layout");
+    const double v = in->values((*pos)++);
+    if (!std::isfinite(v)) throw CheckpointError("environment state holds a non-finite value");
+    return v;
+  }
+  static double whole(double v, double lo, double hi) {
+    if (v != std::floor(v) || v < lo || v > hi) throw CheckpointError("environment state holds an invalid count");
+    return v;
+  }
+  void operator()(double& x) const { x = next(); }
+  void operator()(bool& x) const { x = whole(next(), 0, 1) != 0.0; }
+  void operator()(int& x) const { x = static_cast<int>(whole(next(), 0, 1e9)); }
+  void operator()(std::size_t& x) const { x = static_cast<std::size_t>(whole(next(), 0, 1e9)); }
+  void operator()(EpisodeEnd& x) const { x = static_cast<EpisodeEnd>(static_cast<int>(whole(next(), 0, 4))); }
+  void operator()(Vec3& x) const { for (int i = 0; i < 3; ++i) x[i] = next(); }
+  void operator()(Quat& q) const {
+    const double w = next(), a = next(), b = next(), c = next();
+    q = Quat(w, a, b, c);
+  }
+};
+
+}  // namespace
+
+config::BatchEnvState BatchEnv::save_state() const {
+  config::BatchEnvState s;
+  s.set_stage(stage_);
+  for (std::size_t i = 0; i < size(); ++i) {
+    EnvState copy = states_[i];
+    config::EnvRecord* r = s.add_envs();
+    visit(copy, Writer{r});
+    for (const Vec3& w : copy.cond.waypoints) r->add_waypoints(w.x()), r->add_waypoints(w.y()), r->add_waypoints(w.z());
+    *s.add_rngs() = save_rng(rngs_[i]);
+  }
+  s.mutable_obs()->Add(obs_.begin(), obs_.end());
+  return s;
+}
+
+void BatchEnv::restore_state(const config::BatchEnvState& s) {
+  if (static_cast<std::size_t>(s.envs_size()) != size() || static_cast<std::size_t>(s.rngs_size()) != size())
+    throw CheckpointError("environment state holds " + std::to_string(s.envs_size()) + " environments, this run has " +
+                          std::to_string(size()));
+  if (static_cast<std::size_t>(s.obs_size()) != obs_.size())
+    throw CheckpointError("environment state holds " + std::to_string(s.obs_size()) + " observation values, expected " +
+                          std::to_string(obs_.size()) + " (observe_acceleration differs?)");
+  (void)model_.stage(s.stage());  // range check
+  std::vector<EnvState> states(size());
+  std::vector<Rng> rngs;
+  for (std::size_t i = 0; i < size(); ++i) {
+    const config::EnvRecord& r = s.envs(static_cast<int>(i));
+    int pos = 0;
+    visit(states[i], Reader{&r, &pos});
+    if (pos != r.values_size()) throw CheckpointError("environment state is longer than this build's layout");
+    if (r.waypoints_size() % 3 != 0 || r.waypoints_size() == 0)
+      throw CheckpointError("environment state has an invalid waypoint list");
+    for (int k = 0; k < r.waypoints_size(); k += 3)
+      states[i].cond.waypoints.emplace_back(r.waypoints(k), r.waypoints(k + 1), r.waypoints(k + 2));
+    if (states[i].waypoint_index >= states[i].cond.waypoints.size() && states[i].end == EpisodeEnd::kNone)
+      throw CheckpointError("environment state tracks a waypoint beyond its list");
+    (void)model_.stage(states[i].stage);
+    rngs.push_back(load_rng(s.rngs(static_cast<int>(i)), "environment " + std::to_string(i)));
+  }
+  states_ = std::move(states);
+  rngs_ = std::move(rngs);
+  std::copy(s.obs().begin(), s.obs().end(), obs_.begin());
+  stage_ = s.stage();
+}
+
+}  // namespace skyforge::sim

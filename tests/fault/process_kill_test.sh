@@ -1,0 +1,129 @@
+#!/usr/bin/env bash
+# Faults of the distributed run (deploy/launch.sh: replay, learner, 2 actors, monitor on an
+# isolated domain), one per mode:
+#   learner  kill -9 the learner. The actors keep flying their last policy (KEEP_FLYING, the
+#            default); the launcher restarts the learner with --resume from its newest
+#            checkpoint (written every second here); it resumes at the checkpoint's update
+#            count, the actors take the new instance's weights and training continues.
+#   replay   kill -9 the replay server. The launcher restarts it; it reloads its newest
+#            snapshot (every second here); actors see the new instance, reset their window and
+#            publish again, the learner is served again; nothing is done by hand.
+#   silent   SIGSTOP an actor: the learner reports it silent within the liveness timeout (3 s)
+#            and the monitor's learner stats count it; after SIGCONT it is reported back.
+# Prints detection time, recovery time and what was lost (updates or transitions).
+#   process_kill_test.sh BIN_DIR SOURCE_DIR MODE
+set -uo pipefail
+bin="$1" src="$2" mode="$3"
+source "$(dirname "${BASH_SOURCE[0]}")/../e2e/run_lib.sh"
+case "$mode" in learner) setup_run 31 ;; replay) setup_run 47 ;; silent) setup_run 59 ;; *) echo "mode?"; exit 2 ;; esac
+now_ms() { date +%s%3N; }
+pid_of() {  # the running skyforge_$1 of this domain (with --actor-id $2 for an actor)
+  local pat="skyforge_$1\x00.*--domain\x00${domain}\x00"
+  [[ -n "${2:-}" ]] && pat="$pat.*--actor-id\x00$2\x00"
+  grep -l -a -P "$pat" /proc/[0-9]*/cmdline 2>/dev/null | head -1 | cut -d/ -f3
+}
+after_restart() { sed -n '/--- restarted by launch.sh/,$p' "$run/logs/$1.log"; }
+wait_for() {  # wait_for SECONDS CMD...: poll CMD every 50 ms
+  local deadline=$(( $(now_ms) + $1 * 1000 )); shift
+  while [[ $(now_ms) -lt $deadline ]]; do "$@" && return 0; sleep 0.05; done
+  return 1
+}
+stopped_pid=""
+trap '[[ -n "$stopped_pid" ]] && kill -CONT "$stopped_pid" 2>/dev/null; cleanup' EXIT
+
+ls /dev/shm > "$tmp/shm_before"
+sets=(--set 'trainer { total_steps: 100000000 eval_interval_steps: 0 checkpoint_interval_steps: 0 }'
+      --set 'distributed { weights_every_updates: 50 stats_period_s: 0.25 learner_checkpoint_period_s: 1 replay_snapshot_period_s: 1 }')
+SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" \
+  --actors 2 --domain "$domain" --run-dir "$run" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
+launcher_pid=$!
+
+training() {
+  [[ -s "$run/monitor/learner.csv" && -s "$run/monitor/replay.csv" ]] &&
+    [[ $(max_of "$run/monitor/learner.csv" updates) -gt 1500 ]] &&
+    compgen -G "$run/checkpoints/learner_*.ckpt" >/dev/null && compgen -G "$run/replay/replay_*.ckpt" >/dev/null &&
+    grep -q "actor 1: first policy" "$run/logs/actor_1.log" 2>/dev/null
+}
+wait_for 150 training || fail "training did not start (launcher: $(tail -3 "$tmp/launch.log"))"
+actor_steps() { max_of "$run/monitor/actors.csv" env_steps; }
+
+case "$mode" in
+learner)
+  victim=$(pid_of learner)
+  upd_kill=$(max_of "$run/monitor/learner.csv" updates)
+  steps_kill=$(actor_steps)
+  t_kill=$(now_ms); kill -KILL "$victim"
+  wait_for 10 grep -q "learner exited with status 137; restarting it .* with --resume" "$tmp/launch.log" ||
+    fail "the launcher did not restart the learner with --resume"
+  t_detect=$(now_ms)
+  wait_for 30 bash -c "sed -n '/--- restarted by launch.sh/,\$p' '$run/logs/learner.log' | grep -q 'resumed from'" ||
+    fail "the restarted learner did not resume: $(after_restart learner | tail -5)"
+  t_resumed=$(now_ms)
+  resumed_upd=$(after_restart learner | grep -o "resumed from [^:]*: [0-9]* updates" | awk '{print $(NF-1)}')
+  [[ -n "$resumed_upd" && "$resumed_upd" -gt 0 ]] || fail "resumed at '$resumed_upd' updates"
+  # Actors kept flying while it was away, then took the new instance's weights.
+  wait_for 20 grep -q "actor 0: weights from a new learner instance" "$run/logs/actor_0.log" ||
+    fail "actor 0 never took the restarted learner's weights"
+  t_recover=$(now_ms)
+  steps_after=$(actor_steps)
+  [[ $steps_after -gt $steps_kill ]] || fail "actors stopped flying ($steps_kill -> $steps_after env steps)"
+  wait_for 30 bash -c "[[ \$(awk -F, 'NR==1{for(i=1;i<=NF;i++) if(\$i==\"updates\") c=i} NR>1 && \$c+0>m {m=\$c+0} END{print m+0}' '$run/monitor/learner.csv') -gt $(( upd_kill + 1000 )) ]]" ||
+    fail "training did not continue past $upd_kill updates"
+  lost=$(( upd_kill > resumed_upd ? upd_kill - resumed_upd : 0 ))
+  echo "learner kill: detection $(( t_detect - t_kill )) ms, resumed from its checkpoint $(( t_resumed - t_kill )) ms," \
+       "actors on the new learner's weights $(( t_recover - t_kill )) ms after the kill;" \
+       "updates redone (since the checkpoint, at most 1 s of training): about $lost of $upd_kill;" \
+       "actors flew on: $steps_kill -> $steps_after env steps"
+  ;;
+replay)
+  victim=$(pid_of replay)
+  ins_kill=$(max_of "$run/monitor/replay.csv" inserted)
+  upd_kill=$(max_of "$run/monitor/learner.csv" updates)
+  t_kill=$(now_ms); kill -KILL "$victim"
+  wait_for 10 grep -q "replay exited with status 137; restarting it" "$tmp/launch.log" || fail "the launcher did not restart the replay"
+  t_detect=$(now_ms)
+  wait_for 30 bash -c "sed -n '/--- restarted by launch.sh/,\$p' '$run/logs/replay.log' | grep -q 'replay: reloaded'" ||
+    fail "the restarted replay did not reload a snapshot: $(after_restart replay | tail -5)"
+  t_reloaded=$(now_ms)
+  restored=$(after_restart replay | grep -o "[0-9]* inserted in all" | awk '{print $1}')
+  wait_for 30 grep -q "actor 1: replay restarted" "$run/logs/actor_1.log" || fail "actor 1 did not see the new replay"
+  # Inserting again past the kill and the learner served again.
+  wait_for 40 bash -c "[[ \$(awk -F, 'NR==1{for(i=1;i<=NF;i++) if(\$i==\"inserted\") c=i} NR>1 && \$c+0>m {m=\$c+0} END{print m+0}' '$run/monitor/replay.csv') -gt $(( ins_kill + 5000 )) ]]" ||
+    fail "the replay did not get past $ins_kill inserted transitions"
+  t_recover=$(now_ms)
+  wait_for 30 bash -c "[[ \$(awk -F, 'NR==1{for(i=1;i<=NF;i++) if(\$i==\"updates\") c=i} NR>1 && \$c+0>m {m=\$c+0} END{print m+0}' '$run/monitor/learner.csv') -gt $(( upd_kill + 500 )) ]]" ||
+    fail "the learner was not served again after the replay restart"
+  in_flight=$(grep -h -o "replay restarted; [0-9]* batches" "$run"/logs/actor_*.log | awk '{s += $3} END {print s + 0}')
+  echo "replay kill: detection $(( t_detect - t_kill )) ms, snapshot reloaded $(( t_reloaded - t_kill )) ms," \
+       "inserting past the kill point again $(( t_recover - t_kill )) ms after it;" \
+       "transitions lost: $(( ins_kill - restored )) stored after the last snapshot (${restored} restored of >= ${ins_kill})" \
+       "+ $in_flight batches in flight from the actors"
+  ;;
+silent)
+  victim=$(pid_of actor 1)
+  t_stop=$(now_ms); kill -STOP "$victim"; stopped_pid=$victim
+  wait_for 10 grep -q "liveness: actor 1 silent" "$run/logs/learner.log" || fail "the learner did not report actor 1 silent"
+  t_detect=$(now_ms)
+  wait_for 5 bash -c "awk -F, 'NR==1{for(i=1;i<=NF;i++) if(\$i==\"actors_silent\") c=i} NR>1 && \$c+0>=1 {f=1} END{exit !f}' '$run/monitor/learner.csv'" ||
+    fail "the learner's stats never counted a silent actor"
+  kill -CONT "$victim"; stopped_pid=""
+  t_cont=$(now_ms)
+  wait_for 10 grep -q "liveness: actor 1 back" "$run/logs/learner.log" || fail "the learner did not report actor 1 back"
+  t_back=$(now_ms)
+  echo "silent actor: reported by the learner $(( t_detect - t_stop )) ms after SIGSTOP (timeout 3 s)," \
+       "back $(( t_back - t_cont )) ms after SIGCONT"
+  ;;
+esac
+
+rej=$(max_of "$run/monitor/replay.csv" rejected)
+[[ $rej -eq 0 ]] || fail "replay rejected $rej messages"
+kill -INT "$launcher_pid"; wait "$launcher_pid"; rc=$?; launcher_pid=""
+[[ $rc -eq 130 ]] || fail "launcher exit status $rc after SIGINT, expected 130"
+left=$(left_processes)
+[[ -z "$left" ]] || fail "processes left: $left"
+# Only the killed process could leave shared-memory files (RUN_SERIAL): remove them.
+ls /dev/shm > "$tmp/shm_after"
+for f in $(comm -13 <(sort "$tmp/shm_before") <(sort "$tmp/shm_after") | grep -E 'fastrtps|_mutex' || true); do
+  rm -f "/dev/shm/$f"
+done
+echo "PASS"

@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# resume_train_cli: skyforge_train --resume end to end. Three runs of the same config and seed:
+#   A  uninterrupted to 16k steps;
+#   B  stopped at 8k (its final state checkpoint), then --resume to 16k;
+#   C  killed with SIGKILL somewhere after its first state checkpoint, then --resume to 16k.
+# B and C must end with A's final policy byte for byte and A's metrics/episodes rows (wall
+# time aside): CSV rows that C wrote after its last checkpoint are dropped on resume.
+# Then bad resumes: corrupt, truncated, foreign files and a changed config exit 2 naming why.
+#   train_resume_test.sh SKYFORGE_TRAIN
+set -uo pipefail
+train="$1"
+tmp=$(mktemp -d)
+victim=""
+trap '[[ -n "$victim" ]] && kill -KILL "$victim" 2>/dev/null; rm -rf "$tmp"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+set_cfg='agent { actor_hidden: [32, 32] critic_hidden: [32, 32] batch_size: 64 }
+trainer { num_envs: 8 eval_interval_steps: 8000 eval_episodes: 5 checkpoint_interval_steps: 2000 metrics_interval_steps: 1000 keep_checkpoints: 2 }
+replay { min_size_to_sample: 500 } normalization { mode: RUNNING }'
+run() { "$train" --set "$set_cfg" --log-level warn "$@"; }
+same_rows() {  # same_rows FILE_A FILE_B NCOLS: equal in the first NCOLS columns
+  cmp -s <(cut -d, -f1-"$3" "$1") <(cut -d, -f1-"$3" "$2")
+}
+
+run --steps 16000 --run-dir "$tmp/A" || fail "run A failed"
+run --steps 8000 --run-dir "$tmp/B" || fail "run B failed"
+[[ -f "$tmp/B/checkpoints/state_8000.ckpt" ]] || fail "no state_8000.ckpt in B: $(ls "$tmp/B/checkpoints")"
+"$train" --resume "$tmp/B" --steps 16000 2>"$tmp/B.log" || { cat "$tmp/B.log"; fail "resume of B failed"; }
+grep -q "resumed from .*state_8000.ckpt at 8000 env steps" "$tmp/B.log" || fail "B did not say where it resumed"
+cmp "$tmp/A/checkpoints/policy_final.pb" "$tmp/B/checkpoints/policy_final.pb" || fail "B's final policy differs from A's"
+same_rows "$tmp/A/metrics.csv" "$tmp/B/metrics.csv" 11 || fail "B's metrics rows differ from A's"
+cmp -s "$tmp/A/episodes.csv" "$tmp/B/episodes.csv" || fail "B's episodes differ from A's"
+cmp -s "$tmp/A/eval.csv" "$tmp/B/eval.csv" || fail "B's evaluations differ from A's"
+n_ckpt=$(ls "$tmp/B/checkpoints"/state_*.ckpt | wc -l)
+[[ $n_ckpt -eq 2 ]] || fail "keep_checkpoints 2 left $n_ckpt state files"
+
+# C: SIGKILL mid-run, once a state checkpoint exists (and before the run ends).
+run --steps 16000 --run-dir "$tmp/C" &
+victim=$!
+for (( i = 0; i < 600; i++ )); do
+  compgen -G "$tmp/C/checkpoints/state_*.ckpt" >/dev/null && break
+  sleep 0.02
+done
+sleep 0.3
+kill -KILL "$victim" 2>/dev/null; wait "$victim" 2>/dev/null; rc=$?; victim=""
+[[ $rc -eq 137 ]] || fail "run C ended before it could be killed (status $rc): make it longer"
+killed_at=$(ls "$tmp/C/checkpoints"/state_*.ckpt | sed 's/.*state_\([0-9]*\).ckpt/\1/' | sort -n | tail -1)
+"$train" --resume "$tmp/C" --steps 16000 2>"$tmp/C.log" || { cat "$tmp/C.log"; fail "resume of C failed"; }
+cmp "$tmp/A/checkpoints/policy_final.pb" "$tmp/C/checkpoints/policy_final.pb" || fail "C's final policy differs from A's"
+same_rows "$tmp/A/metrics.csv" "$tmp/C/metrics.csv" 11 || fail "C's metrics rows differ from A's (duplicates after the kill?)"
+cmp -s "$tmp/A/episodes.csv" "$tmp/C/episodes.csv" || fail "C's episodes differ from A's"
+
+# Bad resumes: exit 2 and a message naming the problem.
+expect_refused() {  # expect_refused WHY ARGS...
+  local why="$1"; shift
+  "$train" "$@" >"$tmp/out" 2>&1; local rc=$?
+  [[ $rc -eq 2 ]] && grep -q -- "$why" "$tmp/out" || { cat "$tmp/out"; fail "expected exit 2 with '$why', got $rc"; }
+}
+ck="$tmp/A/checkpoints/state_16000.ckpt"
+cp "$ck" "$tmp/flipped.ckpt"
+printf '\x5a' | dd of="$tmp/flipped.ckpt" bs=1 seek=$(( $(stat -c %s "$ck") / 2 )) conv=notrunc status=none
+expect_refused "checksum mismatch" --resume "$tmp/flipped.ckpt"
+head -c 1000 "$ck" > "$tmp/truncated.ckpt"
+expect_refused "not a Skyforge checkpoint" --resume "$tmp/truncated.ckpt"
+expect_refused "not a Skyforge checkpoint" --resume "$tmp/A/checkpoints/policy_final.pb"
+expect_refused "no such checkpoint file or run directory" --resume "$tmp/missing"
+mkdir "$tmp/empty"
+expect_refused "no state_<n>.ckpt checkpoint" --resume "$tmp/empty"
+expect_refused "different config.*actor_lr" --resume "$ck" --set 'agent { actor_lr: 0.5 }'
+echo "resume_train_cli: exact after stop and after SIGKILL at ${killed_at} steps; bad checkpoints refused"

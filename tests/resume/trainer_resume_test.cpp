@@ -1,0 +1,168 @@
+// Checkpoints of the single-process trainer: a run stopped, written to disk, read back into a
+// fresh Trainer and continued ends in exactly the state of the run that never stopped (the
+// whole TrainerCheckpoint compared byte for byte: networks, targets, Adam moments, RNGs,
+// environments, noise, replay contents and priorities, normaliser, curriculum, counters).
+// And every way a checkpoint can be wrong is refused with an error that says which.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "skyforge/common/checkpoint.h"
+#include "skyforge/common/config.h"
+#include "skyforge/learner/trainer.h"
+
+namespace skyforge::learner {
+namespace {
+
+// Everything stateful switched on: prioritized replay, running normaliser, curriculum that
+// promotes (threshold 0), wind/noise/payload stages, OU noise (TD3's default), short episodes.
+config::Experiment cfg_all(const std::string& extra = "") {
+  return resolve_experiment(
+      "agent { actor_hidden: [32, 32] critic_hidden: [32, 32] batch_size: 32 } "
+      "trainer { num_envs: 4 } replay { min_size_to_sample: 200 prioritized: true capacity: 1500 } "
+      "normalization { mode: RUNNING } curriculum { enabled: true window: 3 promote_success_rate: 0 } "
+      "env { task { time_limit_per_waypoint: 0.3 } }",
+      "resume", {extra});
+}
+
+std::string bytes(const google::protobuf::MessageLite& m) {
+  std::string s;
+  m.SerializeToString(&s);
+  return s;
+}
+
+std::filesystem::path temp_dir() {
+  auto d = std::filesystem::temp_directory_path() / ("skyforge_resume_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+TEST(TrainerResume, ResumedRunMatchesUninterruptedBitForBit) {
+  const auto cfg = cfg_all();
+  const int total = 700, split = 330;  // past min size, past ring wrap (1500 < 2800), promotions
+  Trainer straight(cfg);
+  for (int i = 0; i < total; ++i) straight.iterate();
+  ASSERT_GT(straight.counters().promotions, 0u);
+  ASSERT_GT(straight.counters().updates, 0u);
+
+  const auto dir = temp_dir();
+  const std::string path = (dir / "state.ckpt").string();
+  {
+    Trainer first(cfg);
+    for (int i = 0; i < split; ++i) first.iterate();
+    write_checkpoint(path, "trainer", first.save_checkpoint());
+  }
+  config::TrainerCheckpoint loaded;
+  read_checkpoint(path, "trainer", loaded);
+  Trainer resumed(cfg);
+  resumed.restore_checkpoint(loaded);
+  for (int i = split; i < total; ++i) resumed.iterate();
+
+  EXPECT_EQ(resumed.counters().env_steps, straight.counters().env_steps);
+  EXPECT_EQ(resumed.counters().updates, straight.counters().updates);
+  EXPECT_EQ(resumed.counters().episodes, straight.counters().episodes);
+  EXPECT_EQ(resumed.counters().stage, straight.counters().stage);
+  const auto a = straight.save_checkpoint(), b = resumed.save_checkpoint();
+  // (Compared as booleans: a failure must not print megabytes of binary.)
+  EXPECT_TRUE(bytes(a.agent()) == bytes(b.agent())) << "agent state differs";
+  EXPECT_TRUE(bytes(a.replay()) == bytes(b.replay())) << "replay contents differ";
+  EXPECT_TRUE(bytes(a.env()) == bytes(b.env())) << "environment state differs";
+  EXPECT_TRUE(bytes(a.noise()) == bytes(b.noise())) << "exploration noise differs";
+  EXPECT_TRUE(bytes(a) == bytes(b)) << "some part of the trainer state differs after resuming";
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TrainerResume, WithoutReplayContentsTheRunContinues) {
+  const auto cfg = cfg_all();
+  Trainer first(cfg);
+  for (int i = 0; i < 300; ++i) first.iterate();
+  const auto ckpt = first.save_checkpoint(/*with_replay=*/false);
+  EXPECT_FALSE(ckpt.has_replay());
+  Trainer resumed(cfg);
+  resumed.restore_checkpoint(ckpt);
+  EXPECT_EQ(resumed.counters().replay_size, 0u);
+  const auto updates = resumed.counters().updates;
+  for (int i = 0; i < 100; ++i) resumed.iterate();
+  EXPECT_GT(resumed.counters().updates, updates);  // refilled past the minimum and trains
+}
+
+TEST(TrainerResume, CorruptTruncatedForeignAndMismatchedFilesAreRefused) {
+  const auto cfg = cfg_all();
+  Trainer t(cfg);
+  for (int i = 0; i < 80; ++i) t.iterate();
+  const std::string good = seal_checkpoint("trainer", t.save_checkpoint());
+  auto refuse = [](const std::string& bytes, const std::string& kind, const std::string& why) {
+    config::TrainerCheckpoint c;
+    try {
+      open_checkpoint(bytes, kind, c, "file");
+      ADD_FAILURE() << "accepted a file that should fail with: " << why;
+    } catch (const CheckpointError& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
+  std::string flipped = good;
+  flipped[flipped.size() / 2] = static_cast<char>(flipped[flipped.size() / 2] ^ 0x10);
+  refuse(flipped, "trainer", "checksum mismatch");
+  refuse(good.substr(0, good.size() / 3), "trainer", "not a Skyforge checkpoint");
+  refuse("", "trainer", "empty file");
+  refuse("definitely not protobuf \xff\xff\xff", "trainer", "not a Skyforge checkpoint");
+  refuse(good, "replay", "a 'trainer' checkpoint, expected a 'replay' one");
+  {
+    config::CheckpointFile f;
+    ASSERT_TRUE(f.ParseFromString(good));
+    f.set_schema_version(99);
+    refuse(bytes(f), "trainer", "schema version 99");
+  }
+
+  // A checkpoint of another architecture / algorithm / batch of environments.
+  auto restore_into = [&](const config::Experiment& other, const std::string& why) {
+    config::TrainerCheckpoint c;
+    open_checkpoint(good, "trainer", c, "file");
+    Trainer u(other);
+    try {
+      u.restore_checkpoint(c);
+      ADD_FAILURE() << "restored into a mismatched trainer; expected: " << why;
+    } catch (const CheckpointError& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
+  restore_into(cfg_all("agent { actor_hidden: [16, 16] }"), "agent.actor");
+  restore_into(cfg_all("agent { algorithm: DDPG }"), "this run trains DDPG");
+  restore_into(cfg_all("trainer { num_envs: 2 }"), "this run has 2");
+
+  // The config check names the field that differs, and lets run-length settings change.
+  EXPECT_NO_THROW(check_resume_config(cfg, cfg_all("trainer { total_steps: 5 max_wall_time_s: 3 }")));
+  try {
+    check_resume_config(cfg, cfg_all("agent { critic_lr: 0.5 }"));
+    ADD_FAILURE() << "a changed learning rate was accepted";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("critic_lr"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CheckpointRotation, KeepsTheNewestK) {
+  const auto dir = temp_dir() / "rot";
+  std::filesystem::create_directories(dir);
+  CheckpointRotation rot(dir, "state_", 2);
+  for (std::uint64_t n : {5u, 100u, 20u}) {
+    write_file_atomic(rot.path(n), "x");
+    rot.prune();
+  }
+  const auto left = rot.list();
+  ASSERT_EQ(left.size(), 2u);
+  EXPECT_EQ(left[0].first, 20u);
+  EXPECT_EQ(left[1].first, 100u);
+  EXPECT_EQ(resolve_resume_path(dir.string(), "state_"), rot.path(100));
+  EXPECT_THROW(resolve_resume_path((dir / "nope").string(), "state_"), CheckpointError);
+  EXPECT_FALSE(std::filesystem::exists(rot.path(100) + ".tmp"));
+  std::filesystem::remove_all(dir.parent_path());
+}
+
+TEST(Crc32c, KnownVector) {
+  EXPECT_EQ(crc32c("123456789"), 0xE3069283u);  // the standard CRC-32C check value
+  EXPECT_EQ(crc32c(""), 0u);
+}
+
+}  // namespace
+}  // namespace skyforge::learner
