@@ -168,9 +168,12 @@ EOF
 
 # Permissions per role: what each process publishes and subscribes (the TopicWriter and
 # TopicReader declarations in actor/, learner/, replay/ tools and idl/tools/monitor_main.cpp).
+# A process that declares an endpoint not listed here fails at start ("cannot create reader on
+# skyforge/X", Fast DDS: "topic not found in allow rule"): add it here with the endpoint.
+# Actors read learner_stats as the learner's heartbeat.
 declare -A pub sub
 pub[actor]="transitions episodes actor_stats"
-sub[actor]="policy_weights curriculum_stage replay_flow"
+sub[actor]="policy_weights curriculum_stage replay_flow learner_stats"
 pub[learner]="policy_weights curriculum_stage learner_stats sample_requests priority_updates"
 sub[learner]="sample_batches episodes actor_stats"
 pub[replay]="sample_batches replay_flow replay_stats"
