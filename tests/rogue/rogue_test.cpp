@@ -237,6 +237,16 @@ void add_shm_files(pid_t pid, std::set<std::string>& out) {
   }
 }
 
+// Removes the listed files when it goes (declared before the children: runs after their reapers,
+// so also after a failed assertion killed them).
+struct ShmSweeper {
+  std::set<std::string> files;
+  ~ShmSweeper() {
+    std::error_code ec;
+    for (const auto& f : files) std::filesystem::remove(f, ec);
+  }
+};
+
 std::string read_file(const std::string& path) {
   std::ifstream f(path);
   std::stringstream ss;
@@ -349,12 +359,13 @@ TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
     head.insert(head.end(), tail.begin(), tail.end());
     return head;
   };
+  ShmSweeper sweep;
+  std::set<std::string>& child_shm = sweep.files;
   Child replay, actor;
   ASSERT_NO_FATAL_FAILURE(spawn(replay, with({SKYFORGE_REPLAY_BIN}, {}), tmp + "/replay.log"));
   // No learner: the actor waits for our first weights (warm-up 0) and publishes only while a
   // learner-like episode reader is matched, which this test creates in part 2.
   ASSERT_NO_FATAL_FAILURE(spawn(actor, with({SKYFORGE_ACTOR_BIN}, {"--actor-id", "0"}), tmp + "/actor.log"));
-  std::set<std::string> child_shm;
 
   {
     DomainOptions o;
@@ -588,12 +599,11 @@ TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
   const std::string rlog = read_file(replay.log), alog = read_file(actor.log);
   EXPECT_NE(rlog.find("replay server stopping"), std::string::npos) << rlog;
   EXPECT_NE(alog.find("actor 0 stopping"), std::string::npos) << alog;
-  // A clean stop leaves none of the children's shared-memory files; remove any that are left.
+  // A clean stop leaves none of the children's shared-memory files (any left are removed by sweep).
   EXPECT_FALSE(child_shm.empty());
   for (const auto& f : child_shm) {
     std::error_code ec;
     EXPECT_FALSE(std::filesystem::exists(f, ec)) << "left behind: " << f;
-    std::filesystem::remove(f, ec);
   }
   if (!::testing::Test::HasFailure()) std::filesystem::remove_all(tmp);
   else std::printf("logs kept in %s\n", tmp.c_str());

@@ -9,10 +9,13 @@
 #     max(3 MiB, 3 %). A leak of r MiB/s separates the two means by 40 s x r, so this catches
 #     ~75 KiB/s and up (e.g. 1 KiB per transition batch at the ~100-200 batches/s here), while the
 #     growth seen between thirds in healthy runs (allocator arenas, DDS payload pools: replay and
-#     learner +0.00 MiB, actors and monitor <= +0.15 MiB; with a 50k ring still filling in the
-#     middle third the replay showed +0.2..+0.8 MiB, hence the 20k ring) stays 20x below it. The
+#     learner +0.00..+0.10 MiB, actors and monitor <= +0.19 MiB; the replay's snapshots, every
+#     distributed.replay_snapshot_period_s = 30 s, add ~4 MiB spikes that 2-s samples catch in
+#     either third: +0.81 MiB seen; with a 50k ring still filling in the middle third the replay
+#     showed +0.2..+0.8 MiB, hence the 20k ring) stays well below it. The
 #     last third must also not set a new peak more than 3 MiB above the middle one. The
-#     least-squares slope over the last two thirds is printed too (healthy here: <= 5 KiB/s).
+#     least-squares slope over the last two thirds is printed too (healthy here: <= 5 KiB/s, up to
+#     32 KiB/s for the replay when a snapshot spike falls late).
 #   - rates: the replay's insert_rate and the learner's updates_per_second (monitor CSVs) over the
 #     last third are >= 70 % of the middle third's (a decay from growing per-operation cost shows
 #     as a steady fall; healthy runs here moved by -16 % to +10 % between thirds, with other jobs
