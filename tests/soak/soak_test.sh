@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # soak_many_actors: a bounded soak with more actors than cores. deploy/launch.sh runs replay,
 # learner, 5 actors and the monitor (td3_small with a 20k-transition replay, so the ring is full
-# after ~15 s even at 1.3k transitions/s and memory should be flat after that) for SOAK_SECONDS (default 120) on an
-# isolated domain. Every ~2 s the VmRSS of every Skyforge process of the run is sampled from
+# after ~15 s even at 1.3k transitions/s and memory should be flat after that) for SOAK_SECONDS
+# (default 120) on an isolated domain. Every ~2 s the VmRSS of every Skyforge process of the run is sampled from
 # /proc/PID/status. Checks, after the first third (warm-up: buffers fill, DDS pools and the
 # allocator reach their working size):
 #   - memory: for each process, mean RSS over the last third <= mean over the middle third +
@@ -18,7 +18,7 @@
 #     32 KiB/s for the replay when a snapshot spike falls late).
 #   - rates: the replay's insert_rate and the learner's updates_per_second (monitor CSVs) over the
 #     last third are >= 70 % of the middle third's (a decay from growing per-operation cost shows
-#     as a steady fall; healthy runs here moved by -16 % to +10 % between thirds, with other jobs
+#     as a steady fall; healthy runs here moved by -17 % to +21 % between thirds, with other jobs
 #     sharing the 2 cores; under ctest it runs alone, RUN_SERIAL); every actor
 #     still steps in the last third; nothing rejected; no actor died (no restart).
 # Prints each process's peak RSS (and VmHWM), the rates and the RSS of each third. SIGINT to the
