@@ -7,11 +7,12 @@
 # restarted: an actor rejoins with the current weights and stage; the replay reloads its
 # snapshot (RUN_DIR/replay); the learner resumes from its newest checkpoint
 # (RUN_DIR/checkpoints/learner_<updates>.ckpt). A process exiting with an error stops the run.
-# --resume continues a stopped run in --run-dir the same way.
+# --restart-delay S waits S seconds before each restart (default 0). --resume continues a
+# stopped run in --run-dir the same way.
 #
 #   deploy/launch.sh -c deploy/configs/td3_small.pbtxt [--actors N] [--domain D] [--run-dir DIR]
 #                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
-#                    [--grace SECONDS] [--max-restarts N] [--secure DIR] [--resume]
+#                    [--grace SECONDS] [--max-restarts N] [--restart-delay S] [--secure DIR] [--resume]
 #
 # --secure DIR: DDS Security for every process (authentication, access control, encryption)
 # with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode").
@@ -25,11 +26,11 @@ set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15 max_restarts=10
-secure="" resume=0
+secure="" resume=0 restart_delay=0
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
-usage() { sed -n '2,22p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,23p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 die() { echo "launch.sh: $*" >&2; exit 2; }
 
 while [[ $# -gt 0 ]]; do
@@ -46,6 +47,7 @@ while [[ $# -gt 0 ]]; do
     --max-restarts) max_restarts="${2:?}"; shift 2 ;;
     --secure) secure="${2:?}"; shift 2 ;;
     --resume) resume=1; shift ;;
+    --restart-delay) restart_delay="${2:?}"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
@@ -68,6 +70,7 @@ if [[ -n "$actors" ]]; then
   sets+=("distributed { num_actors: $actors }")
 fi
 if [[ -z "$domain" ]]; then domain=$(( 10 + RANDOM % 200 )); fi
+[[ "$restart_delay" =~ ^[0-9]+([.][0-9]+)?$ ]] || die "--restart-delay must be seconds >= 0, got '$restart_delay'"
 [[ "$domain" =~ ^[0-9]+$ && "$domain" -le 232 ]] || die "--domain must be 0..232, got '$domain'"
 
 common=(--domain "$domain" --qos "$qos" --profile "$profile")
@@ -163,7 +166,9 @@ while true; do
         [[ "${names[$i]}" == learner ]] && extra="$(learner_resume)"
         echo "launch.sh: ${names[$i]} exited with status $rc; restarting it ($restarts of $max_restarts restarts)${extra:+ with$extra}" >&2
         echo "--- restarted by launch.sh after exit status $rc ---" >>"$logs/${names[$i]}.log"
-        eval "setsid ${cmds[$i]}${extra} >>\"\$logs/${names[$i]}.log\" 2>&1 </dev/null &"
+        # (bash sleeps, then becomes the process: the pid stays the same.)
+        setsid bash -c 'sleep "$0"; eval "exec $1"' "$restart_delay" "${cmds[$i]}${extra}" \
+          >>"$logs/${names[$i]}.log" 2>&1 </dev/null &
         pids[$i]=$!
         continue
       fi

@@ -86,19 +86,22 @@ target_compile_definitions(export_roundtrip PRIVATE SKYFORGE_CC="${SKYFORGE_TEST
 add_test(NAME eval_plots COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval/plots_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(eval_plots PROPERTIES TIMEOUT 120)
 
-# Fuzz targets over everything that parses outside bytes (tests/fuzz/fuzz.h). With
+# Fuzz targets over everything that parses outside bytes (tests/fuzz/fuzz.h): config text,
+# policy snapshots, CDR samples, trainer state checkpoints. With
 # -DSKYFORGE_FUZZ=ON (clang) they are libFuzzer binaries and the tests run 20k libFuzzer
 # iterations; otherwise a deterministic driver runs the seeds and thousands of mutations of each.
 set(SKYFORGE_FUZZ_DEPS_config skyforge::common)
 set(SKYFORGE_FUZZ_DEPS_snapshot skyforge::actor_core)
 set(SKYFORGE_FUZZ_DEPS_samples skyforge::dds_bridge)
+set(SKYFORGE_FUZZ_DEPS_checkpoint skyforge::learner_core)
 set(SKYFORGE_FUZZ_MUTATIONS_config 3000)
 set(SKYFORGE_FUZZ_MUTATIONS_snapshot 50000)
 set(SKYFORGE_FUZZ_MUTATIONS_samples 50000)
+set(SKYFORGE_FUZZ_MUTATIONS_checkpoint 3000)
 # Extra seed files for the driver (libFuzzer would write into a corpus directory: not the sources).
 set(SKYFORGE_FUZZ_CORPUS_config ${PROJECT_SOURCE_DIR}/deploy/configs ${PROJECT_SOURCE_DIR}/deploy/experiments
     ${PROJECT_SOURCE_DIR}/common/config)
-foreach(t config snapshot samples)
+foreach(t config snapshot samples checkpoint)
   if(SKYFORGE_FUZZ)
     skyforge_executable(fuzz_${t} SOURCES fuzz/fuzz_${t}.cpp DEPS ${SKYFORGE_FUZZ_DEPS_${t}})
     target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)

@@ -136,6 +136,8 @@ int main(int argc, char** argv) {
         policy_version = w.version();
         ++weights_received;
       }
+      bad_weights.count_undecodable(weights);
+      bad_stage.count_undecodable(stages);
       while (stages.take(stage_msg, ms(0))) {
         if (auto why = sd::validate(stage_msg, num_stages)) {
           bad_stage.reject(*why);
@@ -158,6 +160,7 @@ int main(int argc, char** argv) {
     msg::ReplayFlow flow;
     auto poll_flow = [&](ms timeout) {
       bool got = false;
+      bad_flow.count_undecodable(flows);
       while (flows.take(flow, got ? ms(0) : timeout)) {
         got = true;
         if (auto why = sd::validate(flow)) {
@@ -189,8 +192,10 @@ int main(int argc, char** argv) {
     batch.actor_id(actor_id);
     batch.obs_dim(static_cast<std::uint32_t>(obs_dim));
     batch.action_dim(static_cast<std::uint32_t>(act_dim));
+    const std::uint64_t instance = sd::process_instance_id();
     msg::EpisodeBatch episodes_msg;
     episodes_msg.actor_id(actor_id);
+    episodes_msg.instance(instance);
     std::uint64_t ep_seq = 0, env_steps = 0, episodes = 0;
     std::deque<skyforge::sim::EpisodeSummary> recent;
     std::vector<skyforge::sim::EpisodeSummary> finished;
@@ -226,6 +231,7 @@ int main(int argc, char** argv) {
       s.weights_latency_max_ms(latencies.empty() ? 0.0 : *std::max_element(latencies.begin(), latencies.end()));
       s.flow_wait_fraction((waited_s - waited_at_stats) / dt);
       s.uptime_s(std::chrono::duration<double>(now - t0).count());
+      s.instance(instance);
       stats_writer.write(s);
       latencies.clear();
       last_stats = now;

@@ -41,8 +41,31 @@ namespace sl = skyforge::learner;
 using clock_type = std::chrono::steady_clock;
 using ms = std::chrono::milliseconds;
 
+// One actor id as the learner sees it. An actor process restarted under the same id counts
+// its environment steps from 0 again: its steps are added to `base`, what the id's earlier
+// instances did, so the run's total never goes back. Messages of a retired instance that
+// arrive late are ignored for the count.
 struct ActorView {
-  std::uint64_t env_steps = 0;
+  std::uint64_t env_steps = 0;  // of the current instance
+  std::uint64_t base = 0;       // of earlier instances
+  std::uint64_t instance = 0;   // 0: not heard yet (or restored from a checkpoint)
+  std::vector<std::uint64_t> retired;
+  std::uint64_t total() const { return base + env_steps; }
+  void report(std::uint64_t inst, std::uint64_t steps) {
+    if (inst == instance || instance == 0) {
+      // A restored view (instance 0) continues with the same process if its count did not
+      // go back; a count below it means the actor restarted while the learner was away.
+      if (instance == 0 && steps < env_steps) base += env_steps, env_steps = 0;
+      instance = inst;
+      env_steps = std::max(env_steps, steps);
+      return;
+    }
+    if (std::find(retired.begin(), retired.end(), inst) != retired.end()) return;  // late message
+    retired.push_back(instance);
+    base += env_steps;
+    instance = inst;
+    env_steps = steps;
+  }
   std::uint64_t policy_version = 0;
   bool has_stats = false;
   clock_type::time_point last_heard{};  // latest ActorStats (the actor's heartbeat)
@@ -159,7 +182,7 @@ int main(int argc, char** argv) {
       for (const auto& [id, a] : actors) {
         auto* e = c.add_actors();
         e->set_actor_id(id);
-        e->set_env_steps(a.env_steps);
+        e->set_env_steps(a.total());
       }
       rec.state_checkpoint(c, "learner", "learner_", static_cast<std::uint64_t>(agent.updates()), tc.keep_checkpoints());
       last_state = clock_type::now();
@@ -205,7 +228,7 @@ int main(int argc, char** argv) {
 
     auto total_env_steps = [&] {
       std::uint64_t s = 0;
-      for (const auto& [id, a] : actors) s += a.env_steps;
+      for (const auto& [id, a] : actors) s += a.total();
       return s;
     };
     auto policy_lag = [&](double& mean, double& max) {
@@ -262,13 +285,16 @@ int main(int argc, char** argv) {
         break;
       }
       // Episodes -> curriculum, run directory, env step count.
+      bad_episodes.count_undecodable(episodes_reader);
+      bad_stats.count_undecodable(actor_stats);
+      bad_samples.count_undecodable(samples);
       while (episodes_reader.take(eb, ms(0))) {
         if (auto why = sd::validate(eb, num_stages)) {
           bad_episodes.reject(*why);
           continue;
         }
         auto& a = actors[eb.actor_id()];
-        a.env_steps = std::max(a.env_steps, eb.env_steps());
+        a.report(eb.instance(), eb.env_steps());
         for (std::size_t i = 0; i < eb.count(); ++i) {
           skyforge::sim::EpisodeSummary e;
           e.stage = static_cast<int>(eb.stage()[i]);
@@ -294,7 +320,7 @@ int main(int argc, char** argv) {
           continue;
         }
         auto& a = actors[as.actor_id()];
-        a.env_steps = std::max(a.env_steps, as.env_steps());
+        a.report(as.instance(), as.env_steps());
         a.policy_version = as.policy_version();
         a.has_stats = true;
         const auto heard = clock_type::now();

@@ -63,7 +63,9 @@ struct Shared {
   std::uint64_t rejected_requests = 0, rejected_priorities = 0;
   std::uint64_t learner_version = 0;        // from the latest request
   clock_type::time_point learner_seen = clock_type::now();  // latest SampleRequest
-  std::uint64_t backlog_cap = 0;            // distributed.max_update_backlog (0 = none)
+  std::uint64_t backlog_cap = 0;            // 4 x distributed.max_update_backlog (0 = none)
+  bool learner_was_absent = false;          // set while no learner is heard; the cap applies once
+  bool learner_heard = false;               // a SampleRequest ever arrived
   explicit Shared(skyforge::replay::UpdateSchedule s) : schedule(std::move(s)) {}
 };
 
@@ -92,6 +94,8 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
       }
       buffer.update_priorities(pu.index(), pu.priority());
     }
+    bad_priorities.count_undecodable(priorities);
+    bad_requests.count_undecodable(requests);
     while (requests.take(req, pending.empty() ? ms(20) : ms(0))) {
       if (auto why = sd::validate(req, max_transitions)) {
         bad_requests.reject(*why);
@@ -101,6 +105,7 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
       std::lock_guard<std::mutex> lock(sh.mu);
       sh.learner_version = std::max(sh.learner_version, req.learner_version());
       sh.learner_seen = clock_type::now();
+      sh.learner_heard = true;
     }
     {
       std::lock_guard<std::mutex> lock(sh.mu);
@@ -119,11 +124,15 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
       sh.cv.wait_for(lock, ms(20), [&] { return sh.schedule.scheduled() > sh.served; });
       // Updates owed while no learner was there are capped at max_update_backlog: a returning
       // learner resumes the data-to-update ratio instead of replaying the whole outage.
-      if (sh.backlog_cap > 0 && sh.schedule.scheduled() - sh.served > sh.backlog_cap)
+      if (sh.learner_was_absent && sh.backlog_cap > 0 && sh.schedule.scheduled() - sh.served > sh.backlog_cap)
         sh.served = sh.schedule.scheduled() - sh.backlog_cap;
+      sh.learner_was_absent = false;
       const std::uint64_t owed = sh.schedule.scheduled() - sh.served;
       k = static_cast<std::uint32_t>(std::min<std::uint64_t>(owed, pending.front().num_batches()));
-      if (k == 0) continue;
+      if (k == 0) {
+        sh.learner_seen = clock_type::now();  // its request waits for data: the learner is there
+        continue;
+      }
       sh.served += k;
       // What the learner normalises with: derived here, once per served batch.
       if (sh.running_norm) {
@@ -261,12 +270,15 @@ int main(int argc, char** argv) {
       const std::uint64_t backlog = sh.schedule.scheduled() - sh.served;
       // With KEEP_FLYING, a silent learner does not stop the actors: their transitions are
       // stored (the ring keeps the newest) and the owed updates are capped when it returns.
-      const bool absent = std::chrono::duration<double>(clock_type::now() - sh.learner_seen).count() >
-                          dc.liveness_timeout_s();
+      // (Only a learner that was there can go missing: none is expected before its first request.)
+      const bool absent = sh.learner_heard &&
+                          std::chrono::duration<double>(clock_type::now() - sh.learner_seen).count() >
+                              dc.liveness_timeout_s();
       if (absent != learner_lost)
         spdlog::warn("replay: {}", absent ? "no sample request from a learner for a while: learner silent"
                                           : "learner back");
       learner_lost = absent;
+      if (absent) sh.learner_was_absent = true;
       const bool ok = dc.max_update_backlog() == 0 || backlog <= dc.max_update_backlog() || (absent && keep_flying);
       return std::pair<bool, std::uint64_t>{ok, backlog};
     };
@@ -387,7 +399,9 @@ int main(int argc, char** argv) {
         next_flow = now + flow_period;
         batches_since_flow = 0;
       }
-      if (!reader.take(b, flow_period)) continue;
+      const bool got = reader.take(b, flow_period);
+      bad_batches.count_undecodable(reader);
+      if (!got) continue;
       if (const auto why = sd::validate(b, limits)) {
         bad_batches.reject(*why + " (actor " + std::to_string(b.actor_id()) + ", seq " + std::to_string(b.seq()) + ")");
         continue;

@@ -2,7 +2,8 @@
 # Faults of the distributed run (deploy/launch.sh: replay, learner, 2 actors, monitor on an
 # isolated domain), one per mode:
 #   learner  kill -9 the learner. The actors keep flying their last policy (KEEP_FLYING, the
-#            default); the launcher restarts the learner with --resume from its newest
+#            default) once the replay has not heard it for the liveness timeout; the launcher
+#            restarts the learner (after 5 s here) with --resume from its newest
 #            checkpoint (written every second here); it resumes at the checkpoint's update
 #            count, the actors take the new instance's weights and training continues.
 #   replay   kill -9 the replay server. The launcher restarts it; it reloads its newest
@@ -34,8 +35,12 @@ trap '[[ -n "$stopped_pid" ]] && kill -CONT "$stopped_pid" 2>/dev/null; cleanup'
 ls /dev/shm > "$tmp/shm_before"
 sets=(--set 'trainer { total_steps: 100000000 eval_interval_steps: 0 checkpoint_interval_steps: 0 }'
       --set 'distributed { weights_every_updates: 50 stats_period_s: 0.25 learner_checkpoint_period_s: 1 replay_snapshot_period_s: 1 }')
+# The learner stays away 5 s (longer than the 3 s liveness timeout) so that the actors must
+# fly on without it; the other faults are restarted at once.
+delay=0
+[[ "$mode" == learner ]] && delay=5
 SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" \
-  --actors 2 --domain "$domain" --run-dir "$run" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
+  --actors 2 --domain "$domain" --run-dir "$run" --restart-delay "$delay" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
 
 training() {
@@ -50,15 +55,24 @@ actor_steps() { max_of "$run/monitor/actors.csv" env_steps; }
 case "$mode" in
 learner)
   victim=$(pid_of learner)
+  silent_before=$(grep -c "replay: no sample request from a learner" "$run/logs/replay.log")
   upd_kill=$(max_of "$run/monitor/learner.csv" updates)
   steps_kill=$(actor_steps)
   t_kill=$(now_ms); kill -KILL "$victim"
   wait_for 10 grep -q "learner exited with status 137; restarting it .* with --resume" "$tmp/launch.log" ||
     fail "the launcher did not restart the learner with --resume"
   t_detect=$(now_ms)
+  # While it is away the replay notices (no sample requests for 3 s) and lets the actors fly on.
+  [[ $silent_before -eq 0 ]] || fail "the replay called the learner silent $silent_before times while it was there"
+  wait_for 10 grep -q "replay: no sample request from a learner" "$run/logs/replay.log" ||
+    fail "the replay did not notice the learner was gone"
+  t_noticed=$(now_ms)
+  steps_noticed=$(actor_steps)
   wait_for 30 bash -c "sed -n '/--- restarted by launch.sh/,\$p' '$run/logs/learner.log' | grep -q 'resumed from'" ||
     fail "the restarted learner did not resume: $(after_restart learner | tail -5)"
   t_resumed=$(now_ms)
+  steps_back=$(actor_steps)
+  [[ $steps_back -gt $steps_noticed ]] || fail "actors did not fly on without the learner ($steps_noticed -> $steps_back env steps)"
   resumed_upd=$(after_restart learner | grep -o "resumed from [^:]*: [0-9]* updates" | awk '{print $(NF-1)}')
   [[ -n "$resumed_upd" && "$resumed_upd" -gt 0 ]] || fail "resumed at '$resumed_upd' updates"
   # Actors kept flying while it was away, then took the new instance's weights.
@@ -66,14 +80,14 @@ learner)
     fail "actor 0 never took the restarted learner's weights"
   t_recover=$(now_ms)
   steps_after=$(actor_steps)
-  [[ $steps_after -gt $steps_kill ]] || fail "actors stopped flying ($steps_kill -> $steps_after env steps)"
   wait_for 30 bash -c "[[ \$(awk -F, 'NR==1{for(i=1;i<=NF;i++) if(\$i==\"updates\") c=i} NR>1 && \$c+0>m {m=\$c+0} END{print m+0}' '$run/monitor/learner.csv') -gt $(( upd_kill + 1000 )) ]]" ||
     fail "training did not continue past $upd_kill updates"
   lost=$(( upd_kill > resumed_upd ? upd_kill - resumed_upd : 0 ))
-  echo "learner kill: detection $(( t_detect - t_kill )) ms, resumed from its checkpoint $(( t_resumed - t_kill )) ms," \
+  echo "learner kill: detection $(( t_detect - t_kill )) ms; the replay let the actors fly on after" \
+       "$(( t_noticed - t_kill )) ms (the actors' largest env-step count $steps_noticed -> $steps_back while the" \
+       "learner was away); restarted after the 5 s delay, resumed from its checkpoint $(( t_resumed - t_kill )) ms," \
        "actors on the new learner's weights $(( t_recover - t_kill )) ms after the kill;" \
-       "updates redone (since the checkpoint, at most 1 s of training): about $lost of $upd_kill;" \
-       "actors flew on: $steps_kill -> $steps_after env steps"
+       "updates redone (since the checkpoint, at most 1 s of training): about $lost of $upd_kill"
   ;;
 replay)
   victim=$(pid_of replay)

@@ -6,8 +6,8 @@
 //      done flags, empty and oversized batches) and byte-level garbage (a second participant
 //      registers a TopicDataType under the real type name "skyforge::msg::TransitionBatch" whose
 //      serialize() writes random, truncated, bit-flipped or wrongly encapsulated bytes). From
-//      skyforge/replay_stats: every decodable bad batch is rejected and counted, every good one
-//      is stored (inserted and size exact), undecodable samples are dropped without harm; from
+//      skyforge/replay_stats: every bad batch is rejected and counted (undecodable ones too,
+//      through Reader::undecodable), every good one is stored (inserted and size exact); from
 //      skyforge/replay_flow: the last seq stored for the rogue id is the last good one; from a
 //      SampleRequest (as the learner would send): every sampled transition is a good one (bad
 //      batches carry a marker action value that never appears in good ones); the replay log
@@ -16,7 +16,7 @@
 //      layer shapes, a params/architecture mismatch, NaN and absurd params, a wrong schema
 //      version, absurd and zero normaliser std, a NaN normaliser mean, an unknown output
 //      activation and garbage bytes, all with higher versions. From skyforge/actor_stats and the
-//      actor log: each decodable bad message is rejected and counted (weights_rejected), the
+//      actor log: each bad message is rejected and counted (weights_rejected), the
 //      actor keeps version 5 and keeps flying and publishing transitions (the replay stores
 //      them), and a later good policy (version 9) is still applied.
 // dds_transport covers the validator in-process and dds_replay_server a few bad batches from a
@@ -439,10 +439,12 @@ TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
     ASSERT_TRUE(garbage_tx.wait_for_acks(30s));
     const double bad_seconds = std::chrono::duration<double>(clock_type::now() - t_bad0).count();
     const std::uint64_t good_transitions = kGoodBatches * 64ull;
-    const std::uint64_t expect_rejected = bad + garbage_counted;
+    // Undecodable payloads are counted too (Reader::undecodable: Fast DDS drops them in take()).
+    const std::uint64_t expect_rejected = bad + garbage_counted + garbage_dropped;
     EXPECT_TRUE(wait_stats([&](const auto& s) { return s.inserted() == good_transitions && s.rejected() == expect_rejected; }, 20s))
         << "inserted " << rs.inserted() << " (expected " << good_transitions << "), rejected " << rs.rejected()
-        << " (expected " << bad << " bad batches + " << garbage_counted << " decodable garbage)";
+        << " (expected " << bad << " bad batches + " << garbage_counted << " decodable garbage + " << garbage_dropped
+        << " undecodable)";
     EXPECT_EQ(rs.size(), good_transitions);
     // Nothing more trickles in later.
     std::this_thread::sleep_for(1s);
@@ -450,8 +452,8 @@ TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
     EXPECT_EQ(rs.inserted(), good_transitions);
     EXPECT_EQ(rs.rejected(), expect_rejected);
     std::printf("part 1: %llu good batches (%llu transitions) stored; %llu bad batches and %llu garbage payloads sent "
-                "in %.2f s: %llu rejected (all %llu bad + %llu garbage that decoded), %llu garbage undecodable and "
-                "dropped by the reader, %llu garbage candidates skipped as they decoded into valid batches\n",
+                "in %.2f s: %llu rejected (all %llu bad + %llu garbage that decoded + %llu garbage undecodable, "
+                "counted from the reader), %llu garbage candidates skipped as they decoded into valid batches\n",
                 static_cast<unsigned long long>(kGoodBatches), static_cast<unsigned long long>(good_transitions),
                 static_cast<unsigned long long>(bad), static_cast<unsigned long long>(garbage_sent), bad_seconds,
                 static_cast<unsigned long long>(rs.rejected()), static_cast<unsigned long long>(bad),
@@ -561,7 +563,7 @@ TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
       ++wgarbage;
       std::this_thread::sleep_for(20ms);  // keep-last 1: let the actor take each one
     }
-    rejected_weights += wgarbage_counted;
+    rejected_weights += wgarbage;  // decodable ones fail validation, the others fail to decode: all counted
     EXPECT_TRUE(wait_actor([&](const auto& s) { return s.weights_rejected() == rejected_weights && s.env_steps() > steps0; }, 10s))
         << "weights_rejected " << as.weights_rejected() << ", expected " << rejected_weights;
     EXPECT_EQ(as.policy_version(), 5u);

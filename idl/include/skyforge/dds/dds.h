@@ -14,9 +14,12 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <array>
+#include <atomic>
 #include <chrono>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -73,16 +76,48 @@ std::string qos_file_from_env(const std::string& fallback);
 // some fastcdr exceptions escape (BadParamException on a corrupt encapsulation header, found by
 // fuzz_samples), which would unwind through Fast DDS into a reader's take() and end the
 // process: a peer must not be able to do that. A payload that does not deserialize is dropped.
+// Payloads that failed to decode are counted (Fast DDS drops them inside take(), so a reader
+// never sees them): Reader::undecodable() reports them, and the processes count them as
+// rejected messages.
+class DecodeCounter {
+ public:
+  std::uint64_t undecodable() const { return undecodable_.load(std::memory_order_relaxed); }
+
+ protected:
+  std::atomic<std::uint64_t> undecodable_{0};
+};
+
 template <class PubSub>
-class SafeType : public PubSub {
+class SafeType : public PubSub, public DecodeCounter {
  public:
   bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    bool ok = false;
     try {
-      return PubSub::deserialize(payload, data);
+      ok = PubSub::deserialize(payload, data);
     } catch (...) {
-      return false;
+      ok = false;
     }
+    if (!ok) count_failure(payload);
+    return ok;
   }
+
+ private:
+  // Fast DDS decodes a received sample more than once: to compute the instance key of a keyed
+  // topic when it arrives, and again in take(). A failure is counted once per distinct
+  // payload (buffer, length, content hash) among the last 256 failures.
+  void count_failure(const eprosima::fastrtps::rtps::SerializedPayload_t* payload) {
+    std::uint64_t h = 1469598103934665603ull ^ reinterpret_cast<std::uintptr_t>(payload->data) ^
+                      (std::uint64_t{payload->length} << 40);
+    for (std::uint32_t i = 0; i < payload->length; ++i) h = (h ^ payload->data[i]) * 1099511628211ull;
+    std::lock_guard<std::mutex> lock(mu_);
+    for (std::uint64_t k : recent_)
+      if (k == h) return;
+    recent_[next_++ % recent_.size()] = h;
+    undecodable_.fetch_add(1, std::memory_order_relaxed);
+  }
+  std::mutex mu_;
+  std::array<std::uint64_t, 256> recent_{};
+  std::size_t next_ = 0;
 };
 
 class Participant {
@@ -100,13 +135,24 @@ class Participant {
   eprosima::fastdds::dds::Topic* topic(const std::string& name) {
     auto it = topics_.find(name);
     if (it != topics_.end()) return it->second;
-    eprosima::fastdds::dds::TypeSupport type(new SafeType<PubSub>());
+    auto* safe = new SafeType<PubSub>();
+    eprosima::fastdds::dds::TypeSupport type(safe);
     if (type.register_type(participant_) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
       throw DdsError("cannot register type " + type.get_type_name());
+    // A type already registered by another topic keeps its first instance: count with that.
+    const DecodeCounter* counter = safe;
+    if (auto registered = participant_->find_type(type.get_type_name()); registered.get() != nullptr)
+      if (auto* c = dynamic_cast<const DecodeCounter*>(registered.get())) counter = c;
     auto* t = participant_->create_topic(name, type.get_type_name(), eprosima::fastdds::dds::TOPIC_QOS_DEFAULT);
     if (!t) throw DdsError("cannot create topic " + name);
     topics_.emplace(name, t);
+    counters_.emplace(name, counter);
     return t;
+  }
+  // Samples of topic `name` (and any topic of its type) that failed to decode in this participant.
+  std::uint64_t undecodable(const std::string& name) const {
+    auto it = counters_.find(name);
+    return it == counters_.end() ? 0 : it->second->undecodable();
   }
 
  private:
@@ -114,6 +160,7 @@ class Participant {
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  std::map<std::string, const DecodeCounter*> counters_;
 };
 
 enum class WriteResult { kOk, kTimeout, kError };
@@ -161,7 +208,7 @@ class Writer {
 template <class T, class PubSub>
 class Reader {
  public:
-  Reader(Participant& p, const std::string& topic, const std::string& profile) : p_(p) {
+  Reader(Participant& p, const std::string& topic, const std::string& profile) : p_(p), topic_(topic) {
     reader_ = p.subscriber()->create_datareader_with_profile(p.topic<PubSub>(topic), profile);
     if (!reader_) throw DdsError("cannot create reader on " + topic + " with profile " + profile);
   }
@@ -187,9 +234,12 @@ class Reader {
     reader_->get_subscription_matched_status(st);
     return st.current_count;
   }
+  // Received samples that did not decode (dropped by Fast DDS inside take()).
+  std::uint64_t undecodable() const { return p_.undecodable(topic_); }
 
  private:
   Participant& p_;
+  std::string topic_;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
 };
 

@@ -125,10 +125,17 @@ class RejectLog {
     }
   }
   std::uint64_t total() const { return total_; }
+  // Counts what `reader` received but could not decode (Fast DDS drops those samples inside
+  // take(), so they never reach validation) as rejected, once each.
+  template <class R>
+  void count_undecodable(const R& reader) {
+    for (const std::uint64_t n = reader.undecodable(); undecodable_seen_ < n; ++undecodable_seen_)
+      reject("undecodable payload (not valid CDR for this type)");
+  }
 
  private:
   std::string what_;
-  std::uint64_t total_ = 0, since_ = 0;
+  std::uint64_t total_ = 0, since_ = 0, undecodable_seen_ = 0;
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now() - std::chrono::hours(1);
 };
 
