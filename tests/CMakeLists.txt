@@ -59,12 +59,15 @@ set_tests_properties(e2e_learn_c1_vs_single PROPERTIES TIMEOUT 600 RESOURCE_LOCK
 # Faults (issue 6): an actor killed with SIGKILL mid-run is restarted and rejoins.
 add_test(NAME fault_actor_kill COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/actor_kill_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(fault_actor_kill PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
-# kill -9 the learner (resumes from its checkpoint) or the replay (reloads its snapshot); an
-# actor stopped with SIGSTOP is reported silent by the learner (fault/process_kill_test.sh).
-foreach(mode learner replay silent)
+# kill -9 the learner (resumes from its checkpoint; actors fly on, or pause with PAUSE) or the
+# replay (reloads its snapshot); an actor stopped with SIGSTOP is reported silent by the
+# learner (fault/process_kill_test.sh).
+foreach(mode learner replay pause silent)
   set(name fault_${mode}_kill)
   if(mode STREQUAL "silent")
     set(name fault_silent_actor)
+  elseif(mode STREQUAL "pause")
+    set(name fault_learner_kill_pause)
   endif()
   add_test(NAME ${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/process_kill_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${mode})
   set_tests_properties(${name} PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)

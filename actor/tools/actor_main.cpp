@@ -255,13 +255,16 @@ int main(int argc, char** argv) {
       auto learner_ok = [&] {
         if (!need_learner) return true;
         if (ep_writer.matched() > 0) learner_seen = true;
-        if (pause_without_learner) return learner_alive() && ep_writer.matched() > 0;
+        const bool alive = learner_alive();  // logs losing and regaining it in either mode
+        if (pause_without_learner) return alive && ep_writer.matched() > 0;
         return learner_seen;
       };
-      if (need_learner) learner_alive();
-      while (!sd::stop_requested() && !expired() &&
-             !(flow_seen && accept && tx.matched() > 0 && learner_ok() &&
-               static_cast<std::int64_t>(seq) - acked_seq <= static_cast<std::int64_t>(dc.actor_window()))) {
+      auto can_publish = [&] {
+        const bool learner = learner_ok();  // first: it also keeps the learner's liveness current
+        return flow_seen && accept && tx.matched() > 0 && learner &&
+               static_cast<std::int64_t>(seq) - acked_seq <= static_cast<std::int64_t>(dc.actor_window());
+      };
+      while (!sd::stop_requested() && !expired() && !can_publish()) {
         const auto w0 = clock_type::now();
         poll_flow(ms(2));
         poll_weights();

@@ -9,6 +9,8 @@
 #   replay   kill -9 the replay server. The launcher restarts it; it reloads its newest
 #            snapshot (every second here); actors see the new instance, reset their window and
 #            publish again, the learner is served again; nothing is done by hand.
+#   pause    as learner, with distributed.on_learner_loss: PAUSE: the actors stop stepping
+#            once the learner is silent for the liveness timeout, and go on when it is back.
 #   silent   SIGSTOP an actor: the learner reports it silent within the liveness timeout (3 s)
 #            and the monitor's learner stats count it; after SIGCONT it is reported back.
 # Prints detection time, recovery time and what was lost (updates or transitions).
@@ -16,7 +18,7 @@
 set -uo pipefail
 bin="$1" src="$2" mode="$3"
 source "$(dirname "${BASH_SOURCE[0]}")/../e2e/run_lib.sh"
-case "$mode" in learner) setup_run 31 ;; replay) setup_run 47 ;; silent) setup_run 59 ;; *) echo "mode?"; exit 2 ;; esac
+case "$mode" in learner) setup_run 31 ;; replay) setup_run 47 ;; silent) setup_run 59 ;; pause) setup_run 71 ;; *) echo "mode?"; exit 2 ;; esac
 now_ms() { date +%s%3N; }
 pid_of() {  # the running skyforge_$1 of this domain (with --actor-id $2 for an actor)
   local pat="skyforge_$1\x00.*--domain\x00${domain}\x00"
@@ -38,7 +40,8 @@ sets=(--set 'trainer { total_steps: 100000000 eval_interval_steps: 0 checkpoint_
 # The learner stays away 5 s (longer than the 3 s liveness timeout) so that the actors must
 # fly on without it; the other faults are restarted at once.
 delay=0
-[[ "$mode" == learner ]] && delay=5
+[[ "$mode" == learner || "$mode" == pause ]] && delay=5
+[[ "$mode" == pause ]] && sets+=(--set 'distributed { on_learner_loss: PAUSE }')
 SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" \
   --actors 2 --domain "$domain" --run-dir "$run" --restart-delay "$delay" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
@@ -112,6 +115,24 @@ replay)
        "inserting past the kill point again $(( t_recover - t_kill )) ms after it;" \
        "transitions lost: $(( ins_kill - restored )) stored after the last snapshot (${restored} restored of >= ${ins_kill})" \
        "+ $in_flight batches in flight from the actors"
+  ;;
+pause)
+  victim=$(pid_of learner)
+  t_kill=$(now_ms); kill -KILL "$victim"
+  wait_for 10 grep -q "actor 0: no learner heard for .*pausing until it is back" "$run/logs/actor_0.log" ||
+    fail "actor 0 did not pause without the learner"
+  t_paused=$(now_ms)
+  sleep 0.5  # a batch in progress is finished and the stats catch up
+  steps_paused=$(actor_steps)
+  sleep 1.5
+  steps_later=$(actor_steps)
+  [[ $steps_later -eq $steps_paused ]] || fail "actors kept stepping while paused ($steps_paused -> $steps_later)"
+  wait_for 30 grep -q "actor 0: learner back" "$run/logs/actor_0.log" || fail "actor 0 did not see the learner back"
+  t_back=$(now_ms)
+  wait_for 20 bash -c "[[ \$(awk -F, 'NR==1{for(i=1;i<=NF;i++) if(\$i==\"env_steps\") c=i} NR>1 && \$c+0>m {m=\$c+0} END{print m+0}' '$run/monitor/actors.csv') -gt $steps_later ]]" ||
+    fail "actors did not fly again after the learner came back"
+  echo "learner kill with PAUSE: actors paused $(( t_paused - t_kill )) ms after the kill (held at $steps_paused env steps)," \
+       "flew again after the restarted learner was heard $(( t_back - t_kill )) ms after the kill"
   ;;
 silent)
   victim=$(pid_of actor 1)
