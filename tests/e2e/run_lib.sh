@@ -21,3 +21,21 @@ max_of() { awk -F, -v c="$(col "$1" "$2")" 'NR > 1 && $c + 0 > m { m = $c + 0 } 
 left_processes() {
   grep -l -a -P "skyforge_(replay|learner|actor|monitor)\x00.*--domain\x00${domain}\x00" /proc/[0-9]*/cmdline 2>/dev/null || true
 }
+#   above FILE NAME N  the column NAME of FILE has reached a value > N (for polling)
+above() { [[ -s "$1" && $(max_of "$1" "$2") -gt $3 ]]; }
+#   stop_run_killed    SIGINT to the launcher: exit 130, no process of $domain left, and the
+#                      shared-memory files a SIGKILLed process leaves (Fast DDS cannot remove
+#                      them; RUN_SERIAL, so they are this test's) removed; prints how many.
+#                      Needs $tmp/shm_before (ls /dev/shm at the start).
+stop_run_killed() {
+  kill -INT "$launcher_pid"; wait "$launcher_pid"; local rc=$?; launcher_pid=""
+  [[ $rc -eq 130 ]] || fail "launcher exit status $rc after SIGINT, expected 130"
+  local left; left=$(left_processes)
+  [[ -z "$left" ]] || fail "processes left: $left"
+  ls /dev/shm > "$tmp/shm_after"
+  local f n=0
+  for f in $(comm -13 <(sort "$tmp/shm_before") <(sort "$tmp/shm_after") | grep -E 'fastrtps|_mutex' || true); do
+    rm -f "/dev/shm/$f"; n=$(( n + 1 ))
+  done
+  shm_removed=$n
+}

@@ -66,17 +66,8 @@ upd1=$(max_of "$run/monitor/learner.csv" updates)
 rej=$(max_of "$run/monitor/replay.csv" rejected)
 [[ $rej -eq 0 ]] || fail "replay rejected $rej messages"
 
-kill -INT "$launcher_pid"; wait "$launcher_pid"; rc=$?; launcher_pid=""
-[[ $rc -eq 130 ]] || fail "launcher exit status $rc after SIGINT, expected 130"
-left=$(left_processes)
-[[ -z "$left" ]] || fail "processes left: $left"
-
-# Only the killed actor could leave shared-memory files (no other DDS test runs beside this
-# one: RUN_SERIAL): remove them.
-ls /dev/shm > "$tmp/shm_after"
-leftover=$(comm -13 <(sort "$tmp/shm_before") <(sort "$tmp/shm_after") | grep -E 'fastrtps|_mutex' || true)
-n_left=0
-for f in $leftover; do rm -f "/dev/shm/$f"; n_left=$(( n_left + 1 )); done
+stop_run_killed
+n_left=$shm_removed
 echo "detection $(( t_detect - t_kill )) ms, recovery (new actor on policy version $version) $(( t_recover - t_kill )) ms;" \
      "replay $ins0 -> $ins1 transitions, learner $upd0 -> $upd1 updates while actor 1 was replaced;" \
      "transitions lost: at most actor_window (16) batches of actor 1; $n_left shared-memory files of the killed actor removed"

@@ -26,6 +26,7 @@ pid_of() {  # the running skyforge_$1 of this domain (with --actor-id $2 for an 
   grep -l -a -P "$pat" /proc/[0-9]*/cmdline 2>/dev/null | head -1 | cut -d/ -f3
 }
 after_restart() { sed -n '/--- restarted by launch.sh/,$p' "$run/logs/$1.log"; }
+restarted_says() { after_restart "$1" | grep -q -- "$2"; }
 wait_for() {  # wait_for SECONDS CMD...: poll CMD every 50 ms
   local deadline=$(( $(now_ms) + $1 * 1000 )); shift
   while [[ $(now_ms) -lt $deadline ]]; do "$@" && return 0; sleep 0.05; done
@@ -71,7 +72,7 @@ learner)
     fail "the replay did not notice the learner was gone"
   t_noticed=$(now_ms)
   steps_noticed=$(actor_steps)
-  wait_for 30 bash -c "sed -n '/--- restarted by launch.sh/,\$p' '$run/logs/learner.log' | grep -q 'resumed from'" ||
+  wait_for 30 restarted_says learner "resumed from" ||
     fail "the restarted learner did not resume: $(after_restart learner | tail -5)"
   t_resumed=$(now_ms)
   steps_back=$(actor_steps)
@@ -83,7 +84,7 @@ learner)
     fail "actor 0 never took the restarted learner's weights"
   t_recover=$(now_ms)
   steps_after=$(actor_steps)
-  wait_for 30 bash -c "[[ \$(awk -F, 'NR==1{for(i=1;i<=NF;i++) if(\$i==\"updates\") c=i} NR>1 && \$c+0>m {m=\$c+0} END{print m+0}' '$run/monitor/learner.csv') -gt $(( upd_kill + 1000 )) ]]" ||
+  wait_for 30 above "$run/monitor/learner.csv" updates "$(( upd_kill + 1000 ))" ||
     fail "training did not continue past $upd_kill updates"
   lost=$(( upd_kill > resumed_upd ? upd_kill - resumed_upd : 0 ))
   echo "learner kill: detection $(( t_detect - t_kill )) ms; the replay let the actors fly on after" \
@@ -99,16 +100,16 @@ replay)
   t_kill=$(now_ms); kill -KILL "$victim"
   wait_for 10 grep -q "replay exited with status 137; restarting it" "$tmp/launch.log" || fail "the launcher did not restart the replay"
   t_detect=$(now_ms)
-  wait_for 30 bash -c "sed -n '/--- restarted by launch.sh/,\$p' '$run/logs/replay.log' | grep -q 'replay: reloaded'" ||
+  wait_for 30 restarted_says replay "replay: reloaded" ||
     fail "the restarted replay did not reload a snapshot: $(after_restart replay | tail -5)"
   t_reloaded=$(now_ms)
   restored=$(after_restart replay | grep -o "[0-9]* inserted in all" | awk '{print $1}')
   wait_for 30 grep -q "actor 1: replay restarted" "$run/logs/actor_1.log" || fail "actor 1 did not see the new replay"
   # Inserting again past the kill and the learner served again.
-  wait_for 40 bash -c "[[ \$(awk -F, 'NR==1{for(i=1;i<=NF;i++) if(\$i==\"inserted\") c=i} NR>1 && \$c+0>m {m=\$c+0} END{print m+0}' '$run/monitor/replay.csv') -gt $(( ins_kill + 5000 )) ]]" ||
+  wait_for 40 above "$run/monitor/replay.csv" inserted "$(( ins_kill + 5000 ))" ||
     fail "the replay did not get past $ins_kill inserted transitions"
   t_recover=$(now_ms)
-  wait_for 30 bash -c "[[ \$(awk -F, 'NR==1{for(i=1;i<=NF;i++) if(\$i==\"updates\") c=i} NR>1 && \$c+0>m {m=\$c+0} END{print m+0}' '$run/monitor/learner.csv') -gt $(( upd_kill + 500 )) ]]" ||
+  wait_for 30 above "$run/monitor/learner.csv" updates "$(( upd_kill + 500 ))" ||
     fail "the learner was not served again after the replay restart"
   in_flight=$(grep -h -o "replay restarted; [0-9]* batches" "$run"/logs/actor_*.log | awk '{s += $3} END {print s + 0}')
   echo "replay kill: detection $(( t_detect - t_kill )) ms, snapshot reloaded $(( t_reloaded - t_kill )) ms," \
@@ -129,7 +130,7 @@ pause)
   [[ $steps_later -eq $steps_paused ]] || fail "actors kept stepping while paused ($steps_paused -> $steps_later)"
   wait_for 30 grep -q "actor 0: learner back" "$run/logs/actor_0.log" || fail "actor 0 did not see the learner back"
   t_back=$(now_ms)
-  wait_for 20 bash -c "[[ \$(awk -F, 'NR==1{for(i=1;i<=NF;i++) if(\$i==\"env_steps\") c=i} NR>1 && \$c+0>m {m=\$c+0} END{print m+0}' '$run/monitor/actors.csv') -gt $steps_later ]]" ||
+  wait_for 20 above "$run/monitor/actors.csv" env_steps "$steps_later" ||
     fail "actors did not fly again after the learner came back"
   echo "learner kill with PAUSE: actors paused $(( t_paused - t_kill )) ms after the kill (held at $steps_paused env steps)," \
        "flew again after the restarted learner was heard $(( t_back - t_kill )) ms after the kill"
@@ -139,7 +140,7 @@ silent)
   t_stop=$(now_ms); kill -STOP "$victim"; stopped_pid=$victim
   wait_for 10 grep -q "liveness: actor 1 silent" "$run/logs/learner.log" || fail "the learner did not report actor 1 silent"
   t_detect=$(now_ms)
-  wait_for 5 bash -c "awk -F, 'NR==1{for(i=1;i<=NF;i++) if(\$i==\"actors_silent\") c=i} NR>1 && \$c+0>=1 {f=1} END{exit !f}' '$run/monitor/learner.csv'" ||
+  wait_for 5 above "$run/monitor/learner.csv" actors_silent 0 ||
     fail "the learner's stats never counted a silent actor"
   kill -CONT "$victim"; stopped_pid=""
   t_cont=$(now_ms)
@@ -152,13 +153,5 @@ esac
 
 rej=$(max_of "$run/monitor/replay.csv" rejected)
 [[ $rej -eq 0 ]] || fail "replay rejected $rej messages"
-kill -INT "$launcher_pid"; wait "$launcher_pid"; rc=$?; launcher_pid=""
-[[ $rc -eq 130 ]] || fail "launcher exit status $rc after SIGINT, expected 130"
-left=$(left_processes)
-[[ -z "$left" ]] || fail "processes left: $left"
-# Only the killed process could leave shared-memory files (RUN_SERIAL): remove them.
-ls /dev/shm > "$tmp/shm_after"
-for f in $(comm -13 <(sort "$tmp/shm_before") <(sort "$tmp/shm_after") | grep -E 'fastrtps|_mutex' || true); do
-  rm -f "/dev/shm/$f"
-done
+stop_run_killed
 echo "PASS"

@@ -194,16 +194,8 @@ struct Child {
 };
 
 void spawn(Child& c, const std::vector<std::string>& args, const std::string& log) {
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, 1, 2);
-  const int rc = posix_spawn(&c.pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  ASSERT_EQ(rc, 0) << "cannot spawn " << args[0];
+  c.pid = testing::spawn_logged(args, log);
+  ASSERT_GT(c.pid, 0) << "cannot spawn " << args[0];
   c.reaper.pid = c.pid;
   c.log = log;
 }

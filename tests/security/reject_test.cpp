@@ -86,19 +86,7 @@ std::string read_file(const fs::path& p) {
 }
 
 // Spawns argv with stdout and stderr into `log`.
-pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, 1, 2);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  return rc == 0 ? pid : -1;
-}
+pid_t spawn(const std::vector<std::string>& args, const fs::path& log) { return testing::spawn_logged(args, log.string()); }
 
 // SIGTERM, then the exit status within 15 s (-1 if it had to be killed).
 int stop(testing::ChildReaper& child) {
