@@ -247,6 +247,17 @@ int main(int argc, char** argv) {
         sd::stop_flag() = true;
       }
     });
+    // If the ingest loop below throws, the serve thread is stopped and joined on the way out.
+    struct StopAndJoin {
+      std::thread& t;
+      skyforge::replay::ReplayBuffer& b;
+      ~StopAndJoin() {
+        if (!t.joinable()) return;
+        sd::stop_flag() = true;
+        b.close();
+        t.join();
+      }
+    } stop_server{server, buffer};
 
     const auto t0 = clock_type::now();
     auto next_stats = t0, last_stats = t0, next_flow = t0;
@@ -329,6 +340,14 @@ int main(int argc, char** argv) {
         snapshot_busy = false;
       });
     };
+    // Declared after everything the writer thread uses, so it is joined before they go, also
+    // when the loop below throws (a joinable std::thread must not be destroyed).
+    struct JoinOnExit {
+      std::thread& t;
+      ~JoinOnExit() {
+        if (t.joinable()) t.join();
+      }
+    } join_snapshot_writer{snapshot_writer};
     const double snapshot_period = dc.replay_snapshot_period_s();
     auto next_snapshot = t0 + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(snapshot_period));
     auto publish_flow = [&] {
