@@ -39,7 +39,18 @@ void fsync_dir(const std::filesystem::path& dir) {
 
 std::uint32_t crc32c(std::string_view bytes) {
   std::uint32_t c = 0xFFFFFFFFu;
-  for (const char ch : bytes) c = kCrcTable[(c ^ static_cast<unsigned char>(ch)) & 0xFFu] ^ (c >> 8);
+  std::size_t i = 0;
+#if defined(__SSE4_2__)
+  // The SSE4.2 crc32 instruction computes exactly this polynomial, 8 bytes at a time.
+  std::uint64_t c64 = c;
+  for (; i + 8 <= bytes.size(); i += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, bytes.data() + i, 8);
+    c64 = __builtin_ia32_crc32di(c64, w);
+  }
+  c = static_cast<std::uint32_t>(c64);
+#endif
+  for (; i < bytes.size(); ++i) c = kCrcTable[(c ^ static_cast<unsigned char>(bytes[i])) & 0xFFu] ^ (c >> 8);
   return c ^ 0xFFFFFFFFu;
 }
 

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "skyforge/common/checkpoint.h"
 #include "skyforge/replay/replay.h"
 
 namespace {
@@ -174,6 +175,52 @@ void BM_sum_tree_update(benchmark::State& state) {
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
 }
 BENCHMARK(BM_sum_tree_update);
+
+// Replay snapshots of a full 1e6 buffer (what skyforge_replay and trainer checkpoints write):
+// the copy out of the buffer (the part that holds its lock), the sealed bytes (CRC-32C and
+// protobuf), and parsing plus restoring them. items_per_second counts transitions.
+void BM_replay_snapshot_copy(benchmark::State& state) {
+  ReplayBuffer rb(bench_config(state.range(0) != 0));
+  Rng rng(6);
+  fill(rb, rng);
+  for (auto _ : state) {
+    auto st = rb.save_state();
+    benchmark::DoNotOptimize(st);
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * kCapacity));
+}
+BENCHMARK(BM_replay_snapshot_copy)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_replay_snapshot_seal(benchmark::State& state) {
+  ReplayBuffer rb(bench_config(false));
+  Rng rng(7);
+  fill(rb, rng);
+  const auto st = rb.save_state();
+  std::size_t bytes = 0;
+  for (auto _ : state) {
+    const std::string sealed = skyforge::seal_checkpoint("replay", st);
+    bytes = sealed.size();
+    benchmark::DoNotOptimize(sealed.data());
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * kCapacity));
+  state.counters["MB"] = static_cast<double>(bytes) / 1e6;
+}
+BENCHMARK(BM_replay_snapshot_seal)->Unit(benchmark::kMillisecond);
+
+void BM_replay_snapshot_restore(benchmark::State& state) {
+  ReplayBuffer rb(bench_config(false));
+  Rng rng(8);
+  fill(rb, rng);
+  const std::string sealed = skyforge::seal_checkpoint("replay", rb.save_state());
+  ReplayBuffer target(bench_config(false));
+  for (auto _ : state) {
+    skyforge::config::ReplayState st;
+    skyforge::open_checkpoint(sealed, "replay", st, "bench");
+    target.restore_state(st);
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * kCapacity));
+}
+BENCHMARK(BM_replay_snapshot_restore)->Unit(benchmark::kMillisecond);
 
 void BM_sum_tree_find(benchmark::State& state) {
   SumTree t(kCapacity);

@@ -164,5 +164,25 @@ TEST(Crc32c, KnownVector) {
   EXPECT_EQ(crc32c(""), 0u);
 }
 
+TEST(Crc32c, MatchesTheBitwiseDefinitionAtEveryLength) {
+  // Bitwise reflected CRC-32C: the definition, against the table / SSE4.2 paths.
+  auto reference = [](std::string_view b) {
+    std::uint32_t c = 0xFFFFFFFFu;
+    for (unsigned char ch : b) {
+      c ^= ch;
+      for (int k = 0; k < 8; ++k) c = (c & 1u) ? (c >> 1) ^ 0x82F63B78u : c >> 1;
+    }
+    return c ^ 0xFFFFFFFFu;
+  };
+  Rng rng(3);
+  std::string data(300, '\0');
+  for (char& ch : data) ch = static_cast<char>(rng.uniform_index(256));
+  for (std::size_t off : {0u, 1u, 3u})
+    for (std::size_t len = 0; len + off <= data.size(); len += 7) {
+      const std::string_view v(data.data() + off, len);
+      ASSERT_EQ(crc32c(v), reference(v)) << "offset " << off << " length " << len;
+    }
+}
+
 }  // namespace
 }  // namespace skyforge::learner
