@@ -171,7 +171,9 @@ int main(int argc, char** argv) {
         if (flow.instance() != replay_instance) {
           // A (re)started replay: what was in flight to the old one is gone; restart the window.
           if (replay_instance != 0) {
-            const auto lost = static_cast<std::uint64_t>(static_cast<std::int64_t>(seq) - 1 - acked_seq);
+            // (acked_seq can be ahead of seq when this actor restarted and the replay remembered
+            // its id's earlier sequence numbers.)
+            const auto lost = static_cast<std::uint64_t>(std::max<std::int64_t>(0, static_cast<std::int64_t>(seq) - 1 - acked_seq));
             lost_in_flight += lost;
             spdlog::warn("actor {}: replay restarted; {} batches in flight to the old one are lost", actor_id, lost);
           }

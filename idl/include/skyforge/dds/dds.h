@@ -149,10 +149,10 @@ class Participant {
     counters_.emplace(name, counter);
     return t;
   }
-  // Samples of topic `name` (and any topic of its type) that failed to decode in this participant.
-  std::uint64_t undecodable(const std::string& name) const {
+  // The decode-failure counter of topic `name`'s type in this participant (after topic()).
+  const DecodeCounter* decode_counter(const std::string& name) const {
     auto it = counters_.find(name);
-    return it == counters_.end() ? 0 : it->second->undecodable();
+    return it == counters_.end() ? nullptr : it->second;
   }
 
  private:
@@ -208,9 +208,10 @@ class Writer {
 template <class T, class PubSub>
 class Reader {
  public:
-  Reader(Participant& p, const std::string& topic, const std::string& profile) : p_(p), topic_(topic) {
+  Reader(Participant& p, const std::string& topic, const std::string& profile) : p_(p) {
     reader_ = p.subscriber()->create_datareader_with_profile(p.topic<PubSub>(topic), profile);
     if (!reader_) throw DdsError("cannot create reader on " + topic + " with profile " + profile);
+    decode_ = p.decode_counter(topic);
   }
   ~Reader() { p_.subscriber()->delete_datareader(reader_); }
   Reader(const Reader&) = delete;
@@ -235,12 +236,12 @@ class Reader {
     return st.current_count;
   }
   // Received samples that did not decode (dropped by Fast DDS inside take()).
-  std::uint64_t undecodable() const { return p_.undecodable(topic_); }
+  std::uint64_t undecodable() const { return decode_ ? decode_->undecodable() : 0; }
 
  private:
   Participant& p_;
-  std::string topic_;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+  const DecodeCounter* decode_ = nullptr;
 };
 
 template <class T, class PubSub>
