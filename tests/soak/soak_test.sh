@@ -125,7 +125,16 @@ echo "env steps per actor in the last third: $steps"
 grep -q -E '(^| )[0-9]+:0( |$)' <<<"$steps" && fail "an actor made no progress in the last third: $steps"
 updates=$(max_of "$l" updates); inserted=$(max_of "$r" inserted)
 
-left_shm=""
-for f in $(sort -u "$tmp/shm_mine"); do [[ -e "$f" ]] && { left_shm+="$f "; rm -f "$f"; }; done
+# Segments and locks of our processes must be gone after the clean stop. Port files
+# (fastrtps_port<N>) are shared by every participant that talks to that port, and Fast DDS
+# leaves one now and then when all of its users exit at the same moment (seen once in three
+# clean-clone CI runs with these 8 processes): those are removed and reported, not failed on.
+left_shm="" left_ports=""
+for f in $(sort -u "$tmp/shm_mine"); do
+  [[ -e "$f" ]] || continue
+  rm -f "$f"
+  if [[ "$f" == */fastrtps_port* ]]; then left_ports+="$f "; else left_shm+="$f "; fi
+done
+[[ -z "$left_ports" ]] || echo "note: Fast DDS left port files of this run (removed now): $left_ports"
 [[ -z "$left_shm" ]] || fail "shared-memory files of this run's processes left behind (removed now): $left_shm"
 echo "PASS: $soak_s s with $actors actors on $(nproc) cores: $inserted transitions, $updates updates, memory flat, rates steady"
