@@ -1,6 +1,9 @@
 #include "skyforge/learner/curriculum.h"
 
 #include <stdexcept>
+#include <string>
+
+#include "skyforge/common/checkpoint.h"
 
 namespace skyforge::learner {
 
@@ -39,6 +42,19 @@ void CurriculumController::restore(int stage, const std::deque<bool>& window) {
   window_ = window;
   successes_ = 0;
   for (bool s : window_) successes_ += s;
+}
+
+config::CurriculumState CurriculumController::save_state() const {
+  config::CurriculumState s;
+  s.set_stage(stage_);
+  for (bool b : window_) s.add_window(b);
+  return s;
+}
+
+void CurriculumController::restore_state(const config::CurriculumState& s) {
+  if (s.stage() < 0 || s.stage() >= num_stages_)
+    throw CheckpointError("curriculum stage " + std::to_string(s.stage()) + " does not exist in this config");
+  restore(s.stage(), std::deque<bool>(s.window().begin(), s.window().end()));
 }
 
 }  // namespace skyforge::learner

@@ -249,9 +249,7 @@ config::TrainerCheckpoint Trainer::save_checkpoint(bool with_replay) const {
   c.set_promotions(counters_.promotions);
   *c.mutable_agent() = agent_->save_state();
   *c.mutable_normalizer() = save_normalizer(normalizer_);
-  auto* cur = c.mutable_curriculum();
-  cur->set_stage(curriculum_.stage());
-  for (bool b : curriculum_.window()) cur->add_window(b);
+  *c.mutable_curriculum() = curriculum_.save_state();
   *c.mutable_schedule() = schedule_.save_state();
   if (with_replay) *c.mutable_replay() = replay_.save_state();
   *c.mutable_env() = env_.save_state();
@@ -277,10 +275,7 @@ config::TrainerCheckpoint Trainer::save_checkpoint(bool with_replay) const {
 void Trainer::restore_checkpoint(const config::TrainerCheckpoint& c) {
   agent_->restore_state(c.agent());
   load_normalizer(c.normalizer(), normalizer_, "normalizer");
-  const auto& cur = c.curriculum();
-  if (cur.stage() < 0 || cur.stage() >= curriculum_.num_stages())
-    throw CheckpointError("curriculum stage " + std::to_string(cur.stage()) + " does not exist in this config");
-  curriculum_.restore(cur.stage(), std::deque<bool>(cur.window().begin(), cur.window().end()));
+  curriculum_.restore_state(c.curriculum());
   schedule_.restore_state(c.schedule());
   if (c.has_replay()) replay_.restore_state(c.replay());
   env_.restore_state(c.env());

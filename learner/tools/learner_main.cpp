@@ -107,11 +107,12 @@ int main(int argc, char** argv) {
       if (!google::protobuf::TextFormat::ParseFromString(ckpt.config(), &saved))
         throw skyforge::CheckpointError(resume_file + ": its config does not parse");
       skyforge::check_resume_config(saved, cfg);
-      agent.restore_state(ckpt.agent());
-      const auto& cur = ckpt.curriculum();
-      if (cur.stage() < 0 || cur.stage() >= curriculum.num_stages())
-        throw skyforge::CheckpointError(resume_file + ": curriculum stage " + std::to_string(cur.stage()) + " out of range");
-      curriculum.restore(cur.stage(), std::deque<bool>(cur.window().begin(), cur.window().end()));
+      try {
+        agent.restore_state(ckpt.agent());
+        curriculum.restore_state(ckpt.curriculum());
+      } catch (const skyforge::CheckpointError& e) {
+        throw skyforge::CheckpointError(resume_file + ": " + e.what());
+      }
       if (ckpt.norm_mean_size() == obs_dim && ckpt.norm_std_size() == obs_dim) {
         norm_mean.assign(ckpt.norm_mean().begin(), ckpt.norm_mean().end());
         norm_std.assign(ckpt.norm_std().begin(), ckpt.norm_std().end());
@@ -169,9 +170,7 @@ int main(int argc, char** argv) {
       skyforge::config::LearnerCheckpoint c;
       c.set_config(skyforge::to_text(cfg));
       *c.mutable_agent() = agent.save_state();
-      auto* cur = c.mutable_curriculum();
-      cur->set_stage(curriculum.stage());
-      for (bool b : curriculum.window()) cur->add_window(b);
+      *c.mutable_curriculum() = curriculum.save_state();
       c.set_updates(static_cast<std::uint64_t>(agent.updates()));
       c.set_env_steps(env_steps);
       c.set_episodes(episodes);

@@ -266,6 +266,10 @@ int main(int argc, char** argv) {
     const auto flow_period = to_ms(dc.flow_period_s());
     const auto stats_period = to_ms(dc.stats_period_s());
     sd::RejectLog bad_batches("transition batch");
+    // Everything rejected so far, this process and the snapshot it started from (sh.mu held).
+    auto rejected_locked = [&] {
+      return restored_rejected + bad_batches.total() + sh.rejected_requests + sh.rejected_priorities;
+    };
     std::uint64_t inserted_at_stats = 0, sampled_at_stats = 0;
     std::vector<float> done;
     std::vector<double> lags;  // per ingested batch, since the last stats message
@@ -298,7 +302,6 @@ int main(int argc, char** argv) {
     // background thread so ingestion continues; a period is skipped while one is being written.
     std::thread snapshot_writer;
     std::atomic<bool> snapshot_busy{false};
-    std::uint64_t snapshots_written = 0;
     auto take_snapshot = [&] {
       auto snap = std::make_shared<skyforge::config::ReplaySnapshot>();
       snap->set_config(skyforge::to_text(cfg));
@@ -309,7 +312,7 @@ int main(int argc, char** argv) {
         *snap->mutable_normalizer() = skyforge::save_normalizer(sh.normalizer);
         snap->set_served_updates(sh.served);
         snap->set_episodes(sh.episodes);
-        snap->set_rejected(restored_rejected + bad_batches.total() + sh.rejected_requests + sh.rejected_priorities);
+        snap->set_rejected(rejected_locked());
       }
       for (const auto& [a, q] : last_seq) {
         auto* e = snap->add_actors();
@@ -330,7 +333,6 @@ int main(int argc, char** argv) {
       if (!snapshots || snapshot_busy.exchange(true)) return;
       if (snapshot_writer.joinable()) snapshot_writer.join();
       auto snap = take_snapshot();
-      ++snapshots_written;
       snapshot_writer = std::thread([&, snap] {
         try {
           write_snapshot(snap);
@@ -349,7 +351,7 @@ int main(int argc, char** argv) {
       }
     } join_snapshot_writer{snapshot_writer};
     const double snapshot_period = dc.replay_snapshot_period_s();
-    auto next_snapshot = t0 + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(snapshot_period));
+    auto next_snapshot = t0 + to_ms(snapshot_period);
     auto publish_flow = [&] {
       const auto [ok, backlog] = accepting();
       flow.accept(ok);
@@ -378,7 +380,7 @@ int main(int argc, char** argv) {
       s.sample_waits(st.sample_waits);
       {
         std::lock_guard<std::mutex> lock(sh.mu);
-        s.rejected(restored_rejected + bad_batches.total() + sh.rejected_requests + sh.rejected_priorities);
+        s.rejected(rejected_locked());
         s.episodes(sh.episodes);
         s.updates_scheduled(sh.schedule.scheduled());
         s.updates_served(sh.served);
@@ -409,7 +411,7 @@ int main(int argc, char** argv) {
       }
       if (snapshots && snapshot_period > 0 && now >= next_snapshot) {
         snapshot_async();
-        next_snapshot = now + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(snapshot_period));
+        next_snapshot = now + to_ms(snapshot_period);
       }
       // Flow goes out every flow period, and sooner once a quarter of an actor window has been
       // ingested since the last one, so that small batches do not wait for the period.

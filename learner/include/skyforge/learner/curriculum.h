@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <deque>
 
+#include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
 
 namespace skyforge::learner {
@@ -24,6 +25,9 @@ class CurriculumController {
   const std::deque<bool>& window() const { return window_; }
   // For checkpoints.
   void restore(int stage, const std::deque<bool>& window);
+  config::CurriculumState save_state() const;
+  // CheckpointError when the stage does not exist in this config.
+  void restore_state(const config::CurriculumState& s);
 
  private:
   bool enabled_;
