@@ -7,6 +7,9 @@ set(PROTOS ${PROTO_DIR}/skyforge/config/options.proto ${PROTO_DIR}/skyforge/conf
 skyforge_embed_text(EMBED_DEFAULTS ${CMAKE_CURRENT_SOURCE_DIR}/config/defaults.pbtxt default_experiment_pbtxt)
 skyforge_embed_text(EMBED_PAPER ${CMAKE_CURRENT_SOURCE_DIR}/config/airframes/paper_100g.pbtxt airframe_paper_100g_pbtxt)
 skyforge_embed_text(EMBED_CF2 ${CMAKE_CURRENT_SOURCE_DIR}/config/airframes/crazyflie2.pbtxt airframe_crazyflie2_pbtxt)
+skyforge_embed_text(EMBED_PRINTER ${CMAKE_CURRENT_SOURCE_DIR}/config/airframes/printer_100g.pbtxt airframe_printer_100g_pbtxt)
+skyforge_embed_text(EMBED_ARM_SKYFORGE ${CMAKE_CURRENT_SOURCE_DIR}/config/arms/skyforge.pbtxt arm_skyforge_pbtxt)
+skyforge_embed_text(EMBED_ARM_PAPER ${CMAKE_CURRENT_SOURCE_DIR}/config/arms/paper.pbtxt arm_paper_pbtxt)
 
 # Generated protobuf code (protoc run directly: the generated tree mirrors proto/), kept out of
 # -Werror (it is not ours).
@@ -28,5 +31,5 @@ target_include_directories(skyforge_config_proto PUBLIC ${PROTO_OUT})
 target_link_libraries(skyforge_config_proto PUBLIC protobuf::libprotobuf)
 
 skyforge_library(common
-  SOURCES src/checkpoint.cpp src/config.cpp src/log.cpp src/nn/mlp.cpp src/nn/optim.cpp src/nn/normalizer.cpp ${EMBED_DEFAULTS} ${EMBED_PAPER} ${EMBED_CF2}
-  DEPS skyforge_config_proto spdlog::spdlog Eigen3::Eigen)
+  SOURCES src/checkpoint.cpp src/config.cpp src/log.cpp src/parallel.cpp src/nn/mlp.cpp src/nn/optim.cpp src/nn/normalizer.cpp ${EMBED_DEFAULTS} ${EMBED_PAPER} ${EMBED_CF2} ${EMBED_PRINTER} ${EMBED_ARM_SKYFORGE} ${EMBED_ARM_PAPER}
+  DEPS skyforge_config_proto spdlog::spdlog Eigen3::Eigen Threads::Threads)

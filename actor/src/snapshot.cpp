@@ -6,6 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "skyforge/common/config.h"
+
 namespace skyforge::actor {
 
 config::PolicySnapshot make_snapshot(const nn::Mlp& actor, std::span<const double> mean, std::span<const double> std) {
@@ -57,6 +59,29 @@ Policy policy_from_snapshot(const config::PolicySnapshot& s) {
       fail("normaliser entry " + std::to_string(i) + " invalid");
   std::copy(s.params().begin(), s.params().end(), net.params().begin());
   return Policy(std::move(net), {s.norm_mean().begin(), s.norm_mean().end()}, {s.norm_std().begin(), s.norm_std().end()});
+}
+
+void check_snapshot_fits(const config::PolicySnapshot& s, const config::Experiment& cfg, const std::string& what) {
+  const auto& env = cfg.env();
+  auto mismatch = [&](const std::string& field, const std::string& trained, const std::string& now) {
+    throw ConfigError(what + " was trained with " + field + " " + trained + " but the config has " + now +
+                      ": pass the run's config.pbtxt with --config");
+  };
+  auto b = [](bool v) { return std::string(v ? "true" : "false"); };
+  if (s.observe_acceleration() != env.observe_acceleration())
+    mismatch("env.observe_acceleration", b(s.observe_acceleration()), b(env.observe_acceleration()));
+  if (s.observe_last_action() != env.observe_last_action())
+    mismatch("env.observe_last_action", b(s.observe_last_action()), b(env.observe_last_action()));
+  if (s.layer_sizes_size() == 0 || s.layer_sizes(0) != observation_dim(env))
+    mismatch("an observation of", std::to_string(s.layer_sizes_size() ? s.layer_sizes(0) : 0) + " values",
+             std::to_string(observation_dim(env)));
+  // Snapshots from before the action scaling was recorded carry none: nothing to compare.
+  if (s.has_max_tilt_command() && std::abs(s.max_tilt_command() - env.max_tilt_command()) > 1e-9)
+    mismatch("env.max_tilt_command", std::to_string(s.max_tilt_command()), std::to_string(env.max_tilt_command()));
+  if (s.has_max_thrust_command() && std::abs(s.max_thrust_command() - env.max_thrust_command()) > 1e-9)
+    mismatch("env.max_thrust_command", std::to_string(s.max_thrust_command()), std::to_string(env.max_thrust_command()));
+  if (s.has_tilt_disc() && s.tilt_disc() != (env.tilt_limit() == config::Env::DISC))
+    mismatch("env.tilt_limit DISC", b(s.tilt_disc()), b(env.tilt_limit() == config::Env::DISC));
 }
 
 void save_snapshot(const std::string& path, const config::PolicySnapshot& s) {

@@ -15,6 +15,9 @@ namespace embedded {
 extern const char* const default_experiment_pbtxt;
 extern const char* const airframe_paper_100g_pbtxt;
 extern const char* const airframe_crazyflie2_pbtxt;
+extern const char* const airframe_printer_100g_pbtxt;
+extern const char* const arm_skyforge_pbtxt;
+extern const char* const arm_paper_pbtxt;
 }  // namespace embedded
 
 namespace pb = google::protobuf;
@@ -45,6 +48,7 @@ struct Preset {
 constexpr Preset kPresets[] = {
     {"paper_100g", &embedded::airframe_paper_100g_pbtxt},
     {"crazyflie2", &embedded::airframe_crazyflie2_pbtxt},
+    {"printer_100g", &embedded::airframe_printer_100g_pbtxt},
 };
 
 std::string read_file(const std::string& path) {
@@ -230,20 +234,37 @@ std::vector<std::string> airframe_preset_names() {
 
 config::Experiment default_experiment() { return resolve_experiment("", "defaults"); }
 
-config::Experiment resolve_experiment(std::string_view text, std::string_view origin,
-                                      const std::vector<std::string>& set_snippets) {
+config::Experiment arm_defaults(config::Experiment::Arm arm) {
   config::Experiment e;
   parse_text_config(embedded::default_experiment_pbtxt, "built-in defaults", e);
+  config::Experiment overlay;
+  const bool paper = arm == config::Experiment::PAPER;
+  parse_text_config(paper ? embedded::arm_paper_pbtxt : embedded::arm_skyforge_pbtxt,
+                    paper ? "arm PAPER defaults" : "arm SKYFORGE defaults", overlay);
+  overlay_message(e, overlay);
+  e.set_arm(arm);
+  return e;
+}
+
+config::Experiment resolve_experiment(std::string_view text, std::string_view origin,
+                                      const std::vector<std::string>& set_snippets) {
+  // The user's layers first: they say which arm's defaults lie under them.
   config::Experiment user;
   parse_text_config(text, origin, user);
+  std::vector<config::Experiment> snippets(set_snippets.size());
+  config::Experiment::Arm arm = user.has_arm() ? user.arm() : config::Experiment::SKYFORGE;
+  for (std::size_t i = 0; i < set_snippets.size(); ++i) {
+    parse_text_config(set_snippets[i], "--set #" + std::to_string(i + 1), snippets[i]);
+    if (snippets[i].has_arm()) arm = snippets[i].arm();
+  }
+  config::Experiment e = arm_defaults(arm);
   config::Airframe user_airframe = user.sim().airframe();
   overlay_message(e, user);
-  for (std::size_t i = 0; i < set_snippets.size(); ++i) {
-    config::Experiment snippet;
-    parse_text_config(set_snippets[i], "--set #" + std::to_string(i + 1), snippet);
+  for (const auto& snippet : snippets) {
     overlay_message(e, snippet);
     overlay_message(user_airframe, snippet.sim().airframe());
   }
+  e.set_arm(arm);
   apply_preset(e, user_airframe);
   const std::vector<std::string> errors = validate_experiment(e);
   if (!errors.empty()) {
@@ -294,7 +315,7 @@ std::vector<std::string> validate_experiment(const config::Experiment& e) {
     errors.push_back("trainer.eval_stage: must be -1 or a stage index < " + std::to_string(cur.stage_size()));
   if (e.trainer().eval_stage() < -1) errors.push_back("trainer.eval_stage: must be >= -1");
   const auto& norm = e.env().normalizer();
-  const int obs_dim = e.env().observe_acceleration() ? 13 : 10;
+  const int obs_dim = observation_dim(e.env());
   if (norm.mean_size() != 0 || norm.std_size() != 0) {
     if (norm.mean_size() != obs_dim || norm.std_size() != obs_dim)
       errors.push_back("env.normalizer: mean and std must have " + std::to_string(obs_dim) +
@@ -311,6 +332,10 @@ std::vector<std::string> validate_experiment(const config::Experiment& e) {
   if (task.waypoint_box().z().lo() <= task.crash_height())
     errors.push_back("env.task.waypoint_box.z.lo: must be above env.task.crash_height");
   return errors;
+}
+
+int observation_dim(const config::Env& env) {
+  return (env.observe_acceleration() ? 13 : 10) + (env.observe_last_action() ? 3 : 0);
 }
 
 std::string to_text(const pb::Message& m) {

@@ -20,10 +20,11 @@ constexpr const char* kMetricsHeader =
     "env_steps,episodes,updates,stage,recent_return,recent_success,recent_error,critic_loss,actor_loss,"
     "mean_q,replay_size,wall_s\n";
 constexpr const char* kEvalHeader =
-    "env_steps,stage,episodes,success_rate,mean_return,std_return,mean_error,std_error,crashes,mean_time\n";
+    "env_steps,stage,episodes,success_rate,mean_return,std_return,mean_error,std_error,crashes,mean_time,"
+    "crossing_error,peak_tilt_deg,peak_speed_mps,saturated_fraction,wall_s\n";
 constexpr const char* kEpisodesHeader =
     "episode,env_steps,env,stage,return,steps,end,waypoints_reached,waypoints,final_distance,mass_start,"
-    "mass_end,actor\n";
+    "mass_end,actor,settled_error\n";
 
 // Keeps the header and the rows whose column `col` (env_steps) is <= max_steps; returns the
 // rows kept. A missing file gets just the header.
@@ -89,7 +90,8 @@ RunRecorder::RunRecorder(const std::string& dir, const config::Experiment& cfg, 
 void RunRecorder::episode(std::uint64_t env_steps, const sim::EpisodeSummary& e, int actor) {
   episodes_ << episode_no_++ << ',' << env_steps << ',' << e.env << ',' << e.stage << ',' << e.episode_return << ','
             << e.steps << ',' << sim::to_string(e.end) << ',' << e.waypoints_reached << ',' << e.waypoints << ','
-            << e.final_distance << ',' << e.mass_start << ',' << e.mass_end << ',' << actor << '\n';
+            << e.final_distance << ',' << e.mass_start << ',' << e.mass_end << ',' << actor << ',' << e.settled_error
+            << '\n';
 }
 
 void RunRecorder::metrics(const MetricsRow& m) {
@@ -100,9 +102,11 @@ void RunRecorder::metrics(const MetricsRow& m) {
   episodes_.flush();
 }
 
-void RunRecorder::eval(std::uint64_t env_steps, const EvalResult& r) {
-  evals_ << env_steps << ',' << r.stage << ',' << r.episodes << ',' << r.success_rate << ',' << r.mean_return << ','
-         << r.std_return << ',' << r.mean_error << ',' << r.std_error << ',' << r.crashes << ',' << r.mean_time << '\n';
+void RunRecorder::eval(std::uint64_t env_steps, const EvalSummary& r, double wall_s) {
+  evals_ << env_steps << ',' << r.stage << ',' << r.trials << ',' << r.success_rate << ',' << r.mean_return << ','
+         << r.std_return << ',' << r.mean_error << ',' << r.precision << ',' << r.crashes << ',' << r.mean_time << ','
+         << r.crossing_error << ',' << r.peak_tilt_deg << ',' << r.peak_speed_mps << ',' << r.saturated_fraction << ','
+         << wall_s << '\n';
   evals_.flush();
 }
 

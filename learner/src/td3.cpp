@@ -48,6 +48,8 @@ Td3::Td3(const config::Agent& cfg, int obs_dim, int action_dim, std::uint64_t se
     critic_opts_.emplace_back(c.num_params(), adam(cfg.critic_lr()));
     critics_.push_back(std::move(c));
   }
+  work_.resize(critics_.size());
+  pair_ = std::make_shared<TaskPair>(twin_ ? static_cast<int>(cfg.threads()) : 1);
 }
 
 void Td3::build_critic_input(std::span<const float> obs, const nn::Matrix& actions, std::size_t n, nn::Matrix& out) const {
@@ -57,15 +59,65 @@ void Td3::build_critic_input(std::span<const float> obs, const nn::Matrix& actio
   out.bottomRows(action_dim_) = actions;
 }
 
+template <class F>
+void Td3::for_each_critic(F&& f) {
+  if (critics_.size() == 2) {
+    pair_->run([&] { f(std::size_t{0}); }, [&] { f(std::size_t{1}); });
+  } else {
+    for (std::size_t i = 0; i < critics_.size(); ++i) f(i);
+  }
+}
+
+void Td3::critic_step(std::size_t i, const replay::Batch& b, std::vector<double>* td_error) {
+  const std::size_t n = b.size;
+  const auto cols = static_cast<Eigen::Index>(n);
+  const float inv_n = 1.0f / static_cast<float>(n);
+  const bool weighted = b.weight.size() == n;
+  nn::Mlp& critic = critics_[i];
+  CriticWork& w = work_[i];
+  critic.forward(q_in_, w.ws);
+  w.dq = w.ws.output() - y_;  // Q - y
+  if (i == 0 && td_error) {
+    td_error->resize(n);
+    for (std::size_t k = 0; k < n; ++k) (*td_error)[k] = std::abs(static_cast<double>(w.dq(0, static_cast<Eigen::Index>(k))));
+  }
+  double loss = 0.0;
+  for (Eigen::Index j = 0; j < cols; ++j) {
+    const float wt = weighted ? b.weight[static_cast<std::size_t>(j)] : 1.0f;
+    loss += 0.5 * static_cast<double>(wt) * static_cast<double>(w.dq(0, j)) * static_cast<double>(w.dq(0, j));
+    w.dq(0, j) *= wt * inv_n;
+  }
+  w.loss = loss / static_cast<double>(n);
+  w.grad.assign(critic.num_params(), 0.0f);
+  critic.backward(w.ws, w.dq, w.grad, nullptr);
+  w.grad_norm = nn::clip_grad_norm(w.grad, static_cast<float>(cfg_.grad_clip()));
+  critic_opts_[i].step(critic.params(), w.grad);
+}
+
+void Td3::actor_step(const replay::Batch& b, UpdateStats& st) {
+  const auto cols = static_cast<Eigen::Index>(b.size);
+  const float inv_n = 1.0f / static_cast<float>(b.size);
+  actor_.forward(nn::ConstMatrixMap(b.obs.data(), obs_dim_, cols), ws_actor_);
+  build_critic_input(b.obs, ws_actor_.output(), b.size, q_actor_in_);
+  critics_[0].forward(q_actor_in_, ws_actor_critic_);
+  st.actor_loss = -static_cast<double>(ws_actor_critic_.output().mean());
+  dq_actor_.setConstant(1, cols, -inv_n);  // d(-mean Q)/dQ
+  grad_discard_.assign(critics_[0].num_params(), 0.0f);  // critic gradient is discarded
+  critics_[0].backward(ws_actor_critic_, dq_actor_, grad_discard_, &dx_);
+  grad_actor_.assign(actor_.num_params(), 0.0f);
+  actor_.backward(ws_actor_, dx_.bottomRows(action_dim_), grad_actor_, nullptr);
+  st.actor_grad_norm = nn::clip_grad_norm(grad_actor_, static_cast<float>(cfg_.grad_clip()));
+  actor_opt_.step(actor_.params(), grad_actor_);
+}
+
 UpdateStats Td3::update(const replay::Batch& b, std::vector<double>* td_error) {
   if (b.obs_dim != obs_dim_ || b.action_dim != action_dim_ || b.size == 0)
     throw std::invalid_argument("Td3::update: batch dimensions do not match the agent");
   const std::size_t n = b.size;
   const auto cols = static_cast<Eigen::Index>(n);
-  const float inv_n = 1.0f / static_cast<float>(n);
   UpdateStats st;
 
-  // Targets: y = r + gamma (1 - done) min_i Q_i,targ(s', a').
+  // Target actions (on the calling thread: the smoothing noise is drawn in a fixed order).
   actor_target_.forward(nn::ConstMatrixMap(b.next_obs.data(), obs_dim_, cols), ws_actor_target_);
   next_act_ = ws_actor_target_.output();
   if (twin_ && cfg_.target_noise_std() > 0) {
@@ -75,12 +127,11 @@ UpdateStats Td3::update(const replay::Batch& b, std::vector<double>* td_error) {
       next_act_.data()[k] = static_cast<float>(std::clamp(static_cast<double>(next_act_.data()[k]) + e, -1.0, 1.0));
     }
   }
-  build_critic_input(b.next_obs, next_act_, n, q_in_);
-  for (std::size_t i = 0; i < critic_targets_.size(); ++i) {
-    critic_targets_[i].forward(q_in_, ws_critic_target_);
-    if (i == 0) y_ = ws_critic_target_.output();
-    else y_ = y_.cwiseMin(ws_critic_target_.output());
-  }
+  // Targets: y = r + gamma (1 - done) min_i Q_i,targ(s', a').
+  build_critic_input(b.next_obs, next_act_, n, q_next_in_);
+  for_each_critic([&](std::size_t i) { critic_targets_[i].forward(q_next_in_, work_[i].ws_target); });
+  y_ = work_[0].ws_target.output();
+  for (std::size_t i = 1; i < critics_.size(); ++i) y_ = y_.cwiseMin(work_[i].ws_target.output());
   const auto gamma = static_cast<float>(cfg_.gamma());
   for (Eigen::Index j = 0; j < cols; ++j) {
     const auto k = static_cast<std::size_t>(j);
@@ -88,50 +139,22 @@ UpdateStats Td3::update(const replay::Batch& b, std::vector<double>* td_error) {
   }
   st.mean_target = static_cast<double>(y_.mean());
 
-  // Critic regression.
+  // Critic regressions side by side; the delayed actor step follows critic 0's on its thread
+  // (it reads critic 0 only, after its step, as a sequential update would).
   act_ = nn::ConstMatrixMap(b.action.data(), action_dim_, cols);
   build_critic_input(b.obs, act_, n, q_in_);
-  const bool weighted = b.weight.size() == n;
-  for (std::size_t i = 0; i < critics_.size(); ++i) {
-    nn::Mlp& critic = critics_[i];
-    critic.forward(q_in_, ws_critic_);
-    dq_ = ws_critic_.output() - y_;  // Q - y
-    if (i == 0) {
-      st.mean_q = static_cast<double>(ws_critic_.output().mean());
-      if (td_error) {
-        td_error->resize(n);
-        for (std::size_t k = 0; k < n; ++k) (*td_error)[k] = std::abs(static_cast<double>(dq_(0, static_cast<Eigen::Index>(k))));
-      }
-    }
-    double loss = 0.0;
-    for (Eigen::Index j = 0; j < cols; ++j) {
-      const float w = weighted ? b.weight[static_cast<std::size_t>(j)] : 1.0f;
-      loss += 0.5 * static_cast<double>(w) * static_cast<double>(dq_(0, j)) * static_cast<double>(dq_(0, j));
-      dq_(0, j) *= w * inv_n;
-    }
-    st.critic_loss += loss / static_cast<double>(n) / static_cast<double>(critics_.size());
-    grad_.assign(critic.num_params(), 0.0f);
-    critic.backward(ws_critic_, dq_, grad_, nullptr);
-    const double norm = nn::clip_grad_norm(grad_, static_cast<float>(cfg_.grad_clip()));
-    if (i == 0) st.critic_grad_norm = norm;
-    critic_opts_[i].step(critic.params(), grad_);
-  }
+  const bool update_actor = updates_ % static_cast<std::int64_t>(cfg_.policy_delay()) == 0;
+  for_each_critic([&](std::size_t i) {
+    critic_step(i, b, td_error);
+    if (i == 0 && update_actor) actor_step(b, st);
+  });
+  st.mean_q = static_cast<double>(work_[0].ws.output().mean());
+  for (const CriticWork& w : work_) st.critic_loss += w.loss / static_cast<double>(critics_.size());
+  st.critic_grad_norm = work_[0].grad_norm;
   ++updates_;
 
-  // Delayed policy update and soft target updates.
-  if ((updates_ - 1) % static_cast<std::int64_t>(cfg_.policy_delay()) == 0) {
+  if (update_actor) {
     st.actor_updated = true;
-    actor_.forward(nn::ConstMatrixMap(b.obs.data(), obs_dim_, cols), ws_actor_);
-    build_critic_input(b.obs, ws_actor_.output(), n, q_in_);
-    critics_[0].forward(q_in_, ws_critic_);
-    st.actor_loss = -static_cast<double>(ws_critic_.output().mean());
-    dq_.setConstant(1, cols, -inv_n);  // d(-mean Q)/dQ
-    grad_.assign(critics_[0].num_params(), 0.0f);  // critic gradient is discarded
-    critics_[0].backward(ws_critic_, dq_, grad_, &dx_);
-    grad_.assign(actor_.num_params(), 0.0f);
-    actor_.backward(ws_actor_, dx_.bottomRows(action_dim_), grad_, nullptr);
-    st.actor_grad_norm = nn::clip_grad_norm(grad_, static_cast<float>(cfg_.grad_clip()));
-    actor_opt_.step(actor_.params(), grad_);
     ++actor_updates_;
     if ((actor_updates_ - 1) % static_cast<std::int64_t>(cfg_.target_update_interval()) == 0) {
       const auto tau = static_cast<float>(cfg_.tau());
@@ -146,8 +169,8 @@ UpdateStats Td3::update(const replay::Batch& b, std::vector<double>* td_error) {
 std::vector<float> Td3::q_values(const replay::Batch& b) {
   act_ = nn::ConstMatrixMap(b.action.data(), action_dim_, static_cast<Eigen::Index>(b.size));
   build_critic_input(b.obs, act_, b.size, q_in_);
-  critics_[0].forward(q_in_, ws_critic_);
-  return {ws_critic_.output().data(), ws_critic_.output().data() + ws_critic_.output().size()};
+  critics_[0].forward(q_in_, work_[0].ws);
+  return {work_[0].ws.output().data(), work_[0].ws.output().data() + work_[0].ws.output().size()};
 }
 
 config::AgentState Td3::save_state() const {

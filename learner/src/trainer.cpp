@@ -28,6 +28,7 @@ Trainer::Trainer(const config::Experiment& cfg)
       explore_rng_(derive_seed(cfg.seed(), 300)),
       sample_rng_(derive_seed(cfg.seed(), 400)) {
   normalizer_ = nn::RunningNormalizer(static_mean_, static_std_, cfg.normalization().prior_count());
+  if (cfg.agent().mirror_augmentation()) mirror_ = Mirror(env_.model());
   policy_ = actor::Policy(agent_->actor(), norm_mean(), norm_std());
   env_.set_stage(curriculum_.stage());
   env_.reset_all();
@@ -100,7 +101,7 @@ void Trainer::update_recent_means() {
   for (const auto& e : recent_) {
     ret += e.episode_return;
     succ += e.end == sim::EpisodeEnd::kSuccess;
-    err += e.final_distance;
+    err += e.settled_error;
   }
   if (!recent_.empty()) {
     const auto k = static_cast<double>(recent_.size());
@@ -117,6 +118,7 @@ std::uint64_t Trainer::run_updates(std::uint64_t n) {
   std::uint64_t done = 0;
   for (; done < n; ++done) {
     if (replay_.sample(cfg_.agent().batch_size(), sample_rng_, batch_, kNoWait) != replay::Status::kOk) break;
+    mirror_.apply(batch_, sample_rng_);
     normalize_batch(batch_, mean, std);
     counters_.last_update = agent_->update(batch_, prioritized ? &td_error_ : nullptr);
     if (prioritized) {
@@ -135,56 +137,17 @@ std::vector<sim::EpisodeSummary> Trainer::take_finished() {
   return out;
 }
 
-EvalResult evaluate_policy(const config::Experiment& cfg, actor::Policy& policy, int stage, int episodes,
-                           std::uint64_t seed) {
-  sim::BatchEnv env(cfg, static_cast<std::size_t>(episodes), seed);
-  sim::ResetOptions opt;
-  opt.test_mode = true;
-  env.set_stage(stage);
-  env.set_reset_options(opt);
-  env.reset_all();
-  const std::size_t n = env.size();
-  std::vector<char> finished(n, 0);
-  std::vector<sim::EpisodeSummary> results;
-  std::vector<float> obs, act(n * sim::kActionDim);
-  sim::BatchStep out;
-  while (results.size() < n) {
-    obs.assign(env.observations().begin(), env.observations().end());
-    policy.act(obs, n, act);
-    env.step(act, out);
-    for (const auto& e : out.finished)
-      if (!finished[e.env]) {
-        finished[e.env] = 1;
-        results.push_back(e);
-      }
-  }
-  EvalResult r;
-  r.stage = stage;
-  r.episodes = episodes;
-  for (const auto& e : results) {
-    r.success_rate += e.end == sim::EpisodeEnd::kSuccess;
-    r.mean_return += e.episode_return;
-    r.mean_error += e.final_distance;
-    r.crashes += e.end == sim::EpisodeEnd::kCrash;
-    r.mean_time += e.steps * env.model().dt();
-  }
-  const double k = static_cast<double>(results.size());
-  r.success_rate /= k;
-  r.mean_return /= k;
-  r.mean_error /= k;
-  r.mean_time /= k;
-  for (const auto& e : results) {
-    r.std_return += (e.episode_return - r.mean_return) * (e.episode_return - r.mean_return);
-    r.std_error += (e.final_distance - r.mean_error) * (e.final_distance - r.mean_error);
-  }
-  r.std_return = std::sqrt(r.std_return / k);
-  r.std_error = std::sqrt(r.std_error / k);
-  return r;
+EvalSummary Trainer::evaluate(int stage, int episodes, std::uint64_t seed) {
+  const actor::Policy policy(agent_->actor(), norm_mean(), norm_std());
+  return evaluate_stage(cfg_, policy, stage, episodes, seed);
 }
 
-EvalResult Trainer::evaluate(int stage, int episodes, std::uint64_t seed) {
-  actor::Policy policy(agent_->actor(), norm_mean(), norm_std());
-  return evaluate_policy(cfg_, policy, stage, episodes, seed);
+bool Trainer::record_evaluation(const EvalSummary& r) {
+  if (!curriculum_.record_evaluation(r.stage, r.success_rate)) return false;
+  ++counters_.promotions;
+  env_.set_stage(curriculum_.stage());
+  counters_.stage = curriculum_.stage();
+  return true;
 }
 
 config::PolicySnapshot policy_snapshot(const config::Experiment& cfg, const Td3& agent, std::span<const double> mean,
@@ -195,6 +158,10 @@ config::PolicySnapshot policy_snapshot(const config::Experiment& cfg, const Td3&
   s.set_env_steps(env_steps);
   s.set_stage(stage);
   s.set_observe_acceleration(cfg.env().observe_acceleration());
+  s.set_observe_last_action(cfg.env().observe_last_action());
+  s.set_max_tilt_command(cfg.env().max_tilt_command());
+  s.set_tilt_disc(cfg.env().tilt_limit() == config::Env::DISC);
+  s.set_max_thrust_command(cfg.env().max_thrust_command());
   s.set_experiment(cfg.name());
   return s;
 }
@@ -215,6 +182,7 @@ config::EpisodeRecord save_episode(const sim::EpisodeSummary& e) {
   r.set_waypoints_reached(e.waypoints_reached);
   r.set_waypoints(e.waypoints);
   r.set_final_distance(e.final_distance);
+  r.set_settled_error(e.settled_error);
   r.set_mass_start(e.mass_start);
   r.set_mass_end(e.mass_end);
   return r;
@@ -232,6 +200,7 @@ sim::EpisodeSummary load_episode(const config::EpisodeRecord& r) {
   e.waypoints_reached = r.waypoints_reached();
   e.waypoints = r.waypoints();
   e.final_distance = r.final_distance();
+  e.settled_error = r.has_settled_error() ? r.settled_error() : r.final_distance();
   e.mass_start = r.mass_start();
   e.mass_end = r.mass_end();
   return e;

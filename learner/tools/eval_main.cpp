@@ -22,15 +22,21 @@ int main(int argc, char** argv) {
   CLI::App app{"skyforge_eval: evaluate a policy checkpoint or the PID baseline with the paper's test protocol"};
   std::string config_path, checkpoint, out_dir, mode = "single", mass = "fixed", surface_path, log_level = "warn";
   std::vector<std::string> sets;
-  bool pid = false, noise = false, wind = false;
+  bool pid = false, pid_payload = false, noise = false, wind = false, no_baselines = false;
   int trials = 100, waypoints = 0, keep = 3, stage = 0;
   std::uint64_t seed = 900;
   double half_width = 3.0, grid = 0.05;
   app.add_option("-c,--config", config_path, "Experiment config (use the run's config.pbtxt for a checkpoint)");
   app.add_option("--set", sets, "Config snippet laid over the file (repeatable)");
   auto* ck = app.add_option("--checkpoint", checkpoint, "Policy checkpoint (PolicySnapshot .pb)");
-  auto* pf = app.add_flag("--pid", pid, "Evaluate the PID baseline (pid.*, tuned for the nominal mass)");
+  auto* pf = app.add_flag("--pid", pid, "Evaluate the PID baseline tuned for the nominal mass (pid.*) alone");
+  auto* pp = app.add_flag("--pid-payload", pid_payload,
+                          "Evaluate the PID baseline tuned for the payload range (pid_payload.*) alone");
   ck->excludes(pf);
+  ck->excludes(pp);
+  pf->excludes(pp);
+  app.add_flag("--no-baselines", no_baselines,
+               "With --checkpoint: do not also fly both PID baselines on the same trials (summary.json 'baselines')");
   app.add_option("--mode", mode, "single (one waypoint) or multi (several waypoints)")
       ->check(CLI::IsMember({"single", "multi"}));
   app.add_option("--waypoints", waypoints, "Waypoints per trial in multi mode (default 6)")->check(CLI::Range(1, 64));
@@ -64,8 +70,8 @@ int main(int argc, char** argv) {
                   surface_path.c_str());
       return 0;
     }
-    if (checkpoint.empty() && !pid) {
-      std::fprintf(stderr, "skyforge_eval: give --checkpoint FILE or --pid\n");
+    if (checkpoint.empty() && !pid && !pid_payload) {
+      std::fprintf(stderr, "skyforge_eval: give --checkpoint FILE, --pid or --pid-payload\n");
       return 2;
     }
     sl::EvalSpec spec;
@@ -76,24 +82,32 @@ int main(int argc, char** argv) {
     spec.conditions.wind = wind;
     spec.seed = seed;
     spec.keep_trajectories = keep;
+    const auto n = static_cast<std::size_t>(trials);
     std::unique_ptr<sl::Controller> controller;
     if (pid) {
-      controller = std::make_unique<sl::PidBaseline>(cfg, static_cast<std::size_t>(trials));
+      controller = std::make_unique<sl::PidBaseline>(cfg, cfg.pid(), n);
+    } else if (pid_payload) {
+      controller = std::make_unique<sl::PidBaseline>(cfg, cfg.pid_payload(), n);
     } else {
       const auto snap = skyforge::actor::load_snapshot(checkpoint);
-      if (snap.observe_acceleration() != cfg.env().observe_acceleration())
-        throw skyforge::ConfigError("checkpoint " + checkpoint + " was trained with observe_acceleration " +
-                                    (snap.observe_acceleration() ? "true" : "false") +
-                                    " but the config says otherwise: pass the run's config.pbtxt with --config");
+      skyforge::actor::check_snapshot_fits(snap, cfg, "checkpoint " + checkpoint);
       controller = std::make_unique<sl::PolicyController>(skyforge::actor::policy_from_snapshot(snap),
                                                           snap.algorithm() + " " + snap.experiment());
     }
     const sl::EvalReport r = sl::run_evaluation(cfg, *controller, spec);
-    std::printf("| controller | condition | trials | avg return | std return | avg error (m) | precision (m) | success "
-                "| crashes | first waypoint (s) | per waypoint (s) | effort |\n%s\n",
-                sl::format_summary_markdown(r).c_str());
+    std::vector<sl::EvalReport> baselines;
+    if (!checkpoint.empty() && !no_baselines) {
+      for (const auto* gains : {&cfg.pid(), &cfg.pid_payload()}) {
+        sl::PidBaseline b(cfg, *gains, n);
+        sl::EvalSpec bs = spec;
+        bs.keep_trajectories = 0;
+        baselines.push_back(sl::run_evaluation(cfg, b, bs));
+      }
+    }
+    std::printf("%s%s\n", sl::summary_markdown_header().c_str(), sl::format_summary_markdown(r).c_str());
+    for (const auto& b : baselines) std::printf("%s\n", sl::format_summary_markdown(b).c_str());
     if (!out_dir.empty()) {
-      sl::write_report(r, out_dir);
+      sl::write_report(r, out_dir, baselines);
       std::printf("wrote %s/{summary.json,summary.md,trials.csv,trajectory_*.csv}\n", out_dir.c_str());
     }
     return 0;

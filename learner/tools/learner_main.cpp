@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <deque>
 #include <map>
@@ -20,6 +21,7 @@
 #include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
+#include "skyforge/common/process_time.h"
 #include "skyforge/common/rng.h"
 #include "skyforge/dds/bridge.h"
 #include "skyforge/dds/dds.h"
@@ -27,7 +29,9 @@
 #include "skyforge/dds/topics.h"
 #include "skyforge/dds/validate.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
+#include "skyforge/learner/augment.h"
 #include "skyforge/learner/curriculum.h"
+#include "skyforge/learner/evaluation.h"
 #include "skyforge/learner/run_recorder.h"
 #include "skyforge/learner/td3.h"
 #include "skyforge/learner/trainer.h"
@@ -159,10 +163,16 @@ int main(int argc, char** argv) {
     publish_stage();
     publish_weights();
 
-    auto snapshot = [&] { return sl::policy_snapshot(cfg, agent, norm_mean, norm_std, env_steps, curriculum.stage()); };
     const auto t0 = clock_type::now();
     const double wall_offset = ckpt.wall_s();
     auto wall = [&] { return wall_offset + sd::seconds_since(t0); };
+    const double cpu0 = skyforge::process_cpu_seconds();
+    auto snapshot = [&] {
+      auto s = sl::policy_snapshot(cfg, agent, norm_mean, norm_std, env_steps, curriculum.stage());
+      s.set_wall_s(wall());
+      s.set_cpu_s(skyforge::process_cpu_seconds() - cpu0);  // this process only: actors and replay are apart
+      return s;
+    };
     // The learner's state (--resume): written with every policy checkpoint and every
     // distributed.learner_checkpoint_period_s, the newest trainer.keep_checkpoints kept.
     auto last_state = clock_type::now();
@@ -193,17 +203,26 @@ int main(int argc, char** argv) {
     bool stop_success = false;
     auto run_eval = [&] {
       const int stage = tc.eval_stage() >= 0 ? tc.eval_stage() : curriculum.stage();
-      skyforge::actor::Policy policy(agent.actor(), norm_mean, norm_std);
-      const auto r = sl::evaluate_policy(cfg, policy, stage, static_cast<int>(tc.eval_episodes()),
-                                         skyforge::derive_seed(cfg.seed(), 900));
-      rec.eval(env_steps, r);
-      spdlog::info("eval @ {} steps, {}: success {:.0f}%, return {:.1f} +- {:.1f}, final error {:.4f} +- {:.4f} m, "
-                   "crashes {}",
+      const skyforge::actor::Policy policy(agent.actor(), norm_mean, norm_std);
+      const std::uint64_t seed = sl::in_run_eval_seed(cfg);
+      const auto r = sl::evaluate_stage(cfg, policy, stage, static_cast<int>(tc.eval_episodes()), seed);
+      rec.eval(env_steps, r, wall());
+      spdlog::info("eval @ {} steps, {}: success {:.0f}%, settled error {:.4f} +- {:.4f} m, peak tilt {:.0f} deg, "
+                   "peak speed {:.1f} m/s, return {:.1f}, crashes {}",
                    sl::format_count(static_cast<double>(env_steps)), cfg.curriculum().stage(stage).name(),
-                   100 * r.success_rate, r.mean_return, r.std_return, r.mean_error, r.std_error, r.crashes);
+                   100 * r.success_rate, r.mean_error, r.precision, r.peak_tilt_deg, r.peak_speed_mps, r.mean_return,
+                   r.crashes);
       const int last = cfg.curriculum().stage_size() - 1;
       if (tc.stop_at_success() > 0 && stage == last && curriculum.stage() == last && r.success_rate >= tc.stop_at_success())
         stop_success = true;
+      const int current = curriculum.stage();
+      const auto gate = stage == current ? r
+                                         : sl::evaluate_stage(cfg, policy, current, static_cast<int>(tc.eval_episodes()), seed);
+      if (curriculum.record_evaluation(current, gate.success_rate)) {
+        spdlog::info("curriculum: promoted from {} to {} after {} passing evaluations", cfg.curriculum().stage(current).name(),
+                     cfg.curriculum().stage(curriculum.stage()).name(), cfg.curriculum().promote_evals());
+        publish_stage();
+      }
     };
 
     sd::RejectLog bad_samples("sample batch"), bad_episodes("episode batch"), bad_stats("actor stats");
@@ -215,6 +234,8 @@ int main(int argc, char** argv) {
     std::uint64_t next_metrics = next_after(tc.metrics_interval_steps()), next_eval = next_after(tc.eval_interval_steps()),
                   next_ckpt = next_after(tc.checkpoint_interval_steps());
     auto next_stats = t0, last_stats = t0, last_print = t0;
+    double next_snapshot =
+        tc.snapshot_interval_s() > 0 ? (std::floor(wall() / tc.snapshot_interval_s()) + 1) * tc.snapshot_interval_s() : 0;
     std::uint64_t updates_at_stats = static_cast<std::uint64_t>(agent.updates()), samples_at_stats = 0,
                   updates_at_print = updates_at_stats, steps_at_print = env_steps;
     msg::SampleBatch sb;
@@ -224,6 +245,8 @@ int main(int argc, char** argv) {
     pu.schema_version(msg::TYPES_VERSION);
     skyforge::replay::Batch batch;
     std::vector<double> td_error;
+    const sl::Mirror mirror = cfg.agent().mirror_augmentation() ? sl::Mirror(model) : sl::Mirror();
+    skyforge::Rng mirror_rng(skyforge::derive_seed(cfg.seed(), 410));
 
     auto total_env_steps = [&] {
       std::uint64_t s = 0;
@@ -302,6 +325,7 @@ int main(int argc, char** argv) {
           e.steps = static_cast<int>(eb.steps()[i]);
           e.waypoints_reached = eb.waypoints_reached()[i];
           e.final_distance = eb.final_distance()[i];
+          e.settled_error = e.final_distance;  // the wire carries the final distance only
           ++episodes;
           rec.episode(eb.env_steps(), e, static_cast<int>(eb.actor_id()));
           recent.push_back(e);
@@ -342,7 +366,7 @@ int main(int argc, char** argv) {
         for (const auto& e : recent) {
           r += e.episode_return;
           s += e.end == skyforge::sim::EpisodeEnd::kSuccess;
-          d += e.final_distance;
+          d += e.settled_error;
         }
         const auto k = static_cast<double>(recent.size());
         recent_return = r / k;
@@ -384,6 +408,7 @@ int main(int argc, char** argv) {
           replay_size = sb.replay_size();
           for (std::size_t k = 0; k < sb.num_batches() && !sd::stop_requested(); ++k) {
             sd::extract_minibatch(sb, k, batch);
+            mirror.apply(batch, mirror_rng);
             sl::normalize_batch(batch, norm_mean, norm_std);
             last_update = agent.update(batch, prioritized ? &td_error : nullptr);
             if (prioritized) {
@@ -419,6 +444,11 @@ int main(int argc, char** argv) {
         next_ckpt = (env_steps / tc.checkpoint_interval_steps() + 1) * tc.checkpoint_interval_steps();
         rec.checkpoint(snapshot(), std::to_string(env_steps));
         save_state();
+      }
+      if (tc.snapshot_interval_s() > 0 && wall() >= next_snapshot) {  // policies by wall time (bench_learning.sh)
+        const double t = wall();
+        next_snapshot = (std::floor(t / tc.snapshot_interval_s()) + 1) * tc.snapshot_interval_s();
+        rec.checkpoint(snapshot(), "w" + std::to_string(std::llround(t * 1000)));
       }
       if (dc.learner_checkpoint_period_s() > 0 && sd::seconds_since(last_state) >= dc.learner_checkpoint_period_s())
         save_state();

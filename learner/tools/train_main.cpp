@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
+#include "skyforge/common/process_time.h"
 #include "skyforge/learner/run_recorder.h"
 #include "skyforge/learner/trainer.h"
 
@@ -79,15 +81,18 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (!evaluate_path.empty()) {
-      skyforge::actor::Policy policy = skyforge::actor::policy_from_snapshot(skyforge::actor::load_snapshot(evaluate_path));
+      const auto snap = skyforge::actor::load_snapshot(evaluate_path);
+      skyforge::actor::check_snapshot_fits(snap, cfg, evaluate_path);
+      const skyforge::actor::Policy policy = skyforge::actor::policy_from_snapshot(snap);
       const int stage = cfg.trainer().eval_stage() >= 0 ? cfg.trainer().eval_stage()
                                                         : static_cast<int>(cfg.curriculum().start_stage());
-      const auto r = skyforge::learner::evaluate_policy(cfg, policy, stage, static_cast<int>(cfg.trainer().eval_episodes()),
-                                                        skyforge::derive_seed(cfg.seed(), 900));
-      std::printf("%s on %s, %d trials: success %.0f%%, return %.1f +- %.1f, final error %.4f +- %.4f m, crashes %d, "
-                  "mean time %.2f s\n",
-                  evaluate_path.c_str(), cfg.curriculum().stage(stage).name().c_str(), r.episodes, 100 * r.success_rate,
-                  r.mean_return, r.std_return, r.mean_error, r.std_error, r.crashes, r.mean_time);
+      const auto r = skyforge::learner::evaluate_stage(cfg, policy, stage, static_cast<int>(cfg.trainer().eval_episodes()),
+                                                       skyforge::learner::in_run_eval_seed(cfg));
+      std::printf("%s on %s, %d trials: success %.0f%%, return %.1f +- %.1f, settled error %.4f +- %.4f m "
+                  "(crossing %.4f), crashes %d, peak tilt %.1f deg, peak speed %.2f m/s, mean time %.2f s\n",
+                  evaluate_path.c_str(), cfg.curriculum().stage(stage).name().c_str(), r.trials, 100 * r.success_rate,
+                  r.mean_return, r.std_return, r.mean_error, r.precision, r.crossing_error, r.crashes, r.peak_tilt_deg,
+                  r.peak_speed_mps, r.mean_time);
       return 0;
     }
     if (run_dir.empty() && !resume_file.empty()) {  // the run the checkpoint belongs to
@@ -121,6 +126,7 @@ int main(int argc, char** argv) {
 
     using clock = std::chrono::steady_clock;
     const auto t0 = clock::now();
+    const double cpu0 = skyforge::process_cpu_seconds();
     auto last_print = t0;
     // The next multiple of each interval after the steps done (a resumed run keeps the grid).
     const std::uint64_t steps0 = trainer.counters().env_steps;
@@ -130,13 +136,21 @@ int main(int argc, char** argv) {
                   steps_at_print = steps0;
     bool stop_success = false;
     auto wall = [&] { return wall_offset + std::chrono::duration<double>(clock::now() - t0).count(); };
+    const double cpu_offset = trainer.counters().env_steps > 0 ? wall_offset : 0.0;  // a resumed run: unknown, wall
+    auto cpu = [&] { return cpu_offset + skyforge::process_cpu_seconds() - cpu0; };
+    auto snapshot = [&] {
+      auto s = trainer.snapshot();
+      s.set_wall_s(wall());
+      s.set_cpu_s(cpu());
+      return s;
+    };
     // A policy snapshot (to fly, evaluate or export) and the full state (to resume).
     auto checkpoint = [&](const std::string& tag) {
       const auto& c = trainer.counters();
       auto state = trainer.save_checkpoint(tc.checkpoint_replay());
       state.set_wall_s(wall());
       rec.state_checkpoint(state, "trainer", "state_", c.env_steps, tc.keep_checkpoints());
-      return rec.checkpoint(trainer.snapshot(), tag);
+      return rec.checkpoint(snapshot(), tag);
     };
     std::uint64_t last_eval_step = ~0ull;
     auto run_eval = [&] {
@@ -144,14 +158,32 @@ int main(int argc, char** argv) {
       if (c.env_steps == last_eval_step) return;
       last_eval_step = c.env_steps;
       const int stage = tc.eval_stage() >= 0 ? tc.eval_stage() : c.stage;
-      const auto r = trainer.evaluate(stage, static_cast<int>(tc.eval_episodes()), skyforge::derive_seed(cfg.seed(), 900));
-      rec.eval(c.env_steps, r);
-      spdlog::info("eval @ {} steps, {}: success {:.0f}%, return {:.1f} +- {:.1f}, final error {:.4f} +- {:.4f} m, crashes {}",
+      const std::uint64_t eval_seed = skyforge::learner::in_run_eval_seed(cfg);
+      const auto r = trainer.evaluate(stage, static_cast<int>(tc.eval_episodes()), eval_seed);
+      rec.eval(c.env_steps, r, wall());
+      spdlog::info("eval @ {} steps, {}: success {:.0f}%, settled error {:.4f} +- {:.4f} m, peak tilt {:.0f} deg, "
+                   "peak speed {:.1f} m/s, return {:.1f}, crashes {}",
                    format_count(static_cast<double>(c.env_steps)), cfg.curriculum().stage(stage).name(), 100 * r.success_rate,
-                   r.mean_return, r.std_return, r.mean_error, r.std_error, r.crashes);
+                   r.mean_error, r.precision, r.peak_tilt_deg, r.peak_speed_mps, r.mean_return, r.crashes);
       const int last = cfg.curriculum().stage_size() - 1;
       if (tc.stop_at_success() > 0 && stage == last && c.stage == last && r.success_rate >= tc.stop_at_success())
         stop_success = true;
+      // The curriculum's evaluation gate judges the current stage: evaluate it if eval_stage is another.
+      const auto gate = stage == c.stage ? r : trainer.evaluate(c.stage, static_cast<int>(tc.eval_episodes()), eval_seed);
+      const int before = c.stage;
+      if (trainer.record_evaluation(gate))
+        spdlog::info("curriculum: promoted from {} to {} after {} passing evaluations", cfg.curriculum().stage(before).name(),
+                     cfg.curriculum().stage(trainer.counters().stage).name(), cfg.curriculum().promote_evals());
+    };
+    // Policies by wall time, for learning curves (deploy/bench_learning.sh).
+    const double snap_dt = tc.snapshot_interval_s();
+    auto next_multiple = [&](double t) { return (std::floor(t / snap_dt) + 1) * snap_dt; };
+    double next_snapshot = snap_dt > 0 ? next_multiple(wall()) : 0;
+    auto timed_snapshot = [&] {
+      if (snap_dt <= 0 || wall() < next_snapshot) return;
+      const double t = wall();
+      next_snapshot = next_multiple(t);
+      rec.checkpoint(snapshot(), "w" + std::to_string(std::llround(t * 1000)));
     };
 
     while (!trainer.done() && !g_stop && !stop_success) {
@@ -171,6 +203,7 @@ int main(int argc, char** argv) {
         next_ckpt += tc.checkpoint_interval_steps();
         checkpoint(std::to_string(c.env_steps));
       }
+      timed_snapshot();
       const auto now = clock::now();
       const double since = std::chrono::duration<double>(now - last_print).count();
       if (since >= tc.progress_interval_s()) {

@@ -6,7 +6,8 @@ namespace skyforge::sim {
 
 BatchEnv::BatchEnv(const config::Experiment& cfg, std::size_t n, std::uint64_t seed)
     : model_(cfg), states_(n), obs_(n * static_cast<std::size_t>(model_.obs_dim())),
-      stage_(static_cast<int>(cfg.curriculum().start_stage())) {
+      stage_(static_cast<int>(cfg.curriculum().start_stage())),
+      earlier_fraction_(cfg.curriculum().earlier_stage_fraction()) {
   if (n == 0) throw std::invalid_argument("BatchEnv: need at least one environment");
   rngs_.reserve(n);
   for (std::size_t i = 0; i < n; ++i) rngs_.emplace_back(derive_seed(seed, i));
@@ -20,7 +21,12 @@ void BatchEnv::set_stage(int stage) {
 
 void BatchEnv::reset_one(std::size_t i) {
   const auto d = static_cast<std::size_t>(obs_dim());
-  model_.reset(stage_, reset_opt_, states_[i], rngs_[i]);
+  // Training episodes keep a share of earlier stages in the mix (never in test mode). The
+  // draw happens only when there is a choice, so single-stage runs keep their streams.
+  int stage = stage_;
+  if (earlier_fraction_ > 0 && stage_ > 0 && !reset_opt_.test_mode && rngs_[i].uniform01() < earlier_fraction_)
+    stage = static_cast<int>(rngs_[i].uniform_index(static_cast<std::uint64_t>(stage_)));
+  model_.reset(stage, reset_opt_, states_[i], rngs_[i]);
   model_.observe(states_[i], rngs_[i], std::span<float>(obs_).subspan(i * d, d));
 }
 
@@ -57,6 +63,7 @@ void BatchEnv::step(std::span<const float> actions, BatchStep& out) {
       e.waypoints = s.cond.waypoints.size();
       e.waypoints_reached = r.end == EpisodeEnd::kSuccess ? e.waypoints : s.waypoint_index;
       e.final_distance = r.distance;
+      e.settled_error = r.end == EpisodeEnd::kSuccess ? r.settled_error : r.distance;
       e.mass_start = model_.dry_mass() + s.cond.payload;
       e.mass_end = model_.dry_mass() + s.payload;
       out.finished.push_back(e);

@@ -1,5 +1,7 @@
 #include "skyforge/sim/env.h"
 
+#include "skyforge/common/config.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -13,6 +15,8 @@ double sample(const config::Range& r, Rng& rng) { return r.lo() == r.hi() ? r.lo
 double box_center(const config::Range& r) { return 0.5 * (r.lo() + r.hi()); }
 
 }  // namespace
+
+
 
 const char* to_string(EpisodeEnd e) {
   switch (e) {
@@ -36,7 +40,11 @@ double cross_track_distance(const Vec3& p, const Vec3& a, const Vec3& b) {
 EnvModel::EnvModel(const config::Experiment& cfg)
     : cfg_(cfg),
       vehicle_(make_vehicle(cfg.sim())),
-      observe_accel_(cfg.env().observe_acceleration()) {
+      observe_accel_(cfg.env().observe_acceleration()),
+      observe_last_action_(cfg.env().observe_last_action()),
+      obs_dim_(observation_dim(cfg.env())),
+      dwell_steps_(std::max(1, static_cast<int>(std::ceil(cfg.env().task().dwell_time() / cfg.sim().dt() - 1e-9)))),
+      hover_thrust_(cfg.sim().airframe().mass() * cfg.sim().gravity()) {
   const auto& dep = cfg_.env().deposition();
   const double area = std::numbers::pi * dep.nozzle_diameter() * dep.nozzle_diameter() / 4.0;
   mass_flow_ = dep.density() * area * dep.exit_speed();
@@ -50,19 +58,21 @@ EnvModel::EnvModel(const config::Experiment& cfg)
                                              task.waypoint_box().y().hi() - task.waypoint_box().y().lo(),
                                              task.waypoint_box().z().hi() - task.waypoint_box().z().lo(), 0.2});
   const std::array<double, kMaxObsDim> full_mean = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-                                                    box_center(task.waypoint_box().z())};
+                                                    box_center(task.waypoint_box().z()), 0, 0, 0};
   const std::array<double, kMaxObsDim> full_std = {3.0, 3.0, 3.0, half_extent, half_extent, half_extent,
-                                                   1.5, 1.5, 1.5, 0.3, 0.3, 0.3, std::max(0.1, half_extent / 2)};
-  const int offset = observe_accel_ ? 0 : 3;
+                                                   1.5, 1.5, 1.5, 0.3, 0.3, 0.3, std::max(0.1, half_extent / 2),
+                                                   0.5, 0.5, 0.5};
   const auto& norm = cfg_.env().normalizer();
-  for (int i = 0; i < obs_dim(); ++i) {
+  int i = 0;
+  for (int k : observation_layout()) {
     if (norm.mean_size() == obs_dim()) {
       norm_mean_[i] = norm.mean(i);
       norm_std_[i] = norm.std(i);
     } else {
-      norm_mean_[i] = full_mean[i + offset];
-      norm_std_[i] = full_std[i + offset];
+      norm_mean_[i] = full_mean[k];
+      norm_std_[i] = full_std[k];
     }
+    ++i;
   }
 }
 
@@ -73,21 +83,71 @@ const config::Stage& EnvModel::stage(int i) const {
   return cfg_.curriculum().stage(i);
 }
 
+std::vector<int> EnvModel::observation_layout() const {
+  std::vector<int> idx;
+  for (int k = observe_accel_ ? kObsAx : kObsDx; k <= kObsZ; ++k) idx.push_back(k);
+  if (observe_last_action_)
+    for (int k = kObsLastRoll; k <= kObsLastThrust; ++k) idx.push_back(k);
+  return idx;
+}
+
+std::array<double, kActionDim> EnvModel::clamp_action(std::span<const float> a) const {
+  std::array<double, kActionDim> c;
+  for (int i = 0; i < kActionDim; ++i) c[i] = std::isnan(a[i]) ? 0.0 : std::clamp(static_cast<double>(a[i]), -1.0, 1.0);
+  if (cfg_.env().tilt_limit() == config::Env::DISC) {
+    // The square [-1, 1]^2 onto the unit disc along rays (each square of half-width r onto
+    // the circle of radius r): one to one and continuous, so every output of a tanh policy is
+    // a distinct command and no region of the action space is a plateau to drift along.
+    const double r = std::hypot(c[0], c[1]);
+    if (r > 0.0) {
+      const double k = std::max(std::abs(c[0]), std::abs(c[1])) / r;
+      c[0] *= k;
+      c[1] *= k;
+    }
+  }
+  return c;
+}
+
+std::array<double, 2> EnvModel::tilt_to_square(double u, double v) const {
+  if (cfg_.env().tilt_limit() != config::Env::DISC) return {std::clamp(u, -1.0, 1.0), std::clamp(v, -1.0, 1.0)};
+  double r = std::hypot(u, v);
+  if (r > 1.0) u /= r, v /= r, r = 1.0;
+  const double m = std::max(std::abs(u), std::abs(v));
+  if (m <= 0.0) return {0.0, 0.0};
+  return {u * r / m, v * r / m};
+}
+
 AttitudeCommand EnvModel::scale_action(std::span<const float> a) const {
   const double tilt = cfg_.env().max_tilt_command();
-  auto c = [](float x) { return std::clamp(static_cast<double>(x), -1.0, 1.0); };
+  const auto c = clamp_action(a);
   AttitudeCommand cmd;
-  cmd.roll = tilt * c(a[0]);
-  cmd.pitch = tilt * c(a[1]);
+  cmd.roll = tilt * c[0];
+  cmd.pitch = tilt * c[1];
   cmd.yaw_rate = 0.0;
-  cmd.thrust = 0.5 * (c(a[2]) + 1.0) * cfg_.env().max_thrust_command();
+  cmd.thrust = thrust_of(c[2]);
   return cmd;
+}
+
+double EnvModel::thrust_of(double a) const {
+  const double t_max = cfg_.env().max_thrust_command();
+  if (cfg_.env().thrust_map() == config::Env::LINEAR) return 0.5 * (a + 1.0) * t_max;
+  const double hover = std::min(hover_thrust_, t_max);
+  return a <= 0.0 ? hover * (1.0 + a) : hover + a * (t_max - hover);
+}
+
+double EnvModel::thrust_action(double thrust) const {
+  const double t_max = cfg_.env().max_thrust_command();
+  if (cfg_.env().thrust_map() == config::Env::LINEAR) return std::clamp(2.0 * thrust / t_max - 1.0, -1.0, 1.0);
+  const double hover = std::min(hover_thrust_, t_max);
+  const double a = thrust <= hover ? thrust / hover - 1.0 : (thrust - hover) / std::max(1e-12, t_max - hover);
+  return std::clamp(a, -1.0, 1.0);
 }
 
 std::array<float, kActionDim> EnvModel::unscale_action(const AttitudeCommand& cmd) const {
   const double tilt = cfg_.env().max_tilt_command();
-  auto c = [](double x) { return static_cast<float>(std::clamp(x, -1.0, 1.0)); };
-  return {c(cmd.roll / tilt), c(cmd.pitch / tilt), c(2.0 * cmd.thrust / cfg_.env().max_thrust_command() - 1.0)};
+  const auto rp = tilt_to_square(cmd.roll / tilt, cmd.pitch / tilt);
+  return {static_cast<float>(rp[0]), static_cast<float>(rp[1]),
+          static_cast<float>(thrust_action(cmd.thrust))};
 }
 
 Vec3 EnvModel::sample_in_box(const config::Box& b, Rng& rng) const {
@@ -132,6 +192,14 @@ EpisodeConditions EnvModel::sample_conditions(const config::Stage& st, const Res
   const double heading = rng.uniform(0.0, 2.0 * std::numbers::pi);
   const double vertical = sample(st.wind().steady_vertical(), rng);
   c.steady_wind = Vec3(speed * std::cos(heading), speed * std::sin(heading), vertical);
+  // Initial velocity: drawn only when the stage asks for one, so that other stages keep
+  // their random streams.
+  if (st.start_speed().hi() > 0) {
+    const double v = sample(st.start_speed(), rng);
+    Vec3 dir(rng.normal(), rng.normal(), rng.normal());
+    if (dir.norm() < 1e-9) dir = Vec3::UnitX();
+    if (!opt.test_mode && !opt.start) c.start_velocity = v * dir.normalized();
+  }
   return c;
 }
 
@@ -146,8 +214,9 @@ void EnvModel::reset(int stage_index, const ResetOptions& opt, EnvState& s, Rng&
   s.time_limit = cfg_.env().task().time_limit_per_waypoint() * static_cast<double>(s.cond.waypoints.size());
   // Gusts start from their stationary distribution.
   const double g = st.wind().gust_std();
-  for (int i = 0; i < 3; ++i) s.gust[i] = g > 0 ? g * rng.normal() : 0.0;
+  for (int i = 0; i < 3; ++i) s.gust[i] = g > 0 ? g * (i == 2 ? st.wind().gust_vertical_fraction() : 1.0) * rng.normal() : 0.0;
   vehicle_->reset(s.cond.start, 0.0, dry_mass() + s.payload, s.vehicle);
+  s.vehicle.velocity = s.cond.start_velocity;
   // The starting action is the hover command, so "last action" is meaningful from step 0.
   AttitudeCommand hover;
   hover.thrust = (dry_mass() + s.payload) * cfg_.sim().gravity();
@@ -161,6 +230,10 @@ double EnvModel::shaping_reward(int stage_index, const Vec3& p_prev, const Vec3&
   const double d = (p - target).norm();
   const double ds = d / r.exp_scale();
   double reward = r.w_exp() * std::exp(-ds * ds) - r.w_dist() * d;
+  if (r.w_fine() > 0) {
+    const double df = d / r.fine_scale();
+    reward += r.w_fine() * std::exp(-df * df);
+  }
   if (r.w_progress() > 0) reward += r.w_progress() * ((p_prev - target).norm() - d);
   if (r.w_deviation() > 0) reward -= r.w_deviation() * cross_track_distance(p, segment_start, target);
   return reward;
@@ -172,23 +245,33 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
   const auto& task = cfg_.env().task();
   const double dt = vehicle_->dt();
 
-  for (int i = 0; i < kActionDim; ++i) s.last_action[i] = std::clamp(static_cast<double>(action[i]), -1.0, 1.0);
+  // The policy's output, each component clamped to [-1, 1] (what the observation's last action
+  // and the smoothness cost see); scale_action maps it to the command.
+  std::array<double, kActionDim> a;
+  for (int i = 0; i < kActionDim; ++i) a[i] = std::isnan(action[i]) ? 0.0 : std::clamp(static_cast<double>(action[i]), -1.0, 1.0);
   const AttitudeCommand cmd = scale_action(action);
+  double action_rate2 = 0.0;
+  for (int i = 0; i < kActionDim; ++i) action_rate2 += (a[i] - s.last_action[i]) * (a[i] - s.last_action[i]);
+  s.last_action = a;
 
   // Wind: steady part plus first-order Gauss-Markov gusts (exact discretisation).
   const double gust_std = st.wind().gust_std();
   if (gust_std > 0) {
-    const double a = std::exp(-dt / st.wind().gust_time_constant());
-    const double b = gust_std * std::sqrt(1.0 - a * a);
-    for (int i = 0; i < 3; ++i) s.gust[i] = a * s.gust[i] + b * rng.normal();
+    const double ga = std::exp(-dt / st.wind().gust_time_constant());
+    const double gb = gust_std * std::sqrt(1.0 - ga * ga);
+    for (int i = 0; i < 3; ++i) s.gust[i] = ga * s.gust[i] + gb * (i == 2 ? st.wind().gust_vertical_fraction() : 1.0) * rng.normal();
   }
 
   // Deposition: while extruding, mass flows out and the reaction force pushes in -z. The
   // last step may use up less than mdot dt: force and mass loss are scaled to what remains.
   StepInputs in;
+  in.payload = s.payload;
   in.mass = dry_mass() + s.payload;
   in.wind = s.cond.steady_wind + s.gust;
-  s.extruding = s.cond.extrude && s.time >= s.cond.extrude_start_time && s.payload > 0.0;
+  const bool started = st.extrude_from_first_waypoint()
+                           ? (s.cond.waypoints.size() == 1 || s.waypoint_index >= 1)
+                           : s.time >= s.cond.extrude_start_time;
+  s.extruding = s.cond.extrude && started && s.payload > 0.0;
   double used = 0.0;
   if (s.extruding) {
     used = std::min(s.payload, mass_flow_ * dt);
@@ -209,12 +292,36 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
   const Vec3 target = s.cond.waypoints[s.waypoint_index];
   const config::Reward& rw = st.reward();
   const double d = (p - target).norm();
+  const double speed = s.vehicle.velocity.norm();
   res.distance = d;
   res.reward = shaping_reward(s.stage, p_prev, p, target, s.segment_start);
+  const double cruise = cfg_.env().cruise_speed();
+  if (rw.w_overspeed() > 0 && cruise > 0 && speed > cruise) res.reward -= rw.w_overspeed() * (speed - cruise) * (speed - cruise);
+  if (rw.w_action_rate() > 0) res.reward -= rw.w_action_rate() * action_rate2;
+  if (rw.w_velocity() > 0) {
+    const double dv = d / rw.velocity_scale();
+    res.reward -= rw.w_velocity() * speed * speed * std::exp(-dv * dv);
+  }
+  if (rw.w_tilt() > 0) {
+    const auto c = clamp_action(action);
+    res.reward -= rw.w_tilt() * (c[0] * c[0] + c[1] * c[1]);
+  }
 
-  const bool at_target = d <= task.success_tolerance() && s.vehicle.velocity.norm() < task.success_speed();
-  if (at_target) {
+  // Arrival: a hold of dwell_steps consecutive steps inside the criterion.
+  if (d <= task.success_tolerance() && speed < task.success_speed()) {
+    if (s.hold_steps == 0) s.hold_entry_distance = d;
+    ++s.hold_steps;
+    s.hold_distance_sum += d;
+  } else {
+    s.hold_steps = 0;
+    s.hold_distance_sum = 0.0;
+  }
+  if (s.hold_steps >= dwell_steps_) {
     res.waypoint_reached = true;
+    res.settled_error = s.hold_distance_sum / s.hold_steps;
+    res.crossing_error = s.hold_entry_distance;
+    s.hold_steps = 0;
+    s.hold_distance_sum = 0.0;
     res.reward += rw.waypoint_bonus();
     s.segment_start = target;
     if (++s.waypoint_index == s.cond.waypoints.size()) {
@@ -231,9 +338,9 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
     else if (s.time >= s.time_limit - 1e-9) res.end = EpisodeEnd::kTimeLimit;
     if (res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange) res.reward -= rw.crash_penalty();
   }
-  res.terminated = res.end == EpisodeEnd::kSuccess || res.end == EpisodeEnd::kCrash ||
-                   res.end == EpisodeEnd::kOutOfRange;
-  res.truncated = res.end == EpisodeEnd::kTimeLimit;
+  const bool success_terminal = res.end == EpisodeEnd::kSuccess && task.success_terminates();
+  res.terminated = success_terminal || res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange;
+  res.truncated = res.end == EpisodeEnd::kTimeLimit || (res.end == EpisodeEnd::kSuccess && !success_terminal);
   s.end = res.end;
   s.episode_return += res.reward;
   return res;
@@ -241,21 +348,22 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
 
 namespace {
 
-// Observation from a (possibly noise-corrupted) measured state, in the full 13 layout.
+// Observation from a (possibly noise-corrupted) measured state, in the full 16 layout.
 std::array<double, kMaxObsDim> observation_of(const Vec3& acc, const Vec3& pos, const Vec3& vel,
-                                              const Vec3& euler, const Vec3& target) {
+                                              const Vec3& euler, const Vec3& target,
+                                              const std::array<double, kActionDim>& last) {
   const Vec3 d = target - pos;
   return {acc.x(), acc.y(), acc.z(), d.x(), d.y(), d.z(), vel.x(), vel.y(), vel.z(),
-          euler[0], euler[1], euler[2], pos.z()};
+          euler[0], euler[1], euler[2], pos.z(), last[0], last[1], last[2]};
 }
 
 }  // namespace
 
 void EnvModel::observe_true(const EnvState& s, std::span<float> out) const {
   const VehicleState& v = s.vehicle;
-  const auto full = observation_of(v.acceleration, v.position, v.velocity, v.euler, s.cond.waypoints[s.waypoint_index]);
-  const int offset = observe_accel_ ? 0 : 3;
-  for (int i = 0; i < obs_dim(); ++i) out[i] = static_cast<float>(full[i + offset]);
+  const auto full = observation_of(v.acceleration, v.position, v.velocity, v.euler, s.cond.waypoints[s.waypoint_index],
+                                   s.last_action);
+  select(full, out);
 }
 
 void EnvModel::observe(const EnvState& s, Rng& rng, std::span<float> out) const {
@@ -273,9 +381,16 @@ void EnvModel::observe(const EnvState& s, Rng& rng, std::span<float> out) const 
   const Vec3 pos = noisy(v.position, st.noise_position());
   const Vec3 vel = noisy(v.velocity, st.noise_velocity());
   const Vec3 euler = noisy(v.euler, st.noise_attitude());
-  const auto full = observation_of(acc, pos, vel, euler, s.cond.waypoints[s.waypoint_index]);
-  const int offset = observe_accel_ ? 0 : 3;
-  for (int i = 0; i < obs_dim(); ++i) out[i] = static_cast<float>(full[i + offset]);
+  const auto full = observation_of(acc, pos, vel, euler, s.cond.waypoints[s.waypoint_index], s.last_action);
+  select(full, out);
+}
+
+void EnvModel::select(const std::array<double, kMaxObsDim>& full, std::span<float> out) const {
+  const int base = observe_accel_ ? kObsAx : kObsDx;
+  int i = 0;
+  for (int k = base; k <= kObsZ; ++k) out[i++] = static_cast<float>(full[k]);
+  if (observe_last_action_)
+    for (int k = kObsLastRoll; k <= kObsLastThrust; ++k) out[i++] = static_cast<float>(full[k]);
 }
 
 void EnvModel::normalize(std::span<float> obs) const {

@@ -18,10 +18,11 @@ void visit(EnvState& s, F&& f) {
   for (double& w : v.motor_omega) f(w);
   for (double& p : v.motor_pwm) f(p);
   EpisodeConditions& c = s.cond;
-  f(c.start), f(c.payload), f(c.extrude), f(c.extrude_start_time), f(c.steady_wind);
+  f(c.start), f(c.start_velocity), f(c.payload), f(c.extrude), f(c.extrude_start_time), f(c.steady_wind);
   f(s.stage), f(s.waypoint_index), f(s.segment_start), f(s.time), f(s.time_limit), f(s.payload), f(s.mass),
       f(s.extruding), f(s.gust), f(s.last_force);
   for (double& a : s.last_action) f(a);
+  f(s.hold_steps), f(s.hold_distance_sum), f(s.hold_entry_distance);
   f(s.episode_return), f(s.steps), f(s.end);
 }
 

@@ -11,12 +11,20 @@ PidController::PidController(const config::Pid& cfg, const EnvModel& model)
       mass_(cfg.nominal_mass() > 0 ? cfg.nominal_mass() : model.dry_mass()),
       g_(model.config().sim().gravity()),
       dt_(model.dt()),
-      offset_(model.obs_dim() == kMaxObsDim ? 0 : 3) {}
+      offset_(model.observes_acceleration() ? 0 : 3),
+      max_tilt_(std::min(cfg.max_tilt(), model.config().env().max_tilt_command())),
+      max_speed_(model.config().env().cruise_speed() > 0 ? std::min(cfg.max_speed(), model.config().env().cruise_speed())
+                                                         : cfg.max_speed()),
+      max_thrust_(model.config().env().max_thrust_command()),
+      estimate_(cfg.mass_estimate_time_constant() > 0 && model.observes_acceleration()),
+      m_hat_(mass_) {}
 
 void PidController::reset() {
   integral_.setZero();
   prev_err_.setZero();
   first_ = true;
+  m_hat_ = mass_;
+  last_vertical_thrust_ = 0.0;
 }
 
 std::array<float, kActionDim> PidController::act(std::span<const float> obs) {
@@ -25,8 +33,17 @@ std::array<float, kActionDim> PidController::act(std::span<const float> obs) {
   const Vec3 v(at(kObsVx), at(kObsVy), at(kObsVz));
   const double yaw = at(kObsYaw);
 
+  // Mass estimate from the last step's vertical thrust and the measured vertical acceleration.
+  if (estimate_ && !first_) {
+    const double az_g = at(kObsAz) + g_;
+    if (az_g > 0.3 * g_) {
+      const double m_meas = std::clamp(last_vertical_thrust_ / az_g, mass_, mass_ + cfg_.max_extra_mass());
+      m_hat_ += std::min(1.0, dt_ / cfg_.mass_estimate_time_constant()) * (m_meas - m_hat_);
+    }
+  }
+
   Vec3 v_des = cfg_.pos_kp() * e;
-  if (v_des.norm() > cfg_.max_speed()) v_des *= cfg_.max_speed() / v_des.norm();
+  if (v_des.norm() > max_speed_) v_des *= max_speed_ / v_des.norm();
   const Vec3 ev = v_des - v;
 
   // Integral with clamping anti-windup: each axis' contribution stays within integral_limit.
@@ -45,15 +62,17 @@ std::array<float, kActionDim> PidController::act(std::span<const float> obs) {
     a.x() *= cfg_.max_accel() / a_xy;
     a.y() *= cfg_.max_accel() / a_xy;
   }
-  Vec3 f = mass_ * (a + Vec3(0, 0, g_));
-  // Never ask for downward thrust; keep the tilt within max_tilt by shrinking the horizontal part.
-  f.z() = std::max(f.z(), 0.05 * mass_ * g_);
+  Vec3 f = m_hat_ * (a + Vec3(0, 0, g_));
+  // Never ask for downward thrust; keep the tilt within max_tilt and the thrust within the
+  // airframe's by shrinking the horizontal part (height first).
+  f.z() = std::clamp(f.z(), 0.05 * m_hat_ * g_, max_thrust_);
   const double f_xy = std::hypot(f.x(), f.y());
-  const double max_xy = f.z() * std::tan(cfg_.max_tilt());
+  const double max_xy = std::min(f.z() * std::tan(max_tilt_), std::sqrt(std::max(0.0, max_thrust_ * max_thrust_ - f.z() * f.z())));
   if (f_xy > max_xy) {
     f.x() *= max_xy / f_xy;
     f.y() *= max_xy / f_xy;
   }
+  last_vertical_thrust_ = f.z();
 
   // Body z along f: rotate f into the yaw frame, then pitch = atan2(fx', fz), roll from fy'.
   const double c = std::cos(yaw), s = std::sin(yaw);

@@ -232,19 +232,19 @@ std::array<double, 4> RotorModel::control(const AttitudeCommand& cmd, double /*m
   return pwm;
 }
 
-void RotorModel::substep(const std::array<double, 4>& pwm, const StepInputs& in, double h,
+void RotorModel::substep(const std::array<double, 4>& pwm, const StepInputs& in, const Vec3& inertia, double h,
                          VehicleState& s) const {
   const Dynamics dyn{LinearParams(airframe_, in, gravity_),
                      kf_,
                      1.0 / tau_m_,
                      rotor_x_[2],  // front-left rotor: (+d, +d)
                      km_ / kf_,
-                     inertia_.x(),
-                     inertia_.y(),
-                     inertia_.z(),
-                     inertia_inv_.x(),
-                     inertia_inv_.y(),
-                     inertia_inv_.z(),
+                     inertia.x(),
+                     inertia.y(),
+                     inertia.z(),
+                     1.0 / inertia.x(),
+                     1.0 / inertia.y(),
+                     1.0 / inertia.z(),
                      {w_min_ + pwm[0] * (w_max_ - w_min_), w_min_ + pwm[1] * (w_max_ - w_min_),
                       w_min_ + pwm[2] * (w_max_ - w_min_), w_min_ + pwm[3] * (w_max_ - w_min_)}};
 
@@ -291,10 +291,13 @@ void RotorModel::substep(const std::array<double, 4>& pwm, const StepInputs& in,
 
 void RotorModel::step(const AttitudeCommand& cmd, const StepInputs& in, VehicleState& s) const {
   const double h = dt_ / substeps_;
+  // The body carries the payload: its inertia adds to the airframe's (the attitude controller
+  // does not know it and keeps shaping torques for the dry airframe).
+  const Vec3 inertia = inertia_ + payload_inertia(airframe_, in.payload);
   std::array<double, 4> pwm = s.motor_pwm;
   for (int k = 0; k < substeps_; ++k) {
     pwm = control(cmd, in.mass, s);
-    substep(pwm, in, h, s);
+    substep(pwm, in, inertia, h, s);
   }
   double thrust = 0.0;
   for (const double w : s.motor_omega) thrust += kf_ * w * w;

@@ -88,7 +88,7 @@ TEST(Evaluation, DeterministicForASeedAndPairedAcrossControllers) {
   spec.waypoints = 3;
   spec.conditions.noise = true;
   spec.conditions.variable_mass = true;
-  PidBaseline a(cfg, 12), b(cfg, 12);
+  PidBaseline a(cfg, cfg.pid(), 12), b(cfg, cfg.pid(), 12);
   const EvalReport r1 = run_evaluation(cfg, a, spec);
   const EvalReport r2 = run_evaluation(cfg, b, spec);
   ASSERT_EQ(r1.trials.size(), 12u);
@@ -110,7 +110,7 @@ TEST(Evaluation, PidReachesTheTargetAtNominalMassAndWritesTheReport) {
   const auto cfg = default_experiment();
   EvalSpec spec;
   spec.trials = 20;
-  PidBaseline pid(cfg, 20);
+  PidBaseline pid(cfg, cfg.pid(), 20);
   const EvalReport r = run_evaluation(cfg, pid, spec);
   EXPECT_EQ(r.summary.success_rate, 1.0);  // docs/SIMULATOR.md: PID 100 % at the nominal mass
   EXPECT_LT(r.summary.mean_error, 0.1);

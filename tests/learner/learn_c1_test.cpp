@@ -19,9 +19,9 @@ TEST(LearnC1, Td3SmallPresetFliesToTheTarget) {
       "trainer { total_steps: 150000 }",
       "test");
   Trainer t(cfg);
-  const EvalResult before = t.evaluate(0, 20, 7);
+  const EvalSummary before = t.evaluate(0, 20, 7);
   while (!t.done()) t.iterate();
-  const EvalResult after = t.evaluate(0, 20, 7);
+  const EvalSummary after = t.evaluate(0, 20, 7);
   std::printf("C1 TD3 64-64, 150k steps: before: return %.1f, error %.3f m, crashes %d, success %.0f%%\n"
               "                          after:  return %.1f, error %.3f m, crashes %d, success %.0f%%\n",
               before.mean_return, before.mean_error, before.crashes, 100 * before.success_rate, after.mean_return,

@@ -74,10 +74,10 @@ TEST(Trainer, SamplesPerInsertLimitCouplesActingAndLearning) {
 TEST(Trainer, EvaluationIsDeterministicAndUsesTheTestProtocol) {
   const auto cfg = small();
   Trainer t(cfg);
-  const EvalResult a = t.evaluate(0, 5, 42), b = t.evaluate(0, 5, 42);
+  const EvalSummary a = t.evaluate(0, 5, 42), b = t.evaluate(0, 5, 42);
   EXPECT_EQ(a.mean_return, b.mean_return);
   EXPECT_EQ(a.mean_error, b.mean_error);
-  EXPECT_EQ(a.episodes, 5);
+  EXPECT_EQ(a.trials, 5);
 }
 
 TEST(Trainer, SnapshotCarriesPolicyAndNormaliser) {

@@ -7,6 +7,7 @@
 
 #include "skyforge/actor/policy.h"
 #include "skyforge/common/checkpoint.h"
+#include "skyforge/config/config.pb.h"
 #include "skyforge/config/policy.pb.h"
 
 namespace skyforge::actor {
@@ -16,6 +17,10 @@ inline constexpr std::uint32_t kPolicySchemaVersion = 1;
 config::PolicySnapshot make_snapshot(const nn::Mlp& actor, std::span<const double> mean, std::span<const double> std);
 // Checks sizes, finiteness and schema version; throws std::runtime_error otherwise.
 Policy policy_from_snapshot(const config::PolicySnapshot& s);
+
+// Throws ConfigError (naming `what`) when the snapshot cannot fly under `cfg`: a different
+// observation (size, accelerations, last action) or action scaling than it was trained with.
+void check_snapshot_fits(const config::PolicySnapshot& s, const config::Experiment& cfg, const std::string& what);
 
 void save_snapshot(const std::string& path, const config::PolicySnapshot& s);
 config::PolicySnapshot load_snapshot(const std::string& path);

@@ -26,7 +26,7 @@
 
 namespace skyforge {
 
-inline constexpr std::uint32_t kCheckpointSchemaVersion = 1;
+inline constexpr std::uint32_t kCheckpointSchemaVersion = 2;
 
 class CheckpointError : public std::runtime_error {
  public:

@@ -1,8 +1,9 @@
 // Loading, overlaying and validating the one Skyforge configuration (protobuf text format).
 //
-// Resolution order: built-in defaults (common/config/defaults.pbtxt) <- the user's file <- each
-// `--set` snippet, then the airframe preset named by sim.airframe.preset is applied under the
-// user's airframe fields. A set field of the overlay replaces the base's; a set repeated field
+// Resolution order: built-in defaults (common/config/defaults.pbtxt, the paper's values) <- the
+// arm's defaults (common/config/arms/<arm>.pbtxt; the arm is the last `arm:` the file or a
+// snippet sets, SKYFORGE if none) <- the user's file <- each `--set` snippet, then the airframe
+// preset named by sim.airframe.preset is applied under the user's airframe fields. A set field of the overlay replaces the base's; a set repeated field
 // replaces the whole list (it does not append). The result is validated: every error names the
 // field path, e.g. "sim.airframe.mass: must be > 0 (got -1)".
 #pragma once
@@ -33,8 +34,10 @@ void parse_text_config(std::string_view text, std::string_view origin, google::p
 // repeated fields replace the base's list, scalars overwrite. Both must be the same type.
 void overlay_message(google::protobuf::Message& base, const google::protobuf::Message& overlay);
 
-// The built-in default experiment (paper values, built-in curriculum), preset applied.
+// The built-in default experiment (the Skyforge arm), preset applied.
 config::Experiment default_experiment();
+// The built-in defaults with one arm's overlay (no preset applied, not validated).
+config::Experiment arm_defaults(config::Experiment::Arm arm);
 
 // Airframe preset by name ("paper_100g", "crazyflie2"); throws ConfigError for unknown names.
 config::Airframe airframe_preset(const std::string& name);
@@ -49,6 +52,10 @@ config::Experiment resolve_experiment(std::string_view text, std::string_view or
 
 // Validates a resolved experiment; returns all problems found (empty = valid).
 std::vector<std::string> validate_experiment(const config::Experiment& e);
+
+// Observation size an env config gives: 13, or 10 without accelerations, plus 3 with the last
+// action (sim/env.h has the layout).
+int observation_dim(const config::Env& env);
 
 // Text-format dump (for run directories and --print-config).
 std::string to_text(const google::protobuf::Message& m);

@@ -6,9 +6,13 @@
 // exactly the same trials. Pure: no files (see write_report), no clock, no threads.
 //
 // Metrics as the paper's tables: average cumulative reward and its std, average positional
-// error (final distance to the last tracked target, m) and precision (std of that error),
-// success ratio; plus time to reach each waypoint, control effort (integral of the squared
-// normalised action, s) and the count of each failure kind.
+// error and precision (its std), success ratio; plus time to reach each waypoint, control
+// effort (integral of the squared normalised action, s), the count of each failure kind, and
+// how the flight looked: peak tilt and speed, the share of steps with an action at its bound.
+// The positional error of a trial is the settled error at its last waypoint (the mean
+// distance over the hold that the arrival criterion asks for: env.task.dwell_time) when it
+// succeeded, else the distance at the end; the crossing error is the distance when that hold
+// began (with dwell_time 0, the paper's criterion, the two are the same number).
 #pragma once
 
 #include <array>
@@ -50,11 +54,12 @@ class PolicyController final : public Controller {
   std::string name_;
 };
 
-// One cascaded PID per trial slot, tuned for the nominal (dry) mass.
+// One cascaded PID per trial slot, with the given gains: cfg.pid() (tuned for the nominal, dry
+// mass) or cfg.pid_payload() (tuned for the payload range).
 class PidBaseline final : public Controller {
  public:
-  PidBaseline(const config::Experiment& cfg, std::size_t slots);
-  std::string name() const override { return "PID"; }
+  PidBaseline(const config::Experiment& cfg, const config::Pid& pid, std::size_t slots);
+  std::string name() const override { return name_; }
   void reset(std::size_t slot) override { pids_[slot].reset(); }
   void act(std::span<const float> obs, std::size_t n, std::span<const std::size_t> slots,
            std::span<float> actions) override;
@@ -63,6 +68,7 @@ class PidBaseline final : public Controller {
   sim::EnvModel model_;
   std::vector<sim::PidController> pids_;
   int obs_dim_;
+  std::string name_;
 };
 
 struct Conditions {
@@ -73,6 +79,10 @@ struct Conditions {
 
 struct EvalSpec {
   int trials = 100;
+  // >= 0: fly that curriculum stage of the config as it is (its waypoint count and conditions;
+  // test mode: fixed stationary start), as the trainers' periodic evaluations do; the two
+  // fields below are then ignored.
+  int stage = -1;
   int waypoints = 1;  // 1: single-waypoint mode; more: multi-waypoint mode
   Conditions conditions;
   std::uint64_t seed = 900;
@@ -83,13 +93,18 @@ struct TrialResult {
   int trial = 0;
   sim::EpisodeEnd end = sim::EpisodeEnd::kNone;
   double episode_return = 0.0;
-  double final_error = 0.0;  // m, to the last tracked target
+  double final_error = 0.0;     // m: settled error at the last waypoint (success) or final distance
+  double crossing_error = 0.0;  // m: distance when the last hold began (success) or final distance
   sim::Vec3 final_position = sim::Vec3::Zero(), target = sim::Vec3::Zero();
   std::size_t waypoints_reached = 0, waypoints = 0;
   double time = 0.0;    // s
   double effort = 0.0;  // integral of |a|^2 dt over the trial, s
   double mass_start = 0.0, mass_end = 0.0;
   std::vector<double> waypoint_times;  // s, when each reached waypoint was reached
+  std::vector<double> settled_errors;  // m, of each reached waypoint
+  double peak_tilt = 0.0;              // rad, thrust axis from vertical
+  double peak_speed = 0.0;             // m/s
+  int steps = 0, saturated_steps = 0;  // steps with any action component at its bound
 };
 
 struct TrajectoryPoint {
@@ -103,9 +118,15 @@ struct TrajectoryPoint {
 };
 
 struct EvalSummary {
+  int stage = -1;  // the evaluated stage's index in the evaluation config
   int trials = 0;
   double mean_return = 0.0, std_return = 0.0;
-  double mean_error = 0.0, precision = 0.0;  // precision = std of the final error
+  double mean_error = 0.0, precision = 0.0;  // settled error and its std (the paper's precision)
+  double crossing_error = 0.0;               // mean
+  double mean_waypoint_error = 0.0;          // settled error over every reached waypoint
+  double peak_tilt_deg = 0.0, median_peak_tilt_deg = 0.0;  // max and median over trials
+  double peak_speed_mps = 0.0, median_peak_speed_mps = 0.0;
+  double saturated_fraction = 0.0;           // of all steps
   double success_rate = 0.0;
   int successes = 0, crashes = 0, out_of_range = 0, time_limits = 0;
   double mean_time = 0.0;                 // s per trial
@@ -134,12 +155,27 @@ config::Experiment evaluation_config(const config::Experiment& cfg, const EvalSp
 // Population statistics (std with 1/N, as the paper's tables) over the trials.
 EvalSummary summarize(std::span<const TrialResult> trials);
 
+// Seed of the trainers' periodic evaluations: trainer.eval_seed, or one derived from the
+// experiment seed. skyforge_eval's default trial seed (900) is neither, so a final test flies
+// trials that no in-run evaluation (and so no curriculum decision) has seen.
+std::uint64_t in_run_eval_seed(const config::Experiment& cfg);
+
+// The policy's actions fly `policy` with no exploration; the convenience both trainers use for
+// their periodic evaluations of stage `stage` (test mode, `trials` trials from `seed`).
+EvalSummary evaluate_stage(const config::Experiment& cfg, const actor::Policy& policy, int stage, int trials,
+                           std::uint64_t seed);
+
 EvalReport run_evaluation(const config::Experiment& cfg, Controller& controller, const EvalSpec& spec);
 
 // Writes summary.json, summary.md, trials.csv and trajectory_<trial>.csv into `dir` (created).
-void write_report(const EvalReport& r, const std::string& dir);
-// The table row printed by skyforge_eval and used in summary.md.
+// `baselines` (the PIDs flown on the same trials) are summarised in summary.json and
+// summary.md too.
+void write_report(const EvalReport& r, const std::string& dir, std::span<const EvalReport> baselines = {});
+// summary.json's object for one report (the keys skyforge_eval documents).
+std::string summary_json(const EvalReport& r, int indent = 2);
+// The table row printed by skyforge_eval and used in summary.md, and the table's header (two lines).
 std::string format_summary_markdown(const EvalReport& r);
+std::string summary_markdown_header();
 
 // The reward surface of `stage` over x-y at the target's height, target at the origin, for a
 // vehicle at rest (no progress term): rows of (x, y, reward) on a (2 half_width / step + 1)^2 grid.

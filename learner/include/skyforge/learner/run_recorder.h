@@ -40,7 +40,7 @@ class RunRecorder {
 
   void episode(std::uint64_t env_steps, const sim::EpisodeSummary& e, int actor = -1);
   void metrics(const MetricsRow& m);
-  void eval(std::uint64_t env_steps, const EvalResult& r);
+  void eval(std::uint64_t env_steps, const EvalSummary& r, double wall_s);
   // Writes checkpoints/policy_<tag>.pb and policy_latest.pb atomically; returns the first path.
   std::string checkpoint(const config::PolicySnapshot& s, const std::string& tag);
   // Full training state: checkpoints/<prefix><number>.ckpt, atomically, keeping the newest

@@ -8,13 +8,18 @@
 //   critic loss  L_i = 1/2 mean_b w_b (Q_i(s, a) - y)^2   (w: importance weights, 1 if uniform)
 //   every policy_delay updates: actor loss = -mean_b Q_1(s, mu(s)), then soft target updates
 // Gradients are clipped per network to L2 norm grad_clip (the paper's gradient threshold).
-// Pure: no threads, no clock; the only randomness (target smoothing) comes from its own Rng.
+// Pure: no clock; the only randomness (target smoothing) comes from its own Rng. With
+// agent.threads 2 the twin critics (their targets' forward passes, then their regressions,
+// the actor step riding with critic 1's) run side by side on a TaskPair; each works on its own
+// buffers, so the result is the same bits as with one thread.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
+#include "skyforge/common/parallel.h"
 #include "skyforge/common/rng.h"
 #include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
@@ -60,6 +65,21 @@ class Td3 {
 
  private:
   void build_critic_input(std::span<const float> obs, const nn::Matrix& actions, std::size_t n, nn::Matrix& out) const;
+  // Regression step of critic i on the batch (targets y_ ready); records its loss and grad norm.
+  void critic_step(std::size_t i, const replay::Batch& b, std::vector<double>* td_error);
+  // Deterministic policy gradient through critic 0 (after its step).
+  void actor_step(const replay::Batch& b, UpdateStats& st);
+  // Runs f(0), f(1), ... for every critic: side by side for two critics on the TaskPair.
+  template <class F>
+  void for_each_critic(F&& f);
+
+  // Per-critic scratch, so two critics can work at once.
+  struct CriticWork {
+    nn::Workspace ws, ws_target;
+    nn::Matrix dq;
+    nn::AlignedVector grad;
+    double loss = 0.0, grad_norm = 0.0;
+  };
 
   config::Agent cfg_;
   int obs_dim_, action_dim_;
@@ -70,10 +90,12 @@ class Td3 {
   nn::Adam actor_opt_;
   std::vector<nn::Adam> critic_opts_;
   std::int64_t updates_ = 0, actor_updates_ = 0;
+  std::shared_ptr<TaskPair> pair_;  // shared by copies (restore_state builds one)
   // Scratch, reused between updates.
-  nn::Workspace ws_actor_, ws_actor_target_, ws_critic_, ws_critic_target_;
-  nn::Matrix obs_, next_obs_, act_, next_act_, q_in_, dq_, dx_, y_;
-  nn::AlignedVector grad_;
+  std::vector<CriticWork> work_;
+  nn::Workspace ws_actor_, ws_actor_target_, ws_actor_critic_;
+  nn::Matrix next_act_, act_, q_in_, q_next_in_, q_actor_in_, dq_actor_, dx_, y_;
+  nn::AlignedVector grad_actor_, grad_discard_;
 };
 
 // Normalises batch.obs and batch.next_obs in place with (mean, std).

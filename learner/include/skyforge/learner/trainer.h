@@ -13,7 +13,9 @@
 #include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
 #include "skyforge/config/policy.pb.h"
+#include "skyforge/learner/augment.h"
 #include "skyforge/learner/curriculum.h"
+#include "skyforge/learner/evaluation.h"
 #include "skyforge/learner/td3.h"
 #include "skyforge/nn/mlp.h"
 #include "skyforge/replay/replay.h"
@@ -22,34 +24,19 @@
 
 namespace skyforge::learner {
 
-struct EvalResult {
-  int stage = 0;
-  int episodes = 0;
-  double success_rate = 0.0;
-  double mean_return = 0.0, std_return = 0.0;
-  double mean_error = 0.0, std_error = 0.0;  // final distance to the target, m
-  int crashes = 0;
-  double mean_time = 0.0;                    // s
-};
-
 struct TrainerCounters {
   std::uint64_t env_steps = 0;   // environment steps over all envs
   std::uint64_t episodes = 0;
   std::uint64_t updates = 0;
   int stage = 0;
   std::uint64_t promotions = 0;
-  // Means over the last 100 finished episodes.
+  // Means over the last 100 finished episodes (error: settled error, see EpisodeSummary).
   double recent_return = 0.0;
   double recent_success = 0.0;
   double recent_error = 0.0;
   UpdateStats last_update;
   std::size_t replay_size = 0;
 };
-
-// The paper's test protocol for `policy` on `episodes` trials at `stage`: fixed stationary
-// start, a different seeded waypoint per trial, no exploration noise.
-EvalResult evaluate_policy(const config::Experiment& cfg, actor::Policy& policy, int stage, int episodes,
-                           std::uint64_t seed);
 
 // The checkpoint of a trained agent's policy (actor, the normaliser it was trained with, and
 // where in training it was taken), as both trainers write it.
@@ -67,8 +54,11 @@ class Trainer {
   // Finished training episodes since the last call (for per-episode logs).
   std::vector<sim::EpisodeSummary> take_finished();
 
-  // evaluate_policy() on the current policy.
-  EvalResult evaluate(int stage, int episodes, std::uint64_t seed);
+  // The test protocol (evaluate_stage) on the current policy.
+  EvalSummary evaluate(int stage, int episodes, std::uint64_t seed);
+  // Gives the curriculum an evaluation of the current stage (gate EVALUATION); returns true
+  // when it promoted (new episodes then start in the next stage).
+  bool record_evaluation(const EvalSummary& r);
 
   const Td3& agent() const { return *agent_; }
   const nn::RunningNormalizer& normalizer() const { return normalizer_; }
@@ -101,6 +91,7 @@ class Trainer {
   std::vector<double> static_mean_, static_std_;
   actor::Policy policy_;
   actor::ExplorationNoise noise_;
+  Mirror mirror_;
   Rng explore_rng_, sample_rng_;
   sim::BatchStep step_;
   std::vector<float> obs_, actions_, terminal_;

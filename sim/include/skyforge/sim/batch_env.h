@@ -25,6 +25,7 @@ struct EpisodeSummary {
   std::size_t waypoints_reached = 0;
   std::size_t waypoints = 0;
   double final_distance = 0.0;  // to the last tracked target, m
+  double settled_error = 0.0;   // success: mean distance over the final hold; else final_distance
   double mass_start = 0.0, mass_end = 0.0;
 };
 
@@ -45,7 +46,9 @@ class BatchEnv {
   const EnvModel& model() const { return model_; }
   const EnvState& state(std::size_t i) const { return states_[i]; }
 
-  // Stage used for every episode that starts from now on (running episodes finish in theirs).
+  // Stage used for every episode that starts from now on (running episodes finish in theirs);
+  // with curriculum.earlier_stage_fraction that share of training episodes runs a uniformly
+  // chosen earlier stage instead.
   void set_stage(int stage);
   int stage() const { return stage_; }
   void set_reset_options(const ResetOptions& opt) { reset_opt_ = opt; }
@@ -72,6 +75,7 @@ class BatchEnv {
   std::vector<float> obs_;
   ResetOptions reset_opt_;
   int stage_;
+  double earlier_fraction_;
 };
 
 }  // namespace skyforge::sim

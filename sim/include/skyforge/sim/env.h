@@ -1,14 +1,21 @@
 // The paper's MDP over a vehicle model: waypoint navigation with curriculum stages, material
 // deposition (mass change and reaction force), wind and uniform measurement noise.
 //
-// Observation (raw, before normalisation), kObsDim = 13 or 10 without accelerations:
-//   [a_x, a_y, a_z, dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z]
+// Observation (raw, before normalisation): 13 values, or 10 without accelerations, then the
+// previous action (3) when env.observe_last_action:
+//   [a_x, a_y, a_z, dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z, (a_roll, a_pitch, a_thrust)]
 // a: world kinematic acceleration; d = p_target - p (points at the target); v: world velocity;
-// roll, pitch, yaw: ZYX Euler angles; z: height. Noise is uniform in [-w, w] per measured
-// quantity (acceleration, position, velocity, attitude; dx and z share the position noise),
-// measurement only: it never enters the dynamics.
-// Action: 3 numbers in [-1, 1] -> roll, pitch in [-max_tilt, max_tilt], thrust in
-// [0, max_thrust_command]; yaw rate is held at 0. Out-of-range actions are clamped.
+// roll, pitch, yaw: ZYX Euler angles; z: height; a_*: the previous normalised action. Noise is
+// uniform in [-w, w] per measured quantity (acceleration, position, velocity, attitude; dx and
+// z share the position noise), measurement only: it never enters the dynamics.
+// Action: 3 numbers in [-1, 1] -> roll, pitch bounded by max_tilt_command (per axis, or the
+// pair to a disc: env.tilt_limit), thrust in [0, max_thrust_command]; yaw rate is held at 0.
+// Out-of-range actions are clamped.
+//
+// A waypoint is reached when the drone has held within task.success_tolerance and below
+// task.success_speed for task.dwell_time without a break (0: at the first step inside). The
+// settled error of that waypoint is the mean distance over the hold; the crossing error is the
+// distance at the hold's first step.
 //
 // Split as the style guide asks: EnvModel is immutable (built once from the config, shareable),
 // EnvState is the mutable episode, and every random draw comes from the Rng passed in.
@@ -27,13 +34,15 @@
 namespace skyforge::sim {
 
 inline constexpr int kActionDim = 3;
-inline constexpr int kMaxObsDim = 13;
+inline constexpr int kMaxObsDim = 16;
 
-// Index of each observation variable in the full (13) layout.
+// Index of each observation variable in the full (16) layout. Without accelerations the
+// observation starts at kObsDx (indices shift down by 3); the last action comes after z.
 enum ObsIndex : int {
   kObsAx = 0, kObsAy, kObsAz, kObsDx, kObsDy, kObsDz, kObsVx, kObsVy, kObsVz,
-  kObsRoll, kObsPitch, kObsYaw, kObsZ
+  kObsRoll, kObsPitch, kObsYaw, kObsZ, kObsLastRoll, kObsLastPitch, kObsLastThrust
 };
+
 
 // Why an episode ended (kNone while running).
 enum class EpisodeEnd : int { kNone = 0, kSuccess, kCrash, kOutOfRange, kTimeLimit };
@@ -42,6 +51,7 @@ const char* to_string(EpisodeEnd e);
 // Episode conditions sampled from a stage at reset (or given explicitly by a scenario).
 struct EpisodeConditions {
   Vec3 start = Vec3(0, 0, 1);
+  Vec3 start_velocity = Vec3::Zero();  // m/s
   std::vector<Vec3> waypoints;
   double payload = 0.0;             // kg of material at start
   bool extrude = false;
@@ -71,6 +81,11 @@ struct EnvState {
   Vec3 gust = Vec3::Zero();           // Gauss-Markov gust velocity, m/s
   Vec3 last_force = Vec3::Zero();     // deposition reaction force applied in the last step
   std::array<double, kActionDim> last_action{};  // clamped, normalised
+  // The current hold inside the arrival criterion (dwell): steps so far, the sum of their
+  // distances and the distance at the first one.
+  int hold_steps = 0;
+  double hold_distance_sum = 0.0;
+  double hold_entry_distance = 0.0;
   double episode_return = 0.0;
   int steps = 0;
   EpisodeEnd end = EpisodeEnd::kNone;
@@ -83,6 +98,10 @@ struct StepResult {
   bool waypoint_reached = false;
   EpisodeEnd end = EpisodeEnd::kNone;
   double distance = 0.0;    // to the target being tracked at this step, after the step
+  // When waypoint_reached: the settled error (mean distance over the hold) and the crossing
+  // error (distance when the hold began) of that waypoint, m.
+  double settled_error = 0.0;
+  double crossing_error = 0.0;
   bool done() const { return terminated || truncated; }
 };
 
@@ -91,7 +110,9 @@ class EnvModel {
   // `cfg` must be resolved (load_experiment); it is copied.
   explicit EnvModel(const config::Experiment& cfg);
 
-  int obs_dim() const { return observe_accel_ ? 13 : 10; }
+  int obs_dim() const { return obs_dim_; }
+  bool observes_acceleration() const { return observe_accel_; }
+  bool observes_last_action() const { return observe_last_action_; }
   int num_stages() const { return cfg_.curriculum().stage_size(); }
   const config::Stage& stage(int i) const;
   const config::Experiment& config() const { return cfg_; }
@@ -104,8 +125,19 @@ class EnvModel {
   // Observation normaliser (obs_dim entries): from the config, or the built-in defaults.
   std::span<const double> norm_mean() const { return {norm_mean_.data(), static_cast<std::size_t>(obs_dim())}; }
   std::span<const double> norm_std() const { return {norm_std_.data(), static_cast<std::size_t>(obs_dim())}; }
-  // Physical command for a normalised action (clamped to [-1, 1]).
+  // Physical command for a normalised action (clamped to [-1, 1]; with env.tilt_limit DISC the
+  // (roll, pitch) square is then mapped onto the unit disc along rays, one to one).
   AttitudeCommand scale_action(std::span<const float> action) const;
+  // The normalised action the env applies (roll and pitch as fractions of max_tilt_command,
+  // inside the disc for DISC), as scale_action computes it.
+  std::array<double, kActionDim> clamp_action(std::span<const float> action) const;
+  // Inverse of the roll/pitch part for a wanted (roll, pitch) / max_tilt_command (clamped).
+  std::array<double, 2> tilt_to_square(double roll_fraction, double pitch_fraction) const;
+  // Thrust (N) for a normalised thrust output (env.thrust_map), and its inverse (clamped).
+  double thrust_of(double a) const;
+  double thrust_action(double thrust) const;
+  // Steps needed to hold a waypoint (task.dwell_time), at least 1.
+  int dwell_steps() const { return dwell_steps_; }
   // Normalised action for a physical command (inverse of scale_action, clamped).
   std::array<float, kActionDim> unscale_action(const AttitudeCommand& cmd) const;
 
@@ -119,6 +151,8 @@ class EnvModel {
   void observe_true(const EnvState& s, std::span<float> out) const;
   // z-score normalisation in place with this model's normaliser.
   void normalize(std::span<float> obs) const;
+  // The full-layout index (ObsIndex) of each observation entry, in order.
+  std::vector<int> observation_layout() const;
 
   // Reward for moving from `p_prev` to `p` with target `target` on a segment starting at
   // `segment_start`, for stage `stage`, without the event terms (bonuses and penalties).
@@ -128,10 +162,15 @@ class EnvModel {
  private:
   EpisodeConditions sample_conditions(const config::Stage& st, const ResetOptions& opt, Rng& rng) const;
   Vec3 sample_in_box(const config::Box& b, Rng& rng) const;
+  void select(const std::array<double, kMaxObsDim>& full, std::span<float> out) const;
 
   config::Experiment cfg_;
   std::unique_ptr<VehicleModel> vehicle_;
   bool observe_accel_;
+  bool observe_last_action_;
+  int obs_dim_;
+  int dwell_steps_;
+  double hover_thrust_;  // dry airframe, N
   double mass_flow_;
   double deposition_force_;
   std::array<double, kMaxObsDim> norm_mean_{}, norm_std_{};

@@ -3,10 +3,16 @@
 //   v_des = pos_kp * (p_t - p), |v_des| <= max_speed
 //   a_des = vel_kp * (v_des - v) + vel_ki * integral(v_des - v) + vel_kd * d/dt(v_des - v),
 //           horizontal |a_des| <= max_accel, integral term per axis <= integral_limit
-//   f     = m_nominal * (a_des + g e_z), tilted at most max_tilt from vertical
+//   f     = m_ff * (a_des + g e_z), tilted at most max_tilt from vertical
 //   thrust = |f|; roll, pitch put the body z axis along f at the current yaw.
-// Tuned once for the nominal (dry) mass: with a payload the thrust it commands is too small
-// until the integral catches up, which is what the paper's "PID needs re-tuning" claim is about.
+// m_ff is the nominal (dry) mass (`pid`: with a payload the thrust it commands is too small
+// until the integral catches up, which is what the paper's "PID needs re-tuning" claim is
+// about), or an online estimate of the mass (`pid_payload`, mass_estimate_time_constant > 0):
+// m_meas = T_prev cos(tilt_prev) / (a_z + g) from the thrust it commanded last step and the
+// observed vertical acceleration (needs env.observe_acceleration), low-pass filtered and
+// bounded to [nominal, nominal + max_extra_mass]. The envelope is the environment's: tilt at
+// most min(max_tilt, env.max_tilt_command), speed at most env.cruise_speed when that is set,
+// thrust at most env.max_thrust_command (the horizontal part is cut first).
 #pragma once
 
 #include <array>
@@ -24,6 +30,8 @@ class PidController {
   // raw_obs: the environment's un-normalised observation (10 or 13 variables).
   std::array<float, kActionDim> act(std::span<const float> raw_obs);
   double nominal_mass() const { return mass_; }
+  // The mass the feed-forward uses now (the estimate, or the nominal mass).
+  double feedforward_mass() const { return m_hat_; }
 
  private:
   config::Pid cfg_;
@@ -32,9 +40,13 @@ class PidController {
   double g_;
   double dt_;
   int offset_;  // 0 with accelerations observed, 3 without
+  double max_tilt_, max_speed_, max_thrust_;
+  bool estimate_;
   Vec3 integral_ = Vec3::Zero();
   Vec3 prev_err_ = Vec3::Zero();
   bool first_ = true;
+  double m_hat_ = 0.0;
+  double last_vertical_thrust_ = 0.0;  // T cos(tilt) commanded in the previous step, N
 };
 
 }  // namespace skyforge::sim

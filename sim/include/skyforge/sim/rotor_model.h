@@ -36,8 +36,14 @@ class RotorModel final : public VehicleModel {
   double dt() const override { return dt_; }
   double max_thrust() const override { return max_thrust_; }
 
-  // One RK4 substep of length h with fixed PWM (exposed for benchmarks and tests).
-  void substep(const std::array<double, 4>& pwm, const StepInputs& in, double h, VehicleState& s) const;
+  // One RK4 substep of length h with fixed PWM (exposed for benchmarks and tests), with the
+  // body's inertia (diagonal: the airframe's plus the payload's, see payload_inertia).
+  void substep(const std::array<double, 4>& pwm, const StepInputs& in, const Eigen::Vector3d& inertia, double h,
+               VehicleState& s) const;
+  void substep(const std::array<double, 4>& pwm, const StepInputs& in, double h, VehicleState& s) const {
+    substep(pwm, in, inertia_, h, s);
+  }
+  const Eigen::Vector3d& inertia() const { return inertia_; }
   // The inner attitude controller + mixer: PWM for the command in the current state.
   std::array<double, 4> control(const AttitudeCommand& cmd, double mass, const VehicleState& s) const;
   int substeps() const { return substeps_; }

@@ -48,6 +48,7 @@ struct AttitudeCommand {
 // Inputs held constant over one step.
 struct StepInputs {
   double mass = 0.1;                 // current total mass, kg (dry mass + payload)
+  double payload = 0.0;              // of which payload, kg (the rotor model adds its inertia)
   Vec3 wind = Vec3::Zero();          // air velocity in the world, m/s
   Vec3 external_force = Vec3::Zero();  // world force, N (e.g. the deposition reaction)
 };
@@ -74,6 +75,13 @@ std::unique_ptr<VehicleModel> make_vehicle(const config::Sim& cfg);
 inline Vec3 drag_force(const config::Airframe& a, const Vec3& velocity, const Vec3& wind) {
   const Vec3 v_rel = velocity - wind;
   return -(a.drag_linear() + a.drag_quadratic() * v_rel.norm()) * v_rel;
+}
+
+// Inertia the payload adds about the centre of mass (diagonal, kg m^2): a uniform solid
+// cylinder of airframe.payload_radius and payload_height on the body z axis.
+inline Vec3 payload_inertia(const config::Airframe& a, double payload) {
+  const double r2 = a.payload_radius() * a.payload_radius(), h2 = a.payload_height() * a.payload_height();
+  return {payload * (3.0 * r2 + h2) / 12.0, payload * (3.0 * r2 + h2) / 12.0, payload * r2 / 2.0};
 }
 
 // ZYX Euler angles <-> rotation.
