@@ -67,30 +67,55 @@ void append_values(std::string& out, const Values& values, Fmt fmt, const char* 
   out += "\n";
 }
 
-std::string observation_note(int obs_dim) {
-  if (obs_dim == 13)
-    return " *   [a_x, a_y, a_z, dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z]\n"
-           " *   a: world kinematic acceleration (m/s^2), d = p_target - p (m), v: world velocity\n"
-           " *   (m/s), roll, pitch, yaw: ZYX Euler angles (rad), z: height (m).\n";
-  if (obs_dim == 10)
-    return " *   [dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z] (env.observe_acceleration: "
-           "false)\n"
-           " *   d = p_target - p (m), v: world velocity (m/s), roll, pitch, yaw: ZYX Euler\n"
-           " *   angles (rad), z: height (m).\n";
-  return " *   " + std::to_string(obs_dim) + " values (not one of the simulator's layouts).\n";
+std::string fmt_num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
 }
 
-std::string action_note(int action_dim, bool tanh_out) {
-  std::string s;
-  if (action_dim == 3)
-    s = " *   [roll, pitch, thrust], normalised to [-1, 1] (docs/SIMULATOR.md): roll, pitch\n"
-        " *   -> [-max_tilt, max_tilt] rad; thrust -> 0.5 (a + 1) max_thrust N\n"
-        " *   (env.max_tilt_command, env.max_thrust_command); yaw rate held at 0.\n";
-  else
-    s = " *   " + std::to_string(action_dim) + " values (not the simulator's 3-value layout).\n";
-  s += tanh_out ? " *   The tanh output keeps every value in [-1, 1].\n"
+// The layout the snapshot's env flags give (sim/env.h), checked against the network's input count.
+std::string observation_note(const config::PolicySnapshot& s, int obs_dim) {
+  const int expected = (s.observe_acceleration() ? 13 : 10) + (s.observe_last_action() ? 3 : 0) +
+                       (s.observe_fine_error() ? 3 : 0);
+  if (expected != obs_dim) return " *   " + std::to_string(obs_dim) + " values (not one of the simulator's layouts).\n";
+  std::string o = " *   [";
+  o += s.observe_acceleration() ? "a_x, a_y, a_z, " : "";
+  o += "dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z";
+  if (s.observe_last_action()) o += ", a_roll, a_pitch, a_thrust";
+  if (s.observe_fine_error()) o += ",\n *    tanh(dx/s), tanh(dy/s), tanh(dz/s)";
+  o += "]\n";
+  if (s.observe_acceleration()) o += " *   a: world kinematic acceleration (m/s^2),\n";
+  o += " *   d = p_target - p (m), v: world velocity (m/s), roll, pitch, yaw: ZYX Euler angles\n"
+       " *   (rad), z: height (m)";
+  if (s.observe_last_action()) o += ",\n *   a_*: the previous output of this policy, each clamped to [-1, 1]";
+  if (s.observe_fine_error()) o += ",\n *   s = " + fmt_num(s.fine_error_scale()) + " m (env.fine_error_scale)";
+  return o + ".\n";
+}
+
+std::string action_note(const config::PolicySnapshot& s, int action_dim, bool tanh_out) {
+  std::string o;
+  if (action_dim == 3) {
+    const bool recorded = s.has_max_tilt_command();
+    const std::string tilt = recorded ? fmt_num(s.max_tilt_command()) + " rad" : "max_tilt";
+    o = " *   [roll, pitch, thrust], normalised to [-1, 1] (docs/SIMULATOR.md). Clamp each to [-1, 1],\n";
+    if (s.tilt_disc())
+      o += " *   then map (roll, pitch) from the square onto the unit disc along rays: multiply both\n"
+           " *   by max(|roll|, |pitch|) / hypot(roll, pitch); then times " + tilt + " (the thrust axis\n"
+           " *   never tilts more than that);\n";
+    else
+      o += " *   then roll, pitch times " + tilt + ";\n";
+    const std::string tmax = recorded ? fmt_num(s.max_thrust_command()) + " N" : "max_thrust";
+    if (s.thrust_hover_centered())
+      o += " *   thrust a -> H (1 + a) for a <= 0, H + a (" + tmax + " - H) for a > 0, H = " + fmt_num(s.hover_thrust()) +
+           " N\n *   (the dry airframe's hover thrust); yaw rate held at 0.\n";
+    else
+      o += " *   thrust a -> 0.5 (a + 1) " + tmax + "; yaw rate held at 0.\n";
+  } else {
+    o = " *   " + std::to_string(action_dim) + " values (not the simulator's 3-value layout).\n";
+  }
+  o += tanh_out ? " *   The tanh output keeps every value in [-1, 1].\n"
                 : " *   Linear output: values are not bounded; clamp to [-1, 1] before use.\n";
-  return s;
+  return o;
 }
 
 }  // namespace
@@ -156,8 +181,8 @@ std::string export_c_header(const config::PolicySnapshot& s, const std::string& 
        std::to_string(obs_dim) +
        " floats): raw observation as the simulator produces it; normalised inside\n"
        " * as (obs - mean) / std in double, exactly as skyforge::actor::Policy::act does:\n" +
-       observation_note(obs_dim) + " * Action (" + std::to_string(action_dim) + " floats):\n" +
-       action_note(action_dim, tanh_out) +
+       observation_note(s, obs_dim) + " * Action (" + std::to_string(action_dim) + " floats):\n" +
+       action_note(s, action_dim, tanh_out) +
        " *\n"
        " * Usage: float obs[" +
        P + "_OBS_DIM], action[" + P + "_ACTION_DIM];  " + prefix +

@@ -80,6 +80,12 @@ void check_snapshot_fits(const config::PolicySnapshot& s, const config::Experime
     mismatch("env.max_tilt_command", std::to_string(s.max_tilt_command()), std::to_string(env.max_tilt_command()));
   if (s.has_max_thrust_command() && std::abs(s.max_thrust_command() - env.max_thrust_command()) > 1e-9)
     mismatch("env.max_thrust_command", std::to_string(s.max_thrust_command()), std::to_string(env.max_thrust_command()));
+  if (s.observe_fine_error() != env.observe_fine_error())
+    mismatch("env.observe_fine_error", b(s.observe_fine_error()), b(env.observe_fine_error()));
+  if (s.observe_fine_error() && std::abs(s.fine_error_scale() - env.fine_error_scale()) > 1e-12)
+    mismatch("env.fine_error_scale", std::to_string(s.fine_error_scale()), std::to_string(env.fine_error_scale()));
+  if (s.has_thrust_hover_centered() && s.thrust_hover_centered() != (env.thrust_map() == config::Env::HOVER_CENTERED))
+    mismatch("env.thrust_map HOVER_CENTERED", b(s.thrust_hover_centered()), b(env.thrust_map() == config::Env::HOVER_CENTERED));
   if (s.has_tilt_disc() && s.tilt_disc() != (env.tilt_limit() == config::Env::DISC))
     mismatch("env.tilt_limit DISC", b(s.tilt_disc()), b(env.tilt_limit() == config::Env::DISC));
 }

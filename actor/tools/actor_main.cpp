@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "skyforge/actor/policy.h"
+#include "skyforge/replay/nstep.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
 #include "skyforge/common/rng.h"
@@ -203,6 +204,10 @@ int main(int argc, char** argv) {
     std::vector<skyforge::sim::EpisodeSummary> finished;
     std::vector<float> obs, actions(n * act_dim);
     skyforge::sim::BatchStep step;
+    // One-step transitions become n-step ones here (agent.n_step), as in the single-process trainer.
+    skyforge::replay::NStep nstep(n, obs_dim, act_dim, static_cast<int>(cfg.agent().n_step()), cfg.agent().gamma());
+    skyforge::replay::TransitionRows rows;
+    std::vector<std::uint8_t> ended_now(n);
 
     const auto t0 = clock_type::now();
     auto next_stats = t0, last_stats = t0;
@@ -318,11 +323,7 @@ int main(int argc, char** argv) {
 
     while (!sd::stop_requested() && !expired()) {
       // Collect one batch: steps_per_batch steps of every environment.
-      batch.obs().clear();
-      batch.action().clear();
-      batch.reward().clear();
-      batch.next_obs().clear();
-      batch.done().clear();
+      rows.clear();
       finished.clear();
       std::uint32_t ended = 0;
       for (std::size_t s = 0; s < steps_per_batch && !sd::stop_requested(); ++s) {
@@ -344,11 +345,8 @@ int main(int argc, char** argv) {
           noise.apply(actions, rng);
         }
         env.step(actions, step);
-        batch.obs().insert(batch.obs().end(), obs.begin(), obs.end());
-        batch.action().insert(batch.action().end(), actions.begin(), actions.end());
-        batch.reward().insert(batch.reward().end(), step.reward.begin(), step.reward.end());
-        batch.next_obs().insert(batch.next_obs().end(), step.next_obs.begin(), step.next_obs.end());
-        for (std::size_t i = 0; i < n; ++i) batch.done().push_back(step.terminated[i] ? 1 : 0);
+        for (std::size_t i = 0; i < n; ++i) ended_now[i] = step.terminated[i] || step.truncated[i];
+        nstep.add(obs, actions, step.reward, step.next_obs, step.terminated, ended_now, rows);
         for (const auto& e : step.finished) {
           noise.reset(e.env);
           recent.push_back(e);
@@ -359,7 +357,13 @@ int main(int argc, char** argv) {
         episodes += step.finished.size();
         env_steps += n;
       }
-      if (batch.reward().empty()) continue;
+      if (rows.count == 0) continue;
+      batch.obs(rows.obs);
+      batch.action(rows.action);
+      batch.reward(rows.reward);
+      batch.next_obs(rows.next_obs);
+      batch.done().assign(rows.count, 0);
+      for (std::size_t i = 0; i < rows.count; ++i) batch.done()[i] = rows.done[i] > 0.5f ? 1 : 0;
 
       wait_for_flow(true);
       if (sd::stop_requested() || expired()) break;

@@ -335,7 +335,8 @@ std::vector<std::string> validate_experiment(const config::Experiment& e) {
 }
 
 int observation_dim(const config::Env& env) {
-  return (env.observe_acceleration() ? 13 : 10) + (env.observe_last_action() ? 3 : 0);
+  return (env.observe_acceleration() ? 13 : 10) + (env.observe_last_action() ? 3 : 0) +
+         (env.observe_fine_error() ? 3 : 0);
 }
 
 std::string to_text(const pb::Message& m) {

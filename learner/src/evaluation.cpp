@@ -107,6 +107,7 @@ config::Experiment evaluation_config(const config::Experiment& cfg, const EvalSp
     *st.mutable_payload() = s->payload();
     st.set_extrude_probability(s->extrude_probability());
     *st.mutable_extrude_start() = s->extrude_start();
+    st.set_extrude_from_first_waypoint(s->extrude_from_first_waypoint());
     name += "_mass";
   }
   if (spec.conditions.wind) {

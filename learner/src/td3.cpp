@@ -132,7 +132,7 @@ UpdateStats Td3::update(const replay::Batch& b, std::vector<double>* td_error) {
   for_each_critic([&](std::size_t i) { critic_targets_[i].forward(q_next_in_, work_[i].ws_target); });
   y_ = work_[0].ws_target.output();
   for (std::size_t i = 1; i < critics_.size(); ++i) y_ = y_.cwiseMin(work_[i].ws_target.output());
-  const auto gamma = static_cast<float>(cfg_.gamma());
+  const auto gamma = static_cast<float>(std::pow(cfg_.gamma(), static_cast<double>(cfg_.n_step())));
   for (Eigen::Index j = 0; j < cols; ++j) {
     const auto k = static_cast<std::size_t>(j);
     y_(0, j) = b.reward[k] + gamma * (1.0f - b.done[k]) * y_(0, j);

@@ -26,7 +26,9 @@ Trainer::Trainer(const config::Experiment& cfg)
       static_std_(env_.model().norm_std().begin(), env_.model().norm_std().end()),
       noise_(actor::resolve_exploration(cfg.agent()), cfg.trainer().num_envs(), sim::kActionDim, env_.model().dt()),
       explore_rng_(derive_seed(cfg.seed(), 300)),
-      sample_rng_(derive_seed(cfg.seed(), 400)) {
+      sample_rng_(derive_seed(cfg.seed(), 400)),
+      nstep_(cfg.trainer().num_envs(), env_.obs_dim(), sim::kActionDim, static_cast<int>(cfg.agent().n_step()),
+             cfg.agent().gamma()) {
   normalizer_ = nn::RunningNormalizer(static_mean_, static_std_, cfg.normalization().prior_count());
   if (cfg.agent().mirror_augmentation()) mirror_ = Mirror(env_.model());
   policy_ = actor::Policy(agent_->actor(), norm_mean(), norm_std());
@@ -59,15 +61,21 @@ void Trainer::iterate() {
   }
   env_.step(actions_, step_);
 
-  // Transitions: done = terminated only (a time-limit truncation still bootstraps).
-  terminal_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) terminal_[i] = step_.terminated[i] ? 1.0f : 0.0f;
-  // With a samples-per-insert limit the replay refuses inserts while the learner lags; in one
-  // process the learner catches up right here (one update at a time) instead of blocking.
-  replay::Status st = replay_.insert(n, obs_, actions_, step_.reward, step_.next_obs, terminal_, kNoWait);
-  for (int tries = 0; st == replay::Status::kTimeout && tries < 100000; ++tries) {
-    if (run_updates(1) == 0) break;
-    st = replay_.insert(n, obs_, actions_, step_.reward, step_.next_obs, terminal_, kNoWait);
+  // Transitions (n-step when agent.n_step > 1): done = terminated only (a truncation still
+  // bootstraps). With a samples-per-insert limit the replay refuses inserts while the learner
+  // lags; in one process the learner catches up right here (one update at a time) instead of
+  // blocking.
+  ended_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) ended_[i] = step_.terminated[i] || step_.truncated[i];
+  rows_.clear();
+  nstep_.add(obs_, actions_, step_.reward, step_.next_obs, step_.terminated, ended_, rows_);
+  replay::Status st = replay::Status::kOk;
+  if (rows_.count > 0) {
+    st = replay_.insert(rows_.count, rows_.obs, rows_.action, rows_.reward, rows_.next_obs, rows_.done, kNoWait);
+    for (int tries = 0; st == replay::Status::kTimeout && tries < 100000; ++tries) {
+      if (run_updates(1) == 0) break;
+      st = replay_.insert(rows_.count, rows_.obs, rows_.action, rows_.reward, rows_.next_obs, rows_.done, kNoWait);
+    }
   }
   if (st != replay::Status::kOk)
     throw std::logic_error("Trainer: replay refused the insert and the learner cannot sample: replay.error_buffer "
@@ -162,6 +170,10 @@ config::PolicySnapshot policy_snapshot(const config::Experiment& cfg, const Td3&
   s.set_max_tilt_command(cfg.env().max_tilt_command());
   s.set_tilt_disc(cfg.env().tilt_limit() == config::Env::DISC);
   s.set_max_thrust_command(cfg.env().max_thrust_command());
+  s.set_observe_fine_error(cfg.env().observe_fine_error());
+  s.set_fine_error_scale(cfg.env().fine_error_scale());
+  s.set_thrust_hover_centered(cfg.env().thrust_map() == config::Env::HOVER_CENTERED);
+  s.set_hover_thrust(cfg.sim().airframe().mass() * cfg.sim().gravity());
   s.set_experiment(cfg.name());
   return s;
 }
@@ -223,6 +235,7 @@ config::TrainerCheckpoint Trainer::save_checkpoint(bool with_replay) const {
   if (with_replay) *c.mutable_replay() = replay_.save_state();
   *c.mutable_env() = env_.save_state();
   *c.mutable_noise() = noise_.save_state();
+  *c.mutable_nstep() = nstep_.save_state();
   *c.mutable_explore_rng() = save_rng(explore_rng_);
   *c.mutable_sample_rng() = save_rng(sample_rng_);
   const auto params = policy_.network().params();
@@ -249,6 +262,8 @@ void Trainer::restore_checkpoint(const config::TrainerCheckpoint& c) {
   if (c.has_replay()) replay_.restore_state(c.replay());
   env_.restore_state(c.env());
   noise_.restore_state(c.noise());
+  if (c.has_nstep()) nstep_.restore_state(c.nstep());
+  else if (cfg_.agent().n_step() > 1) throw CheckpointError("checkpoint without the n-step state this run needs");
   explore_rng_ = load_rng(c.explore_rng(), "explore_rng");
   sample_rng_ = load_rng(c.sample_rng(), "sample_rng");
   if (static_cast<std::size_t>(c.policy_params_size()) != policy_.network().num_params() ||

@@ -228,7 +228,7 @@ int main(int argc, char** argv) {
     sd::RejectLog bad_samples("sample batch"), bad_episodes("episode batch"), bad_stats("actor stats");
     const auto num_stages = static_cast<std::uint32_t>(cfg.curriculum().stage_size());
     std::uint64_t next_request_id = 0, outstanding = 0, weights_at = static_cast<std::uint64_t>(agent.updates());
-    auto last_sample = clock_type::now();
+    auto last_sample = clock_type::now(), last_answer = clock_type::now(), last_silence_warning = clock_type::now();
     double wait_s = 0.0, wait_at_stats = 0.0;
     auto next_after = [&](std::uint64_t interval) { return interval == 0 ? 0 : (env_steps / interval + 1) * interval; };
     std::uint64_t next_metrics = next_after(tc.metrics_interval_steps()), next_eval = next_after(tc.eval_interval_steps()),
@@ -377,9 +377,19 @@ int main(int argc, char** argv) {
       // Keep requests outstanding; re-request when the replay went silent (e.g. restarted).
       // Requests written before the replay's reader matched would be lost (volatile), so none
       // are counted as outstanding while no replay is matched.
+      // A request written while the replay's reader had not matched this writer yet is lost
+      // (volatile: the reader starts after it), so requests that are not answered within
+      // distributed.request_timeout_s are sent again; the replay keeps only the newest
+      // requests_in_flight, so the repeats add no credit. Long silences are worth a warning.
       if (request_writer.matched() == 0 || samples.matched() == 0) outstanding = 0;
-      if (outstanding > 0 && sd::seconds_since(last_sample) > 10.0) {
-        spdlog::warn("no samples from the replay for 10 s: re-sending requests");
+      if (outstanding > 0 && sd::seconds_since(last_sample) > dc.request_timeout_s()) {
+        const double silent = sd::seconds_since(last_answer);
+        if (silent > 10.0 && sd::seconds_since(last_silence_warning) > 10.0) {
+          spdlog::warn("no samples from the replay for {:.0f} s: re-sending requests", silent);
+          last_silence_warning = clock_type::now();
+        } else {
+          spdlog::debug("no samples from the replay for {:.1f} s: re-sending requests", silent);
+        }
         outstanding = 0;
         last_sample = clock_type::now();
       }
@@ -399,7 +409,7 @@ int main(int argc, char** argv) {
       wait_s += sd::seconds_since(w0);
       if (got) {
         if (outstanding > 0) --outstanding;
-        last_sample = clock_type::now();
+        last_sample = last_answer = clock_type::now();
         if (auto why = sd::validate(sb, static_cast<std::uint32_t>(obs_dim), static_cast<std::uint32_t>(act_dim))) {
           bad_samples.reject(*why);
         } else {

@@ -74,7 +74,7 @@ std::chrono::milliseconds to_ms(double seconds) {
 }
 
 void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& buffer, Shared& sh,
-                std::uint64_t seed) {
+                std::uint64_t seed, std::size_t max_pending) {
   sd::TopicReader<msg::SampleRequest> requests(participant);
   sd::TopicWriter<msg::SampleBatch> batches(participant);
   sd::TopicReader<msg::PriorityUpdate> priorities(participant);
@@ -101,7 +101,11 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
         bad_requests.reject(*why);
         continue;
       }
+      // A learner re-sends requests that went unanswered (one written before this reader
+      // matched it is lost): only the newest requests_in_flight are kept, so repeats add no
+      // credit and the queue stays bounded.
       pending.push_back(req);
+      while (pending.size() > max_pending) pending.pop_front();
       std::lock_guard<std::mutex> lock(sh.mu);
       sh.learner_version = std::max(sh.learner_version, req.learner_version());
       sh.learner_seen = clock_type::now();
@@ -241,7 +245,7 @@ int main(int argc, char** argv) {
 
     std::thread server([&] {
       try {
-        serve_loop(participant, buffer, sh, skyforge::derive_seed(cfg.seed(), 400));
+        serve_loop(participant, buffer, sh, skyforge::derive_seed(cfg.seed(), 400), dc.requests_in_flight());
       } catch (const std::exception& e) {
         spdlog::error("replay serve thread: {}", e.what());
         sd::stop_flag() = true;
@@ -446,7 +450,9 @@ int main(int argc, char** argv) {
       }
       {
         std::lock_guard<std::mutex> lock(sh.mu);
-        const std::size_t steps = b.count();  // transitions = environment steps
+        // Transitions = environment steps (with agent.n_step > 1, n - 1 fewer per truncated
+        // episode: the steps that could not bootstrap n steps ahead are not sent).
+        const std::size_t steps = b.count();
         sh.schedule.on_experience(steps, b.episodes(), buffer.size());
         sh.episodes += b.episodes();
         if (sh.learner_version > 0)

@@ -58,13 +58,18 @@ EnvModel::EnvModel(const config::Experiment& cfg)
                                              task.waypoint_box().y().hi() - task.waypoint_box().y().lo(),
                                              task.waypoint_box().z().hi() - task.waypoint_box().z().lo(), 0.2});
   const std::array<double, kMaxObsDim> full_mean = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-                                                    box_center(task.waypoint_box().z()), 0, 0, 0};
+                                                    box_center(task.waypoint_box().z()), 0, 0, 0, 0, 0, 0};
   const std::array<double, kMaxObsDim> full_std = {3.0, 3.0, 3.0, half_extent, half_extent, half_extent,
                                                    1.5, 1.5, 1.5, 0.3, 0.3, 0.3, std::max(0.1, half_extent / 2),
-                                                   0.5, 0.5, 0.5};
+                                                   0.5, 0.5, 0.5, 0.5, 0.5, 0.5};
+  for (int k = observe_accel_ ? kObsAx : kObsDx; k <= kObsZ; ++k) layout_.push_back(k);
+  if (observe_last_action_)
+    for (int k = kObsLastRoll; k <= kObsLastThrust; ++k) layout_.push_back(k);
+  if (cfg_.env().observe_fine_error())
+    for (int k = kObsFineDx; k <= kObsFineDz; ++k) layout_.push_back(k);
   const auto& norm = cfg_.env().normalizer();
   int i = 0;
-  for (int k : observation_layout()) {
+  for (int k : layout_) {
     if (norm.mean_size() == obs_dim()) {
       norm_mean_[i] = norm.mean(i);
       norm_std_[i] = norm.std(i);
@@ -83,13 +88,7 @@ const config::Stage& EnvModel::stage(int i) const {
   return cfg_.curriculum().stage(i);
 }
 
-std::vector<int> EnvModel::observation_layout() const {
-  std::vector<int> idx;
-  for (int k = observe_accel_ ? kObsAx : kObsDx; k <= kObsZ; ++k) idx.push_back(k);
-  if (observe_last_action_)
-    for (int k = kObsLastRoll; k <= kObsLastThrust; ++k) idx.push_back(k);
-  return idx;
-}
+std::vector<int> EnvModel::observation_layout() const { return layout_; }
 
 std::array<double, kActionDim> EnvModel::clamp_action(std::span<const float> a) const {
   std::array<double, kActionDim> c;
@@ -207,6 +206,7 @@ void EnvModel::reset(int stage_index, const ResetOptions& opt, EnvState& s, Rng&
   const config::Stage& st = stage(stage_index);
   s = EnvState{};
   s.stage = stage_index;
+  s.test_mode = opt.test_mode;
   s.cond = sample_conditions(st, opt, rng);
   s.payload = s.cond.payload;
   s.mass = dry_mass() + s.payload;
@@ -316,7 +316,7 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
     s.hold_steps = 0;
     s.hold_distance_sum = 0.0;
   }
-  if (s.hold_steps >= dwell_steps_) {
+  if (s.hold_steps >= dwell_steps_ && !s.succeeded) {
     res.waypoint_reached = true;
     res.settled_error = s.hold_distance_sum / s.hold_steps;
     res.crossing_error = s.hold_entry_distance;
@@ -325,9 +325,11 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
     res.reward += rw.waypoint_bonus();
     s.segment_start = target;
     if (++s.waypoint_index == s.cond.waypoints.size()) {
-      res.end = EpisodeEnd::kSuccess;
       res.reward += rw.success_bonus();
       s.waypoint_index = s.cond.waypoints.size() - 1;  // keep tracking the last one
+      s.succeeded = true;
+      s.settled_error = res.settled_error;
+      if (!task.hold_after_success() || s.test_mode) res.end = EpisodeEnd::kSuccess;
     }
   }
   if (res.end == EpisodeEnd::kNone) {
@@ -335,10 +337,12 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
     if (p.z() < task.crash_height()) res.end = EpisodeEnd::kCrash;
     else if (d_now > task.max_distance()) res.end = EpisodeEnd::kOutOfRange;
     else if (!std::isfinite(d_now)) res.end = EpisodeEnd::kOutOfRange;  // numerical blow-up
-    else if (s.time >= s.time_limit - 1e-9) res.end = EpisodeEnd::kTimeLimit;
+    else if (s.time >= s.time_limit - 1e-9) res.end = s.succeeded ? EpisodeEnd::kSuccess : EpisodeEnd::kTimeLimit;
     if (res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange) res.reward -= rw.crash_penalty();
+    if (res.end == EpisodeEnd::kSuccess) res.settled_error = s.settled_error;  // held on to the time limit
   }
-  const bool success_terminal = res.end == EpisodeEnd::kSuccess && task.success_terminates();
+  const bool held_to_limit = res.end == EpisodeEnd::kSuccess && task.hold_after_success() && !s.test_mode;
+  const bool success_terminal = res.end == EpisodeEnd::kSuccess && task.success_terminates() && !held_to_limit;
   res.terminated = success_terminal || res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange;
   res.truncated = res.end == EpisodeEnd::kTimeLimit || (res.end == EpisodeEnd::kSuccess && !success_terminal);
   s.end = res.end;
@@ -351,10 +355,11 @@ namespace {
 // Observation from a (possibly noise-corrupted) measured state, in the full 16 layout.
 std::array<double, kMaxObsDim> observation_of(const Vec3& acc, const Vec3& pos, const Vec3& vel,
                                               const Vec3& euler, const Vec3& target,
-                                              const std::array<double, kActionDim>& last) {
+                                              const std::array<double, kActionDim>& last, double fine_scale) {
   const Vec3 d = target - pos;
   return {acc.x(), acc.y(), acc.z(), d.x(), d.y(), d.z(), vel.x(), vel.y(), vel.z(),
-          euler[0], euler[1], euler[2], pos.z(), last[0], last[1], last[2]};
+          euler[0], euler[1], euler[2], pos.z(), last[0], last[1], last[2],
+          std::tanh(d.x() / fine_scale), std::tanh(d.y() / fine_scale), std::tanh(d.z() / fine_scale)};
 }
 
 }  // namespace
@@ -362,7 +367,7 @@ std::array<double, kMaxObsDim> observation_of(const Vec3& acc, const Vec3& pos, 
 void EnvModel::observe_true(const EnvState& s, std::span<float> out) const {
   const VehicleState& v = s.vehicle;
   const auto full = observation_of(v.acceleration, v.position, v.velocity, v.euler, s.cond.waypoints[s.waypoint_index],
-                                   s.last_action);
+                                   s.last_action, cfg_.env().fine_error_scale());
   select(full, out);
 }
 
@@ -381,16 +386,13 @@ void EnvModel::observe(const EnvState& s, Rng& rng, std::span<float> out) const 
   const Vec3 pos = noisy(v.position, st.noise_position());
   const Vec3 vel = noisy(v.velocity, st.noise_velocity());
   const Vec3 euler = noisy(v.euler, st.noise_attitude());
-  const auto full = observation_of(acc, pos, vel, euler, s.cond.waypoints[s.waypoint_index], s.last_action);
+  const auto full =
+      observation_of(acc, pos, vel, euler, s.cond.waypoints[s.waypoint_index], s.last_action, cfg_.env().fine_error_scale());
   select(full, out);
 }
 
 void EnvModel::select(const std::array<double, kMaxObsDim>& full, std::span<float> out) const {
-  const int base = observe_accel_ ? kObsAx : kObsDx;
-  int i = 0;
-  for (int k = base; k <= kObsZ; ++k) out[i++] = static_cast<float>(full[k]);
-  if (observe_last_action_)
-    for (int k = kObsLastRoll; k <= kObsLastThrust; ++k) out[i++] = static_cast<float>(full[k]);
+  for (std::size_t i = 0; i < layout_.size(); ++i) out[i] = static_cast<float>(full[static_cast<std::size_t>(layout_[i])]);
 }
 
 void EnvModel::normalize(std::span<float> obs) const {

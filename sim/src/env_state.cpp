@@ -22,7 +22,7 @@ void visit(EnvState& s, F&& f) {
   f(s.stage), f(s.waypoint_index), f(s.segment_start), f(s.time), f(s.time_limit), f(s.payload), f(s.mass),
       f(s.extruding), f(s.gust), f(s.last_force);
   for (double& a : s.last_action) f(a);
-  f(s.hold_steps), f(s.hold_distance_sum), f(s.hold_entry_distance);
+  f(s.hold_steps), f(s.hold_distance_sum), f(s.hold_entry_distance), f(s.test_mode), f(s.succeeded), f(s.settled_error);
   f(s.episode_return), f(s.steps), f(s.end);
 }
 

@@ -54,7 +54,7 @@ config::Experiment resolve_experiment(std::string_view text, std::string_view or
 std::vector<std::string> validate_experiment(const config::Experiment& e);
 
 // Observation size an env config gives: 13, or 10 without accelerations, plus 3 with the last
-// action (sim/env.h has the layout).
+// action and 3 with the fine-scale position error (sim/env.h has the layout).
 int observation_dim(const config::Env& env);
 
 // Text-format dump (for run directories and --print-config).

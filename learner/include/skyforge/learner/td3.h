@@ -4,7 +4,8 @@
 //
 // update() takes a batch whose observations are already normalised (see normalize_batch) and:
 //   a'  = clip(mu_targ(s') + clip(N(0, target_noise_std), -clip, clip), -1, 1)   (TD3; DDPG: mu_targ(s'))
-//   y   = r + gamma (1 - done) min_i Q_i,targ(s', a')                          (DDPG: one critic)
+//   y   = r + gamma^n (1 - done) min_i Q_i,targ(s', a')                        (DDPG: one critic)
+//         (n = agent.n_step: r is then the discounted sum of n rewards, s' the state n steps on)
 //   critic loss  L_i = 1/2 mean_b w_b (Q_i(s, a) - y)^2   (w: importance weights, 1 if uniform)
 //   every policy_delay updates: actor loss = -mean_b Q_1(s, mu(s)), then soft target updates
 // Gradients are clipped per network to L2 norm grad_clip (the paper's gradient threshold).

@@ -18,6 +18,7 @@
 #include "skyforge/learner/evaluation.h"
 #include "skyforge/learner/td3.h"
 #include "skyforge/nn/mlp.h"
+#include "skyforge/replay/nstep.h"
 #include "skyforge/replay/replay.h"
 #include "skyforge/replay/schedule.h"
 #include "skyforge/sim/batch_env.h"
@@ -94,7 +95,10 @@ class Trainer {
   Mirror mirror_;
   Rng explore_rng_, sample_rng_;
   sim::BatchStep step_;
-  std::vector<float> obs_, actions_, terminal_;
+  replay::NStep nstep_;
+  replay::TransitionRows rows_;
+  std::vector<std::uint8_t> ended_;
+  std::vector<float> obs_, actions_;
   replay::Batch batch_;
   std::vector<double> td_error_;
   TrainerCounters counters_;

@@ -2,8 +2,10 @@
 // deposition (mass change and reaction force), wind and uniform measurement noise.
 //
 // Observation (raw, before normalisation): 13 values, or 10 without accelerations, then the
-// previous action (3) when env.observe_last_action:
-//   [a_x, a_y, a_z, dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z, (a_roll, a_pitch, a_thrust)]
+// previous action (3) when env.observe_last_action, then the fine-scale position error (3) when
+// env.observe_fine_error:
+//   [a_x, a_y, a_z, dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z, (a_roll, a_pitch, a_thrust),
+//    (tanh(dx / s), tanh(dy / s), tanh(dz / s))]
 // a: world kinematic acceleration; d = p_target - p (points at the target); v: world velocity;
 // roll, pitch, yaw: ZYX Euler angles; z: height; a_*: the previous normalised action. Noise is
 // uniform in [-w, w] per measured quantity (acceleration, position, velocity, attitude; dx and
@@ -34,13 +36,14 @@
 namespace skyforge::sim {
 
 inline constexpr int kActionDim = 3;
-inline constexpr int kMaxObsDim = 16;
+inline constexpr int kMaxObsDim = 19;
 
-// Index of each observation variable in the full (16) layout. Without accelerations the
-// observation starts at kObsDx (indices shift down by 3); the last action comes after z.
+// Index of each observation variable in the full (19) layout. Without accelerations the
+// observation starts at kObsDx (indices shift down by 3); the optional parts follow z.
 enum ObsIndex : int {
   kObsAx = 0, kObsAy, kObsAz, kObsDx, kObsDy, kObsDz, kObsVx, kObsVy, kObsVz,
-  kObsRoll, kObsPitch, kObsYaw, kObsZ, kObsLastRoll, kObsLastPitch, kObsLastThrust
+  kObsRoll, kObsPitch, kObsYaw, kObsZ, kObsLastRoll, kObsLastPitch, kObsLastThrust,
+  kObsFineDx, kObsFineDy, kObsFineDz
 };
 
 
@@ -86,6 +89,9 @@ struct EnvState {
   int hold_steps = 0;
   double hold_distance_sum = 0.0;
   double hold_entry_distance = 0.0;
+  bool test_mode = false;     // reset with ResetOptions::test_mode (the test protocol)
+  bool succeeded = false;     // the last waypoint was reached (task.hold_after_success goes on)
+  double settled_error = 0.0; // of the last waypoint, when succeeded
   double episode_return = 0.0;
   int steps = 0;
   EpisodeEnd end = EpisodeEnd::kNone;
@@ -169,6 +175,7 @@ class EnvModel {
   bool observe_accel_;
   bool observe_last_action_;
   int obs_dim_;
+  std::vector<int> layout_;  // observation_layout()
   int dwell_steps_;
   double hover_thrust_;  // dry airframe, N
   double mass_flow_;
