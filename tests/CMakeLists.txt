@@ -10,6 +10,7 @@ skyforge_test(sim_models_agree SOURCES sim/models_agree_test.cpp DEPS skyforge::
 skyforge_test(sim_env SOURCES sim/env_test.cpp DEPS skyforge::sim)
 skyforge_test(sim_batch_env SOURCES sim/batch_env_test.cpp DEPS skyforge::sim)
 skyforge_test(sim_pid SOURCES sim/pid_test.cpp DEPS skyforge::sim)
+skyforge_test(sim_arm_env SOURCES sim/arm_env_test.cpp DEPS skyforge::sim)
 add_test(NAME sim_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim/cli_test.sh $<TARGET_FILE:skyforge_sim>)
 set_tests_properties(sim_cli PROPERTIES TIMEOUT 60)
 
@@ -26,6 +27,7 @@ skyforge_test(td3_update SOURCES learner/td3_test.cpp DEPS skyforge::learner_cor
 skyforge_test(td3_learn_point_mass SOURCES learner/learn_point_mass_test.cpp DEPS skyforge::learner_core TIMEOUT 300
               ARGS --gtest_filter=*TD3)
 skyforge_test(learn_curriculum SOURCES learner/curriculum_test.cpp DEPS skyforge::learner_core)
+skyforge_test(learn_mirror SOURCES learner/augment_test.cpp DEPS skyforge::learner_core)
 skyforge_test(learn_policy SOURCES learner/policy_test.cpp DEPS skyforge::actor_core)
 skyforge_test(learn_c1_td3_small SOURCES learner/learn_c1_test.cpp DEPS skyforge::learner_core TIMEOUT 600)
 skyforge_test(learn_trainer SOURCES learner/trainer_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
@@ -129,7 +131,8 @@ add_subdirectory(security)
 
 # Checkpoints and --resume (issue 6): resumed runs match uninterrupted ones bit for bit.
 skyforge_test(resume_trainer_exact SOURCES resume/trainer_resume_test.cpp DEPS skyforge::learner_core TIMEOUT 120)
-add_test(NAME resume_train_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume/train_resume_test.sh $<TARGET_FILE:skyforge_train>)
+add_test(NAME resume_train_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume/train_resume_test.sh $<TARGET_FILE:skyforge_train>
+         $<TARGET_FILE:protobuf::protoc> ${PROJECT_SOURCE_DIR}/common/proto)
 set_tests_properties(resume_train_cli PROPERTIES TIMEOUT 240)
 add_subdirectory(netns)
 add_subdirectory(soak)

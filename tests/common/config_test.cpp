@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <numbers>
@@ -18,8 +19,9 @@ std::string error_of(const std::string& text, std::vector<std::string> sets = {}
   return "";
 }
 
-TEST(Config, DefaultsArePaperValues) {
-  const config::Experiment e = default_experiment();
+TEST(Config, PaperArmHasThePaperValues) {
+  const config::Experiment e = resolve_experiment("arm: PAPER", "t");
+  EXPECT_EQ(e.arm(), config::Experiment::PAPER);
   EXPECT_DOUBLE_EQ(e.sim().dt(), 0.01);
   EXPECT_DOUBLE_EQ(e.sim().airframe().mass(), 0.1);
   EXPECT_DOUBLE_EQ(e.sim().airframe().guidance().roll_kp(), 3402.97);
@@ -37,7 +39,96 @@ TEST(Config, DefaultsArePaperValues) {
   ASSERT_EQ(e.curriculum().stage_size(), 4);
   EXPECT_EQ(e.curriculum().stage(0).name(), "C1_basic_navigation");
   EXPECT_EQ(e.curriculum().stage(3).name(), "C4_disturbances");
+  // The paper's envelope and criterion: per-axis tilt, linear thrust map, 13 observations,
+  // arrival at the first step inside 0.1 m, success is terminal, promotion on training episodes.
+  EXPECT_EQ(e.sim().airframe().preset(), "paper_100g");
+  EXPECT_EQ(e.env().tilt_limit(), config::Env::PER_AXIS);
+  EXPECT_EQ(e.env().thrust_map(), config::Env::LINEAR);
+  EXPECT_FALSE(e.env().observe_last_action());
+  EXPECT_EQ(observation_dim(e.env()), 13);
+  EXPECT_DOUBLE_EQ(e.env().task().success_tolerance(), 0.1);
+  EXPECT_DOUBLE_EQ(e.env().task().dwell_time(), 0.0);
+  EXPECT_TRUE(e.env().task().success_terminates());
+  EXPECT_EQ(e.curriculum().gate(), config::Curriculum::TRAINING_EPISODES);
+  EXPECT_DOUBLE_EQ(e.curriculum().earlier_stage_fraction(), 0.0);
+  EXPECT_EQ(e.schedule().mode(), config::Schedule::PER_EPISODE);
+  EXPECT_EQ(e.agent().actor_hidden_size(), 2);
+  EXPECT_EQ(e.agent().actor_hidden(0), 400);
+  EXPECT_FALSE(e.agent().mirror_augmentation());
   EXPECT_TRUE(validate_experiment(e).empty());
+}
+
+TEST(Config, DefaultArmIsSkyforge) {
+  // docs/SIMULATOR.md "Two arms": no arm named means SKYFORGE, laid over the paper's defaults.
+  const config::Experiment e = default_experiment();
+  EXPECT_EQ(e.arm(), config::Experiment::SKYFORGE);
+  EXPECT_EQ(resolve_experiment("", "t").SerializeAsString(), e.SerializeAsString());
+  EXPECT_EQ(resolve_experiment("arm: SKYFORGE", "t").SerializeAsString(), e.SerializeAsString());
+  // The envelope: tilt disc of 35 deg, the printer airframe's 3.5 N, cruise speed 2 m/s.
+  EXPECT_EQ(e.sim().airframe().preset(), "printer_100g");
+  EXPECT_DOUBLE_EQ(e.sim().airframe().mass(), 0.1);
+  EXPECT_DOUBLE_EQ(e.sim().airframe().max_thrust(), 3.5);
+  EXPECT_DOUBLE_EQ(e.sim().airframe().drag_linear(), 0.02);
+  EXPECT_DOUBLE_EQ(e.sim().airframe().drag_quadratic(), 0.006);
+  EXPECT_NEAR(e.env().max_tilt_command(), 35.0 * std::numbers::pi / 180.0, 1e-15);
+  EXPECT_EQ(e.env().tilt_limit(), config::Env::DISC);
+  EXPECT_DOUBLE_EQ(e.env().max_thrust_command(), 3.5);
+  EXPECT_DOUBLE_EQ(e.env().cruise_speed(), 2.0);
+  // The last action observed: 13 + 3 observations (10 + 3 without accelerations), and 3 more
+  // with the fine-scale error.
+  EXPECT_TRUE(e.env().observe_last_action());
+  const int fine = e.env().observe_fine_error() ? 3 : 0;
+  EXPECT_EQ(observation_dim(e.env()), 16 + fine);
+  config::Env no_accel = e.env();
+  no_accel.set_observe_acceleration(false);
+  EXPECT_EQ(observation_dim(no_accel), 13 + fine);
+  // Settled arrival: 0.5 s inside 5 cm below 0.1 m/s; the final success is not terminal.
+  EXPECT_DOUBLE_EQ(e.env().task().success_tolerance(), 0.05);
+  EXPECT_DOUBLE_EQ(e.env().task().success_speed(), 0.1);
+  EXPECT_DOUBLE_EQ(e.env().task().dwell_time(), 0.5);
+  EXPECT_FALSE(e.env().task().success_terminates());
+  // The paper's values the arm does not touch survive under it.
+  EXPECT_DOUBLE_EQ(e.sim().gravity(), 9.81);
+  EXPECT_DOUBLE_EQ(e.env().deposition().density(), 1700);
+  EXPECT_DOUBLE_EQ(e.env().task().crash_height(), 0.1);
+  // Thrust/weight 2-2.5 with the heaviest payload of the curriculum (SPEC "Two arms").
+  double heaviest = 0;
+  for (const auto& st : e.curriculum().stage()) heaviest = std::max(heaviest, st.payload().hi());
+  const double tw = e.env().max_thrust_command() / ((0.1 + heaviest) * e.sim().gravity());
+  EXPECT_GE(tw, 2.0);
+  EXPECT_LE(tw, 2.5);
+  // Curriculum: evaluation-gated promotion, a share of earlier stages, the paper's four stages
+  // with deposition along the path from C3 on; a per-step update schedule.
+  EXPECT_EQ(e.curriculum().gate(), config::Curriculum::EVALUATION);
+  EXPECT_GT(e.curriculum().earlier_stage_fraction(), 0.0);
+  ASSERT_EQ(e.curriculum().stage_size(), 4);
+  EXPECT_EQ(e.curriculum().stage(0).name(), "C1_basic_navigation");
+  EXPECT_TRUE(e.curriculum().stage(2).extrude_from_first_waypoint());
+  EXPECT_EQ(e.schedule().mode(), config::Schedule::PER_STEP);
+  EXPECT_TRUE(validate_experiment(e).empty());
+  // Both PID baselines are configured; the payload-tuned one estimates the mass.
+  EXPECT_EQ(e.pid().label(), "PID nominal");
+  EXPECT_EQ(e.pid_payload().label(), "PID payload-tuned");
+  EXPECT_GT(e.pid_payload().mass_estimate_time_constant(), 0.0);
+  EXPECT_DOUBLE_EQ(e.pid().mass_estimate_time_constant(), 0.0);
+}
+
+TEST(Config, ArmIsChosenByTheLastLayerThatNamesIt) {
+  // A --set snippet's arm wins over the file's; the file's fields lie over the arm's defaults.
+  const auto p = resolve_experiment("arm: SKYFORGE", "t", {"arm: PAPER"});
+  EXPECT_EQ(p.arm(), config::Experiment::PAPER);
+  EXPECT_DOUBLE_EQ(p.env().max_thrust_command(), 10);
+  const auto s = resolve_experiment("arm: PAPER", "t", {"seed: 3", "arm: SKYFORGE"});
+  EXPECT_EQ(s.arm(), config::Experiment::SKYFORGE);
+  EXPECT_DOUBLE_EQ(s.env().max_thrust_command(), 3.5);
+  EXPECT_EQ(s.seed(), 3u);
+  const auto over = resolve_experiment("env { max_thrust_command: 3 task { dwell_time: 0.2 } }", "t");
+  EXPECT_DOUBLE_EQ(over.env().max_thrust_command(), 3);
+  EXPECT_DOUBLE_EQ(over.env().task().dwell_time(), 0.2);
+  EXPECT_DOUBLE_EQ(over.env().task().success_tolerance(), 0.05);  // the arm's, untouched
+  // arm_defaults: the two overlays without preset or validation.
+  EXPECT_EQ(arm_defaults(config::Experiment::PAPER).arm(), config::Experiment::PAPER);
+  EXPECT_EQ(arm_defaults(config::Experiment::SKYFORGE).env().tilt_limit(), config::Env::DISC);
 }
 
 TEST(Config, UserFieldsOverrideAndListsReplace) {
@@ -45,7 +136,7 @@ TEST(Config, UserFieldsOverrideAndListsReplace) {
       "seed: 42 sim { substeps: 4 } curriculum { stage { name: \"only\" } }", "t");
   EXPECT_EQ(e.seed(), 42u);
   EXPECT_EQ(e.sim().substeps(), 4u);
-  EXPECT_DOUBLE_EQ(e.sim().dt(), 0.01);  // untouched default survives
+  EXPECT_DOUBLE_EQ(e.sim().dt(), default_experiment().sim().dt());  // untouched default survives
   ASSERT_EQ(e.curriculum().stage_size(), 1);  // replaced, not appended
   EXPECT_EQ(e.curriculum().stage(0).name(), "only");
 }
@@ -78,7 +169,11 @@ TEST(Config, ErrorsNameTheField) {
   EXPECT_NE(error_of("curriculum { stage { payload { lo: 2 hi: 1 } } }").find("curriculum.stage[0].payload: lo must be <= hi"),
             std::string::npos);
   EXPECT_NE(error_of("curriculum { start_stage: 9 }").find("curriculum.start_stage"), std::string::npos);
-  EXPECT_NE(error_of("env { normalizer { mean: 1 std: 1 } }").find("env.normalizer: mean and std must have 13"),
+  EXPECT_NE(error_of("arm: PAPER env { normalizer { mean: 1 std: 1 } }").find("env.normalizer: mean and std must have 13"),
+            std::string::npos);
+  // The Skyforge arm observes the last action too: 16 entries (19 with the fine-scale error).
+  EXPECT_NE(error_of("env { normalizer { mean: 1 std: 1 } }")
+                .find("env.normalizer: mean and std must have " + std::to_string(observation_dim(default_experiment().env()))),
             std::string::npos);
   EXPECT_NE(error_of("sim { airframe { preset: \"nope\" } }").find("unknown preset 'nope'"), std::string::npos);
   EXPECT_NE(error_of("env { task { fixed_start { z: 0.05 } } }").find("env.task.fixed_start.z"), std::string::npos);

@@ -42,6 +42,8 @@ TEST(ReplayServer, StoresGoodRejectsBadShutsDownCleanly) {
   const int domain = 20 + static_cast<int>((::getpid() + 97) % 200);
   const std::string domain_arg = std::to_string(domain);
   const char* argv[] = {SKYFORGE_REPLAY_BIN, "--domain", domain_arg.c_str(), "--qos", SKYFORGE_QOS_FILE,
+                        // The paper arm: the batches below have its 13 observations.
+                        "--set", "arm: PAPER",
                         "--set", "distributed { stats_period_s: 0.1 }", "--set", "replay { capacity: 10000 min_size_to_sample: 100 }",
                         "--log-level", "warn", nullptr};
   pid_t pid = 0;

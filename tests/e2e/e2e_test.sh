@@ -12,10 +12,11 @@ source "$(dirname "${BASH_SOURCE[0]}")/run_lib.sh"
 setup_run 0
 
 ls /dev/shm > "$tmp/shm_before"
-# Curriculum that promotes after every 5 episodes whatever their outcome: stage changes happen
+# Curriculum that promotes at every evaluation whatever its outcome (the Skyforge arm's gate: the
+# learner's periodic test-protocol evaluations, every 5000 steps here): stage changes happen
 # within seconds. A small run so the test takes well under a minute.
-sets=(--set 'curriculum { enabled: true window: 5 promote_success_rate: 0 }'
-      --set 'trainer { num_envs: 8 total_steps: 400000 eval_interval_steps: 0 checkpoint_interval_steps: 20000 }'
+sets=(--set 'curriculum { enabled: true gate: EVALUATION promote_evals: 1 promote_success_rate: 0 }'
+      --set 'trainer { num_envs: 8 total_steps: 400000 eval_interval_steps: 5000 eval_episodes: 2 checkpoint_interval_steps: 20000 }'
       --set 'distributed { weights_every_updates: 50 stats_period_s: 0.25 }')
 # A background job of a script starts with SIGINT ignored; restore it as a terminal would have it.
 SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" --actors 2 --domain "$domain" \

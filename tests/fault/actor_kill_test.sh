@@ -17,7 +17,9 @@ actor_pid() {  # the running skyforge_actor of this domain with --actor-id $1
 }
 
 ls /dev/shm > "$tmp/shm_before"
-sets=(--set 'curriculum { enabled: true window: 5 promote_success_rate: 0 }'
+# Promotion on training episodes (the paper's gate), after every 5 whatever their outcome: a
+# stage other than the first exists within seconds, for the restarted actor to be told.
+sets=(--set 'curriculum { enabled: true gate: TRAINING_EPISODES window: 5 promote_success_rate: 0 }'
       --set 'trainer { total_steps: 100000000 eval_interval_steps: 0 checkpoint_interval_steps: 0 }'
       --set 'distributed { weights_every_updates: 50 stats_period_s: 0.25 }')
 SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" \

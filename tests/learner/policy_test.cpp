@@ -12,14 +12,16 @@
 namespace skyforge::actor {
 namespace {
 
+// Exactly the exploration settings given (the paper arm sets none of its own).
 config::Exploration noise_cfg(const std::string& text) {
-  return resolve_experiment("agent { exploration { " + text + " } }", "t").agent().exploration();
+  return resolve_experiment("arm: PAPER agent { exploration { " + text + " } }", "t").agent().exploration();
 }
 
 TEST(Exploration, PaperDefaultsPerAgent) {
-  auto e = resolve_experiment("agent { algorithm: DDPG }", "t");
+  // The paper arm leaves the exploration kind unset: each agent gets the paper's.
+  auto e = resolve_experiment("arm: PAPER agent { algorithm: DDPG }", "t");
   EXPECT_EQ(resolve_exploration(e.agent()).kind(), config::Exploration::GAUSSIAN);
-  e = resolve_experiment("agent { algorithm: TD3 }", "t");
+  e = resolve_experiment("arm: PAPER agent { algorithm: TD3 }", "t");
   EXPECT_EQ(resolve_exploration(e.agent()).kind(), config::Exploration::ORNSTEIN_UHLENBECK);
   EXPECT_DOUBLE_EQ(resolve_exploration(e.agent()).std(), 0.1);
   EXPECT_DOUBLE_EQ(resolve_exploration(e.agent()).mean_attraction(), 1.0);

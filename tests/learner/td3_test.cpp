@@ -10,8 +10,11 @@
 namespace skyforge::learner {
 namespace {
 
+// The paper arm's agent (Table I: one-step targets, tau 5e-3, the paper's initialisation), which
+// the hand-computed targets below assume.
 config::Agent agent_cfg(const std::string& extra = "") {
-  const auto e = resolve_experiment("agent { actor_hidden: [16, 16] critic_hidden: [16, 16] " + extra + " }", "test");
+  const auto e =
+      resolve_experiment("arm: PAPER agent { actor_hidden: [16, 16] critic_hidden: [16, 16] " + extra + " }", "test");
   return e.agent();
 }
 

@@ -3,6 +3,7 @@
 
 #include <cstring>
 #include <memory>
+#include <string>
 
 #include "skyforge/common/config.h"
 #include "skyforge/learner/trainer.h"
@@ -11,8 +12,9 @@ namespace skyforge::learner {
 namespace {
 
 config::Experiment small(const std::string& extra = "") {
+  // The paper arm: its per-episode schedule and 13 observations are what these tests count.
   return resolve_experiment(
-      "agent { actor_hidden: [32, 32] critic_hidden: [32, 32] batch_size: 64 } "
+      "arm: PAPER agent { actor_hidden: [32, 32] critic_hidden: [32, 32] batch_size: 64 } "
       "trainer { num_envs: 4 } replay { min_size_to_sample: 200 }", "t", {extra});
 }
 
@@ -37,6 +39,32 @@ TEST(Trainer, SameSeedSameWeightsBitForBit) {
   auto other = cfg;
   other.set_seed(cfg.seed() + 1);
   EXPECT_NE(train(other, 400), a);
+}
+
+TEST(Trainer, SkyforgeArmSameBitsOnOneOrTwoThreads) {
+  // The Skyforge arm (last action observed, per-step schedule, settled arrival, earlier stages mixed
+  // in, mirror augmentation): the twin critics updated side by side on two threads give the
+  // bits of one thread, and a run repeats bit for bit.
+  auto cfg_threads = [](int threads) {
+    return resolve_experiment(
+        "arm: SKYFORGE agent { actor_hidden: [32, 32] critic_hidden: [32, 32] batch_size: 64 mirror_augmentation: true "
+        "threads: " + std::to_string(threads) + " } trainer { num_envs: 4 } replay { min_size_to_sample: 200 } "
+        "curriculum { start_stage: 3 earlier_stage_fraction: 0.3 } env { task { time_limit_per_waypoint: 0.3 } }",
+        "t");
+  };
+  auto run = [](const config::Experiment& cfg) {
+    Trainer t(cfg);
+    for (int i = 0; i < 300; ++i) t.iterate();
+    EXPECT_GT(t.counters().updates, 0u);
+    EXPECT_EQ(t.snapshot().norm_mean_size(), observation_dim(cfg.env()));
+    EXPECT_TRUE(cfg.env().observe_last_action());
+    std::string agent;
+    t.save_checkpoint(false).agent().SerializeToString(&agent);
+    return agent;
+  };
+  const std::string one = run(cfg_threads(1)), two = run(cfg_threads(2)), again = run(cfg_threads(2));
+  EXPECT_TRUE(one == two) << "two threads changed the result";
+  EXPECT_TRUE(two == again) << "not repeatable";
 }
 
 TEST(Trainer, PerEpisodeScheduleRunsEpochsTimesMinibatches) {

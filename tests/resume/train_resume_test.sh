@@ -3,12 +3,15 @@
 #   A  uninterrupted to 16k steps;
 #   B  stopped at 8k (its final state checkpoint), then --resume to 16k;
 #   C  killed with SIGKILL somewhere after its first state checkpoint, then --resume to 16k.
-# B and C must end with A's final policy byte for byte and A's metrics/episodes rows (wall
-# time aside): CSV rows that C wrote after its last checkpoint are dropped on resume.
+# B and C must end with A's final policy bit for bit and A's metrics/episodes/eval rows (wall
+# time aside: a policy snapshot records the wall and CPU time it was taken at, eval.csv its
+# wall time): CSV rows that C wrote after its last checkpoint are dropped on resume.
 # Then bad resumes: corrupt, truncated, foreign files and a changed config exit 2 naming why.
-#   train_resume_test.sh SKYFORGE_TRAIN
+#   train_resume_test.sh SKYFORGE_TRAIN [PROTOC [PROTO_DIR]]
 set -uo pipefail
 train="$1"
+protoc="${2:-protoc}"
+proto_dir="${3:-$(cd "$(dirname "${BASH_SOURCE[0]}")/../../common/proto" && pwd)}"
 tmp=$(mktemp -d)
 victim=""
 trap '[[ -n "$victim" ]] && kill -KILL "$victim" 2>/dev/null; rm -rf "$tmp"' EXIT
@@ -20,16 +23,33 @@ run() { "$train" --set "$set_cfg" --log-level warn "$@"; }
 same_rows() {  # same_rows FILE_A FILE_B NCOLS: equal in the first NCOLS columns
   cmp -s <(cut -d, -f1-"$3" "$1") <(cut -d, -f1-"$3" "$2")
 }
+policy_text() {  # the snapshot as text, without the wall and CPU time it was taken at
+  "$protoc" -I"$proto_dir" --decode=skyforge.config.PolicySnapshot skyforge/config/policy.proto <"$1" |
+    grep -v -E '^(wall_s|cpu_s): '
+}
+same_policy() {  # same_policy FILE_A FILE_B: every field equal but the timing ones
+  local a b
+  a=$(policy_text "$1") && b=$(policy_text "$2") || fail "cannot decode $1 or $2 with $protoc"
+  grep -q '^params: ' <<<"$a" || fail "decoded $1 has no params"
+  [[ "$a" == "$b" ]]
+}
+same_evals() {  # same_evals FILE_A FILE_B: eval.csv rows equal in every column but the last, wall_s
+  local header cols
+  header=$(head -1 "$1")
+  [[ "${header##*,}" == "wall_s" ]] || fail "eval.csv's last column is not wall_s: $header"
+  cols=$(( $(tr ',' '\n' <<<"$header" | wc -l) - 1 ))
+  same_rows "$1" "$2" "$cols"
+}
 
 run --steps 16000 --run-dir "$tmp/A" || fail "run A failed"
 run --steps 8000 --run-dir "$tmp/B" || fail "run B failed"
 [[ -f "$tmp/B/checkpoints/state_8000.ckpt" ]] || fail "no state_8000.ckpt in B: $(ls "$tmp/B/checkpoints")"
 "$train" --resume "$tmp/B" --steps 16000 2>"$tmp/B.log" || { cat "$tmp/B.log"; fail "resume of B failed"; }
 grep -q "resumed from .*state_8000.ckpt at 8000 env steps" "$tmp/B.log" || fail "B did not say where it resumed"
-cmp "$tmp/A/checkpoints/policy_final.pb" "$tmp/B/checkpoints/policy_final.pb" || fail "B's final policy differs from A's"
+same_policy "$tmp/A/checkpoints/policy_final.pb" "$tmp/B/checkpoints/policy_final.pb" || fail "B's final policy differs from A's"
 same_rows "$tmp/A/metrics.csv" "$tmp/B/metrics.csv" 11 || fail "B's metrics rows differ from A's"
 cmp -s "$tmp/A/episodes.csv" "$tmp/B/episodes.csv" || fail "B's episodes differ from A's"
-cmp -s "$tmp/A/eval.csv" "$tmp/B/eval.csv" || fail "B's evaluations differ from A's"
+same_evals "$tmp/A/eval.csv" "$tmp/B/eval.csv" || fail "B's evaluations differ from A's"
 n_ckpt=$(ls "$tmp/B/checkpoints"/state_*.ckpt | wc -l)
 [[ $n_ckpt -eq 2 ]] || fail "keep_checkpoints 2 left $n_ckpt state files"
 
@@ -45,7 +65,7 @@ kill -KILL "$victim" 2>/dev/null; wait "$victim" 2>/dev/null; rc=$?; victim=""
 [[ $rc -eq 137 ]] || fail "run C ended before it could be killed (status $rc): make it longer"
 killed_at=$(ls "$tmp/C/checkpoints"/state_*.ckpt | sed 's/.*state_\([0-9]*\).ckpt/\1/' | sort -n | tail -1)
 "$train" --resume "$tmp/C" --steps 16000 2>"$tmp/C.log" || { cat "$tmp/C.log"; fail "resume of C failed"; }
-cmp "$tmp/A/checkpoints/policy_final.pb" "$tmp/C/checkpoints/policy_final.pb" || fail "C's final policy differs from A's"
+same_policy "$tmp/A/checkpoints/policy_final.pb" "$tmp/C/checkpoints/policy_final.pb" || fail "C's final policy differs from A's"
 same_rows "$tmp/A/metrics.csv" "$tmp/C/metrics.csv" 11 || fail "C's metrics rows differ from A's (duplicates after the kill?)"
 cmp -s "$tmp/A/episodes.csv" "$tmp/C/episodes.csv" || fail "C's episodes differ from A's"
 

@@ -18,12 +18,27 @@ namespace {
 // Everything stateful switched on: prioritized replay, running normaliser, curriculum that
 // promotes (threshold 0), wind/noise/payload stages, OU noise (TD3's default), short episodes.
 config::Experiment cfg_all(const std::string& extra = "") {
+  // The paper arm (its curriculum promotes on training episodes, so promotions happen inside
+  // the Trainer); the Skyforge arm's state is covered by cfg_skyforge below.
   return resolve_experiment(
-      "agent { actor_hidden: [32, 32] critic_hidden: [32, 32] batch_size: 32 } "
+      "arm: PAPER agent { actor_hidden: [32, 32] critic_hidden: [32, 32] batch_size: 32 } "
       "trainer { num_envs: 4 } replay { min_size_to_sample: 200 prioritized: true capacity: 1500 } "
       "normalization { mode: RUNNING } curriculum { enabled: true window: 3 promote_success_rate: 0 } "
       "env { task { time_limit_per_waypoint: 0.3 } }",
       "resume", {extra});
+}
+
+// The Skyforge arm with its stateful parts on: evaluation-gated curriculum (its count of passing
+// evaluations lives in the checkpoint), earlier stages mixed in (start at C3), start velocities,
+// extrusion from the first waypoint, the settled-arrival hold, last action observed, mirror
+// augmentation (draws from the sampling stream) and the twin critics on two threads.
+config::Experiment cfg_skyforge() {
+  return resolve_experiment(
+      "arm: SKYFORGE agent { actor_hidden: [32, 32] critic_hidden: [32, 32] batch_size: 32 threads: 2 "
+      "mirror_augmentation: true } trainer { num_envs: 4 } replay { min_size_to_sample: 200 capacity: 1500 } "
+      "normalization { mode: RUNNING } curriculum { start_stage: 2 earlier_stage_fraction: 0.5 promote_evals: 2 } "
+      "env { task { time_limit_per_waypoint: 0.6 } }",
+      "resume");
 }
 
 std::string bytes(const google::protobuf::MessageLite& m) {
@@ -69,6 +84,53 @@ TEST(TrainerResume, ResumedRunMatchesUninterruptedBitForBit) {
   EXPECT_TRUE(bytes(a.replay()) == bytes(b.replay())) << "replay contents differ";
   EXPECT_TRUE(bytes(a.env()) == bytes(b.env())) << "environment state differs";
   EXPECT_TRUE(bytes(a.noise()) == bytes(b.noise())) << "exploration noise differs";
+  EXPECT_TRUE(bytes(a) == bytes(b)) << "some part of the trainer state differs after resuming";
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TrainerResume, SkyforgeArmResumedRunMatchesUninterruptedBitForBit) {
+  const auto cfg = cfg_skyforge();
+  ASSERT_EQ(cfg.curriculum().gate(), config::Curriculum::EVALUATION);
+  const int total = 600, split = 290, promote_at = 450;
+  // One passing evaluation of C3 before the split and one after it: the second promotes to C4
+  // only if the first was carried over in the checkpoint.
+  EvalSummary pass;
+  pass.stage = 2;
+  pass.success_rate = 1.0;
+  auto run = [&](Trainer& t, int from, int to) {
+    for (int i = from; i < to; ++i) {
+      if (i == split - 1 || i == promote_at) t.record_evaluation(pass);
+      t.iterate();
+    }
+  };
+  Trainer straight(cfg);
+  run(straight, 0, total);
+  ASSERT_EQ(straight.counters().stage, 3);
+  ASSERT_EQ(straight.counters().promotions, 1u);
+  ASSERT_GT(straight.counters().updates, 0u);
+
+  const auto dir = temp_dir();
+  const std::string path = (dir / "skyforge.ckpt").string();
+  {
+    Trainer first(cfg);
+    run(first, 0, split);
+    ASSERT_EQ(first.counters().stage, 2);
+    const auto ckpt = first.save_checkpoint();
+    EXPECT_EQ(ckpt.curriculum().evals_passed(), 1);
+    write_checkpoint(path, "trainer", ckpt);
+  }
+  config::TrainerCheckpoint loaded;
+  read_checkpoint(path, "trainer", loaded);
+  Trainer resumed(cfg);
+  resumed.restore_checkpoint(loaded);
+  run(resumed, split, total);
+  EXPECT_EQ(resumed.counters().stage, 3);
+  EXPECT_EQ(resumed.counters().env_steps, straight.counters().env_steps);
+  EXPECT_EQ(resumed.counters().updates, straight.counters().updates);
+  EXPECT_EQ(resumed.counters().episodes, straight.counters().episodes);
+  const auto a = straight.save_checkpoint(), b = resumed.save_checkpoint();
+  EXPECT_TRUE(bytes(a.agent()) == bytes(b.agent())) << "agent state differs";
+  EXPECT_TRUE(bytes(a.env()) == bytes(b.env())) << "environment state differs";
   EXPECT_TRUE(bytes(a) == bytes(b)) << "some part of the trainer state differs after resuming";
   std::filesystem::remove_all(dir);
 }

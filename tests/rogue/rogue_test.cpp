@@ -341,8 +341,10 @@ TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
   char tmpl[] = "/tmp/skyforge_rogue_XXXXXX";
   ASSERT_NE(::mkdtemp(tmpl), nullptr);
   const std::string tmp = tmpl;
+  // The paper arm under td3_small: the good batches and weights below have its 13 observations.
   const std::vector<std::string> common = {
       "--domain", dom, "--qos", SKYFORGE_QOS_FILE, "--config", SKYFORGE_SOURCE_DIR "/deploy/configs/td3_small.pbtxt",
+      "--set", "arm: PAPER",
       "--set", "distributed { num_actors: 1 stats_period_s: 0.1 max_update_backlog: 0 }",
       "--set", "replay { capacity: 20000 min_size_to_sample: 100 }", "--set", "schedule { warmup_steps: 0 }",
       "--log-level", "info"};

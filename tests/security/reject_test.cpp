@@ -154,8 +154,9 @@ class SecurityReject : public ::testing::Test {
     return o;
   }
   std::vector<std::string> process_args(const char* bin) const {
+    // The paper arm: the weights and batches this test publishes have its 13 observations.
     return {bin, "--domain", std::to_string(domain_), "--qos", SKYFORGE_QOS_FILE, "--security", (tmp_ / "good").string(),
-            "--set", "distributed { stats_period_s: 0.2 }"};
+            "--set", "arm: PAPER", "--set", "distributed { stats_period_s: 0.2 }"};
   }
 
   fs::path tmp_;

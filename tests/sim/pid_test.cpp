@@ -1,8 +1,12 @@
 // The cascaded PID baseline: reaches single waypoints at nominal mass on both vehicle models,
-// and degrades (measurably, printed) when the mass changes.
+// and degrades (measurably, printed) when the mass changes; the payload-tuned PID estimates the
+// mass and holds height better with a payload it was not told about.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <vector>
 
 #include "skyforge/sim/env.h"
 #include "skyforge/sim/pid.h"
@@ -89,6 +93,81 @@ TEST(Pid, TiltsTowardsTheTargetWithinLimit) {
   EXPECT_GT(c.roll, 0.0);   // positive roll accelerates -y
   const Vec3 z = body_z_from_euler(c.roll, c.pitch, 0.0);
   EXPECT_LE(std::acos(z.z()), cfg.pid().max_tilt() + 1e-6);
+}
+
+// The payload-tuned PID (`pid_payload` of the Skyforge arm): the thrust feed-forward uses an
+// online mass estimate m = T cos(tilt) / (a_z + g). Hovering at the target with 40 g of
+// payload it does not know about, the estimate moves from the dry 0.1 kg to the true 0.14 kg
+// (filter time constant 0.2 s: within 1 % after 1 s) and the height sags less than with the
+// nominal PID, whose feed-forward stays at the dry mass.
+struct Hover {
+  double m_hat_1s = 0, m_hat_2s = 0, m_hat_start = 0;
+  double max_height_error = 0, final_height_error = 0;
+};
+
+Hover hover_with_payload(const config::Experiment& cfg, const config::Pid& gains, double payload) {
+  Environment env(cfg, 11);
+  ResetOptions opt;
+  opt.start = Vec3(0, 0, 1.5);
+  opt.waypoints = {Vec3(0, 0, 1.5)};
+  opt.payload = payload;
+  env.reset(0, opt);  // C1: no extrusion, no noise, no wind
+  PidController pid(gains, env.model());
+  Hover h;
+  h.m_hat_start = pid.feedforward_mass();
+  for (int k = 1; k <= 200; ++k) {
+    const StepResult r = env.step(pid.act(env.observation()));
+    EXPECT_FALSE(r.done()) << k;
+    const double dz = std::abs(env.state().vehicle.position.z() - 1.5);
+    h.max_height_error = std::max(h.max_height_error, dz);
+    h.final_height_error = dz;
+    if (k == 100) h.m_hat_1s = pid.feedforward_mass();
+  }
+  h.m_hat_2s = pid.feedforward_mass();
+  return h;
+}
+
+TEST(PidPayload, MassEstimateConvergesAndHoldsHeightBetter) {
+  // dt 0.01 s (the times below count steps of it); dwell_time 5 s: the hold at the target does
+  // not end the 2 s episode.
+  const auto cfg = testing::skyforge_experiment({"sim { dt: 0.01 substeps: 10 } env { task { dwell_time: 5 } }"});
+  ASSERT_GT(cfg.pid_payload().mass_estimate_time_constant(), 0.0);
+  ASSERT_EQ(cfg.pid().mass_estimate_time_constant(), 0.0);
+  const Hover tuned = hover_with_payload(cfg, cfg.pid_payload(), 0.04);
+  const Hover nominal = hover_with_payload(cfg, cfg.pid(), 0.04);
+  std::printf("[pid payload] 40 g: m_hat %.4f -> %.4f (1 s) -> %.4f kg (2 s); height error max %.4f m, at 2 s %.5f m; "
+              "nominal PID: max %.4f m, at 2 s %.5f m\n",
+              tuned.m_hat_start, tuned.m_hat_1s, tuned.m_hat_2s, tuned.max_height_error, tuned.final_height_error,
+              nominal.max_height_error, nominal.final_height_error);
+  EXPECT_DOUBLE_EQ(tuned.m_hat_start, 0.1);  // starts at the dry mass
+  EXPECT_NEAR(tuned.m_hat_1s, 0.14, 0.0014);
+  EXPECT_NEAR(tuned.m_hat_2s, 0.14, 0.0005);
+  EXPECT_DOUBLE_EQ(nominal.m_hat_2s, 0.1);  // no estimate: the dry mass throughout
+  EXPECT_LT(tuned.max_height_error, nominal.max_height_error);
+  EXPECT_LT(tuned.final_height_error, nominal.final_height_error);
+  // Without a payload the estimate stays at the dry mass (it is bounded below by it).
+  const Hover dry = hover_with_payload(cfg, cfg.pid_payload(), 0.0);
+  EXPECT_NEAR(dry.m_hat_2s, 0.1, 1e-6);
+  EXPECT_LT(dry.max_height_error, 1e-3);
+}
+
+TEST(PidPayload, KeepsWithinTheEnvelope) {
+  // Far targets: the PID's tilt stays within min(pid.max_tilt, env.max_tilt_command), its speed
+  // command within env.cruise_speed, and its thrust within env.max_thrust_command.
+  const auto cfg = testing::skyforge_experiment();
+  EnvModel m(cfg);
+  for (const config::Pid* gains : {&cfg.pid(), &cfg.pid_payload()}) {
+    PidController pid(*gains, m);
+    std::vector<float> obs(static_cast<std::size_t>(m.obs_dim()), 0.0f);  // the arm's layout, accelerations first
+    ASSERT_TRUE(m.observes_acceleration());
+    obs[kObsDx] = 8.0f;
+    obs[kObsDz] = 5.0f;
+    obs[kObsZ] = 1.0f;
+    const AttitudeCommand c = m.scale_action(pid.act(obs));
+    const Vec3 z = body_z_from_euler(c.roll, c.pitch, 0.0);
+    EXPECT_LE(std::acos(z.z()), std::min(gains->max_tilt(), cfg.env().max_tilt_command()) + 1e-6);
+    EXPECT_LE(c.thrust, cfg.env().max_thrust_command() + 1e-6);
+  }
 }
 
 }  // namespace

@@ -24,7 +24,8 @@ constexpr double kG = 9.81;  // the default sim.gravity
 // A resolved rotor-model Sim config for `preset`, with `airframe_extra` (text-format airframe
 // fields) overriding the preset.
 config::Sim rotor_sim(const std::string& preset, const std::string& airframe_extra = "") {
-  return load_experiment("", {"sim { model: ROTOR airframe { preset: \"" + preset + "\" " +
+  // The paper arm's time base (dt 0.01 s, 10 substeps), which the step counts below assume.
+  return load_experiment("", {"arm: PAPER", "sim { model: ROTOR airframe { preset: \"" + preset + "\" " +
                               airframe_extra + " } }"})
       .sim();
 }
