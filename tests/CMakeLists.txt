@@ -22,6 +22,7 @@ skyforge_test(replay_buffer SOURCES replay/replay_buffer_test.cpp DEPS skyforge:
 skyforge_test(replay_sum_tree SOURCES replay/sum_tree_test.cpp DEPS skyforge::replay_core)
 skyforge_test(replay_rate_limiter SOURCES replay/rate_limiter_test.cpp DEPS skyforge::replay_core Threads::Threads)
 skyforge_test(replay_schedule SOURCES replay/schedule_test.cpp DEPS skyforge::replay_core)
+skyforge_test(replay_nstep SOURCES replay/nstep_test.cpp DEPS skyforge::replay_core)
 
 skyforge_test(td3_update SOURCES learner/td3_test.cpp DEPS skyforge::learner_core)
 skyforge_test(td3_learn_point_mass SOURCES learner/learn_point_mass_test.cpp DEPS skyforge::learner_core TIMEOUT 300
@@ -29,7 +30,7 @@ skyforge_test(td3_learn_point_mass SOURCES learner/learn_point_mass_test.cpp DEP
 skyforge_test(learn_curriculum SOURCES learner/curriculum_test.cpp DEPS skyforge::learner_core)
 skyforge_test(learn_mirror SOURCES learner/augment_test.cpp DEPS skyforge::learner_core)
 skyforge_test(learn_policy SOURCES learner/policy_test.cpp DEPS skyforge::actor_core)
-skyforge_test(learn_c1_td3_small SOURCES learner/learn_c1_test.cpp DEPS skyforge::learner_core TIMEOUT 600)
+skyforge_test(learn_c1_td3_small SOURCES learner/learn_c1_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
 skyforge_test(learn_trainer SOURCES learner/trainer_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
 skyforge_test(eval_protocol SOURCES learner/evaluation_test.cpp DEPS skyforge::learner_core TIMEOUT 120)
 add_test(NAME learn_train_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/learner/train_cli_test.sh $<TARGET_FILE:skyforge_train>)

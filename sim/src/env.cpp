@@ -234,7 +234,13 @@ double EnvModel::shaping_reward(int stage_index, const Vec3& p_prev, const Vec3&
     const double df = d / r.fine_scale();
     reward += r.w_fine() * std::exp(-df * df);
   }
-  if (r.w_progress() > 0) reward += r.w_progress() * ((p_prev - target).norm() - d);
+  if (r.w_progress() > 0) {
+    // Progress towards the target; with a cruise speed, progress faster than it earns nothing.
+    double progress = (p_prev - target).norm() - d;
+    const double cruise = cfg_.env().cruise_speed();
+    if (cruise > 0) progress = std::min(progress, cruise * vehicle_->dt());
+    reward += r.w_progress() * progress;
+  }
   if (r.w_deviation() > 0) reward -= r.w_deviation() * cross_track_distance(p, segment_start, target);
   return reward;
 }

@@ -1,8 +1,11 @@
-// TD3 with the small (64-64) preset learns the simulator's C1 stage (target reaching with the
-// paper's guidance model and action ranges) well enough to fly to the target and stay near it:
-// untrained, the policy flies off (out of range) in the test trials; after 150k environment
-// steps (~35 s here) it must crash in none, end within 1.5 m on average and gain 300 return.
-// (Reaching the paper's precision takes far longer: see docs/LEARNING.md.)
+// The Skyforge arm's recipe (common/config/arms/skyforge.pbtxt; what deploy/configs/td3_small
+// trains) learns target reaching with settled precision: from the fixed start at rest to a
+// random waypoint, held within 5 cm below 0.1 m/s for 0.5 s, inside the 35 deg tilt envelope.
+// Untrained, the policy reaches nothing; after 60k environment steps (~30-40 s here) it must
+// succeed in at least 90 % of 50 test trials that no training episode flew, with a settled
+// error of at most 3 cm. The recipe's own runs reach 100 % at about 1 cm in 50-75k steps
+// (docs/LEARNING.md); a recipe without the fine-scale error, the n-step target or the
+// velocity cost does not come near this within the budget.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -13,24 +16,24 @@
 namespace skyforge::learner {
 namespace {
 
-TEST(LearnC1, Td3SmallPresetFliesToTheTarget) {
-  const auto cfg = resolve_experiment(
-      "agent { actor_hidden: [64, 64] critic_hidden: [64, 64] } curriculum { enabled: false } "
-      "trainer { total_steps: 150000 }",
-      "test");
+TEST(LearnC1, SkyforgeRecipeHoldsTheTargetWithinCentimetres) {
+  const auto cfg = resolve_experiment("curriculum { enabled: false } trainer { total_steps: 60000 num_envs: 8 }", "test");
+  ASSERT_EQ(cfg.arm(), config::Experiment::SKYFORGE);
   Trainer t(cfg);
-  const EvalSummary before = t.evaluate(0, 20, 7);
+  constexpr std::uint64_t kTrialSeed = 7777;  // no in-run evaluation flies these trials
+  const EvalSummary before = t.evaluate(0, 50, kTrialSeed);
   while (!t.done()) t.iterate();
-  const EvalSummary after = t.evaluate(0, 20, 7);
-  std::printf("C1 TD3 64-64, 150k steps: before: return %.1f, error %.3f m, crashes %d, success %.0f%%\n"
-              "                          after:  return %.1f, error %.3f m, crashes %d, success %.0f%%\n",
-              before.mean_return, before.mean_error, before.crashes, 100 * before.success_rate, after.mean_return,
-              after.mean_error, after.crashes, 100 * after.success_rate);
+  const EvalSummary after = t.evaluate(0, 50, kTrialSeed);
+  std::printf("C1 Skyforge recipe, 60k steps: before: success %.0f%%, settled error %.3f m\n"
+              "                               after:  success %.0f%%, settled error %.4f m, crossing %.4f m, "
+              "peak tilt %.2f deg, peak speed %.2f m/s, crashes %d\n",
+              100 * before.success_rate, before.mean_error, 100 * after.success_rate, after.mean_error,
+              after.crossing_error, after.peak_tilt_deg, after.peak_speed_mps, after.crashes);
   EXPECT_EQ(before.success_rate, 0.0);
-  EXPECT_GT(before.mean_error, 3.0);
+  EXPECT_GE(after.success_rate, 0.9);
+  EXPECT_LE(after.mean_error, 0.03);
   EXPECT_EQ(after.crashes, 0);
-  EXPECT_LT(after.mean_error, 1.5);
-  EXPECT_GT(after.mean_return, before.mean_return + 300);
+  EXPECT_LE(after.peak_tilt_deg, 35.0 + 1e-6);
 }
 
 }  // namespace
