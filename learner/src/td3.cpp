@@ -48,8 +48,12 @@ Td3::Td3(const config::Agent& cfg, int obs_dim, int action_dim, std::uint64_t se
     critic_opts_.emplace_back(c.num_params(), adam(cfg.critic_lr()));
     critics_.push_back(std::move(c));
   }
-  work_.resize(critics_.size());
   pair_ = std::make_shared<TaskPair>(twin_ ? static_cast<int>(cfg.threads()) : 1);
+  // One set of scratch per thread: on one thread the critics share it (it stays in cache).
+  parallel_ = pair_->threads() == 2;
+  work_.resize(parallel_ ? critics_.size() : 1);
+  loss_.assign(critics_.size(), 0.0);
+  grad_norm_.assign(critics_.size(), 0.0);
 }
 
 void Td3::build_critic_input(std::span<const float> obs, const nn::Matrix& actions, std::size_t n, nn::Matrix& out) const {
@@ -61,7 +65,7 @@ void Td3::build_critic_input(std::span<const float> obs, const nn::Matrix& actio
 
 template <class F>
 void Td3::for_each_critic(F&& f) {
-  if (critics_.size() == 2) {
+  if (parallel_) {
     pair_->run([&] { f(std::size_t{0}); }, [&] { f(std::size_t{1}); });
   } else {
     for (std::size_t i = 0; i < critics_.size(); ++i) f(i);
@@ -74,8 +78,9 @@ void Td3::critic_step(std::size_t i, const replay::Batch& b, std::vector<double>
   const float inv_n = 1.0f / static_cast<float>(n);
   const bool weighted = b.weight.size() == n;
   nn::Mlp& critic = critics_[i];
-  CriticWork& w = work_[i];
+  CriticWork& w = work_[parallel_ ? i : 0];
   critic.forward(q_in_, w.ws);
+  if (i == 0) mean_q0_ = static_cast<double>(w.ws.output().mean());
   w.dq = w.ws.output() - y_;  // Q - y
   if (i == 0 && td_error) {
     td_error->resize(n);
@@ -87,10 +92,10 @@ void Td3::critic_step(std::size_t i, const replay::Batch& b, std::vector<double>
     loss += 0.5 * static_cast<double>(wt) * static_cast<double>(w.dq(0, j)) * static_cast<double>(w.dq(0, j));
     w.dq(0, j) *= wt * inv_n;
   }
-  w.loss = loss / static_cast<double>(n);
+  loss_[i] = loss / static_cast<double>(n);
   w.grad.assign(critic.num_params(), 0.0f);
   critic.backward(w.ws, w.dq, w.grad, nullptr);
-  w.grad_norm = nn::clip_grad_norm(w.grad, static_cast<float>(cfg_.grad_clip()));
+  grad_norm_[i] = nn::clip_grad_norm(w.grad, static_cast<float>(cfg_.grad_clip()));
   critic_opts_[i].step(critic.params(), w.grad);
 }
 
@@ -99,11 +104,13 @@ void Td3::actor_step(const replay::Batch& b, UpdateStats& st) {
   const float inv_n = 1.0f / static_cast<float>(b.size);
   actor_.forward(nn::ConstMatrixMap(b.obs.data(), obs_dim_, cols), ws_actor_);
   build_critic_input(b.obs, ws_actor_.output(), b.size, q_actor_in_);
-  critics_[0].forward(q_actor_in_, ws_actor_critic_);
-  st.actor_loss = -static_cast<double>(ws_actor_critic_.output().mean());
+  // On one thread critic 0's scratch is free here (its step is done, critic 1's comes after).
+  nn::Workspace& wc = parallel_ ? ws_actor_critic_ : work_[0].ws;
+  critics_[0].forward(q_actor_in_, wc);
+  st.actor_loss = -static_cast<double>(wc.output().mean());
   dq_actor_.setConstant(1, cols, -inv_n);  // d(-mean Q)/dQ
   grad_discard_.assign(critics_[0].num_params(), 0.0f);  // critic gradient is discarded
-  critics_[0].backward(ws_actor_critic_, dq_actor_, grad_discard_, &dx_);
+  critics_[0].backward(wc, dq_actor_, grad_discard_, &dx_);
   grad_actor_.assign(actor_.num_params(), 0.0f);
   actor_.backward(ws_actor_, dx_.bottomRows(action_dim_), grad_actor_, nullptr);
   st.actor_grad_norm = nn::clip_grad_norm(grad_actor_, static_cast<float>(cfg_.grad_clip()));
@@ -129,9 +136,16 @@ UpdateStats Td3::update(const replay::Batch& b, std::vector<double>* td_error) {
   }
   // Targets: y = r + gamma (1 - done) min_i Q_i,targ(s', a').
   build_critic_input(b.next_obs, next_act_, n, q_next_in_);
-  for_each_critic([&](std::size_t i) { critic_targets_[i].forward(q_next_in_, work_[i].ws_target); });
-  y_ = work_[0].ws_target.output();
-  for (std::size_t i = 1; i < critics_.size(); ++i) y_ = y_.cwiseMin(work_[i].ws_target.output());
+  if (parallel_) {
+    for_each_critic([&](std::size_t i) { critic_targets_[i].forward(q_next_in_, work_[i].ws_target); });
+    y_ = work_[0].ws_target.output().cwiseMin(work_[1].ws_target.output());
+  } else {
+    for (std::size_t i = 0; i < critics_.size(); ++i) {
+      critic_targets_[i].forward(q_next_in_, work_[0].ws_target);
+      if (i == 0) y_ = work_[0].ws_target.output();
+      else y_ = y_.cwiseMin(work_[0].ws_target.output());
+    }
+  }
   const auto gamma = static_cast<float>(std::pow(cfg_.gamma(), static_cast<double>(cfg_.n_step())));
   for (Eigen::Index j = 0; j < cols; ++j) {
     const auto k = static_cast<std::size_t>(j);
@@ -148,9 +162,9 @@ UpdateStats Td3::update(const replay::Batch& b, std::vector<double>* td_error) {
     critic_step(i, b, td_error);
     if (i == 0 && update_actor) actor_step(b, st);
   });
-  st.mean_q = static_cast<double>(work_[0].ws.output().mean());
-  for (const CriticWork& w : work_) st.critic_loss += w.loss / static_cast<double>(critics_.size());
-  st.critic_grad_norm = work_[0].grad_norm;
+  st.mean_q = mean_q0_;
+  for (double l : loss_) st.critic_loss += l / static_cast<double>(critics_.size());
+  st.critic_grad_norm = grad_norm_[0];
   ++updates_;
 
   if (update_actor) {

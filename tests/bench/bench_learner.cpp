@@ -1,6 +1,8 @@
 // Learner throughput: TD3 and DDPG updates per second at batch 256 for the paper's 400-300
-// networks and the small 64-64 preset, with the achieved GFLOP/s, next to this core's measured
-// single-precision FMA peak (BM_fma_peak).
+// networks and the small 64-64 preset (the paper arm's update: policy delay 1), with the
+// achieved GFLOP/s, next to this core's measured single-precision FMA peak (BM_fma_peak); and
+// the Skyforge arm's update (64-64, batch 128, 19 observations, policy delay 2) on one and two
+// threads (agent.threads: the twin critics side by side).
 // Run: build/release/tests/bench_learner --benchmark_min_time=2
 #include <benchmark/benchmark.h>
 #include <immintrin.h>
@@ -29,7 +31,7 @@ double forward_flops(int in, const std::vector<int>& hidden, int out) {
 void td3_update(benchmark::State& state, const char* algorithm, int width1, int width2) {
   char text[256];
   std::snprintf(text, sizeof text,
-                "agent { algorithm: %s actor_hidden: [%d, %d] critic_hidden: [%d, %d] batch_size: 256 }", algorithm,
+                "arm: PAPER agent { algorithm: %s actor_hidden: [%d, %d] critic_hidden: [%d, %d] batch_size: 256 }", algorithm,
                 width1, width2, width1, width2);
   const auto cfg = resolve_experiment(text, "bench");
   const int obs = 13, act = 3;
@@ -65,6 +67,29 @@ BENCHMARK(BM_td3_update_64_64)->Unit(benchmark::kMicrosecond)->UseRealTime();
 BENCHMARK(BM_td3_update_256_256)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ddpg_update_400_300)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ddpg_update_64_64)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+// The Skyforge arm's update as td3_small trains it, on agent.threads threads.
+void BM_td3_update_skyforge(benchmark::State& state) {
+  const auto threads = state.range(0);
+  const auto cfg = resolve_experiment("agent { threads: " + std::to_string(threads) + " }", "bench");
+  const int obs = 19, act = 3;
+  const auto batch = static_cast<std::size_t>(cfg.agent().batch_size());
+  learner::Td3 agent(cfg.agent(), obs, act, 1);
+  Rng rng(2);
+  replay::Batch b;
+  b.resize(batch, obs, act);
+  for (auto* v : {&b.obs, &b.next_obs, &b.action, &b.reward})
+    for (float& x : *v) x = static_cast<float>(rng.uniform(-1, 1));
+  for (float& d : b.done) d = 0.0f;
+  b.weight.clear();
+  for (auto _ : state) {
+    auto st = agent.update(b);
+    benchmark::DoNotOptimize(st.critic_loss);
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.SetLabel("batch " + std::to_string(batch) + ", policy delay " + std::to_string(cfg.agent().policy_delay()));
+}
+BENCHMARK(BM_td3_update_skyforge)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 // Single-core single-precision FMA peak: many independent vector FMA chains, widest ISA built.
 void BM_fma_peak(benchmark::State& state) {

@@ -1,5 +1,6 @@
-// Simulator throughput: environment steps per second (one step = 0.01 s of flight) for both
-// vehicle models, single and batched, and the guidance model's raw step.
+// Simulator throughput: environment steps per second for both vehicle models, single and
+// batched, and the guidance model's raw step, in the paper arm (one step = 0.01 s of flight,
+// 10 substeps). The Skyforge arm steps 0.04 s with 40 substeps: four times the work per step.
 // Run: build/release/tests/bench_sim --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
@@ -13,7 +14,7 @@ using namespace skyforge;
 
 config::Experiment cfg_for(bool rotor) {
   // C4 puts every random source (wind, gusts, noise, payload) in the loop.
-  return resolve_experiment("", "bench", {rotor ? "sim { model: ROTOR }" : "sim { model: GUIDANCE }",
+  return resolve_experiment("arm: PAPER", "bench", {rotor ? "sim { model: ROTOR }" : "sim { model: GUIDANCE }",
                                           "curriculum { start_stage: 3 }"});
 }
 

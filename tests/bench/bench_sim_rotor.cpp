@@ -15,7 +15,7 @@ namespace {
 
 struct RotorFixture {
   config::Sim sim =
-      load_experiment("", {"sim { model: ROTOR airframe { preset: \"paper_100g\" } }"}).sim();
+      load_experiment("", {"arm: PAPER", "sim { model: ROTOR airframe { preset: \"paper_100g\" } }"}).sim();
   RotorModel model{sim};
   double mass = sim.airframe().mass();
   StepInputs in;

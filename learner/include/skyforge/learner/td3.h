@@ -74,12 +74,11 @@ class Td3 {
   template <class F>
   void for_each_critic(F&& f);
 
-  // Per-critic scratch, so two critics can work at once.
+  // Critic scratch: one per critic with two threads (they work at once), one shared otherwise.
   struct CriticWork {
     nn::Workspace ws, ws_target;
     nn::Matrix dq;
     nn::AlignedVector grad;
-    double loss = 0.0, grad_norm = 0.0;
   };
 
   config::Agent cfg_;
@@ -92,6 +91,9 @@ class Td3 {
   std::vector<nn::Adam> critic_opts_;
   std::int64_t updates_ = 0, actor_updates_ = 0;
   std::shared_ptr<TaskPair> pair_;  // shared by copies (restore_state builds one)
+  bool parallel_ = false;
+  std::vector<double> loss_, grad_norm_;  // per critic, of the last update
+  double mean_q0_ = 0.0;
   // Scratch, reused between updates.
   std::vector<CriticWork> work_;
   nn::Workspace ws_actor_, ws_actor_target_, ws_actor_critic_;
