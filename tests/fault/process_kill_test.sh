@@ -47,10 +47,12 @@ SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/de
   --actors 2 --domain "$domain" --run-dir "$run" --restart-delay "$delay" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
 
+# A learner checkpoint with updates in it (learner_0.ckpt is written before the replay has
+# learning_starts transitions; killing then would resume at 0 updates, which proves nothing).
 training() {
   [[ -s "$run/monitor/learner.csv" && -s "$run/monitor/replay.csv" ]] &&
     [[ $(max_of "$run/monitor/learner.csv" updates) -gt 1500 ]] &&
-    compgen -G "$run/checkpoints/learner_*.ckpt" >/dev/null && compgen -G "$run/replay/replay_*.ckpt" >/dev/null &&
+    compgen -G "$run/checkpoints/learner_[1-9]*.ckpt" >/dev/null && compgen -G "$run/replay/replay_*.ckpt" >/dev/null &&
     grep -q "actor 1: first policy" "$run/logs/actor_1.log" 2>/dev/null
 }
 wait_for 150 training || fail "training did not start (launcher: $(tail -3 "$tmp/launch.log"))"
