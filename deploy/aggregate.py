@@ -4,8 +4,9 @@ mean +- std over seeds (sample std, n-1) of the paper's metrics per arm, and the
 evaluated on the same trials.
 
   aggregate.py EXPDIR --arms ARM [ARM ...] [--runs RUNSDIR]
-EXPDIR/<arm>_seed<S>/summary.json and EXPDIR/pid/summary.json are read; with --runs, the
-training wall time and steps come from RUNSDIR/<arm>/seed<S>/metrics.csv.
+EXPDIR/<arm>_seed<S>/summary.json, EXPDIR/pid/summary.json and EXPDIR/pid_payload/summary.json
+are read; with --runs, the training wall time and steps come from RUNSDIR/<arm>/seed<S>/metrics.csv.
+A metric missing from a summary (an evaluation older than the metric) is shown as "-".
 """
 import argparse
 import csv
@@ -16,17 +17,20 @@ import os
 import re
 import sys
 
-METRICS = [  # (key, header, format)
-    ("mean_return", "avg return", "{:.1f}"),
-    ("std_return", "std return", "{:.1f}"),
-    ("mean_error", "avg error (m)", "{:.4f}"),
-    ("precision", "precision (m)", "{:.4f}"),
+METRICS = [  # (key, header, format); returns are per arm (each arm has its own reward)
     ("success_rate", "success", "{:.2f}"),
+    ("mean_error", "settled error (m)", "{:.4f}"),
+    ("precision", "precision (m)", "{:.4f}"),
+    ("crossing_error", "crossing error (m)", "{:.4f}"),
     ("crashes", "crashes", "{:.1f}"),
     ("waypoint_completion", "waypoints reached", "{:.2f}"),
     ("mean_waypoint_time_s", "s per waypoint", "{:.2f}"),
-    ("mean_effort", "effort", "{:.2f}"),
+    ("peak_tilt_deg", "peak tilt (deg)", "{:.1f}"),
+    ("peak_speed_mps", "peak speed (m/s)", "{:.2f}"),
+    ("saturated_fraction", "saturated", "{:.2f}"),
+    ("mean_return", "avg return", "{:.1f}"),
 ]
+BASELINES = [("pid", "PID (nominal mass)"), ("pid_payload", "PID (payload-tuned)")]
 
 
 def fail(msg):
@@ -73,6 +77,9 @@ def main():
             cond = cond or s
         cells = [arm, ",".join(seeds)]
         for key, _, fmt in METRICS:
+            if any(key not in r for r in rows):
+                cells.append("-")
+                continue
             m, sd = mean_std([float(r[key]) for r in rows])
             cells.append(fmt.format(m) + ("" if math.isnan(sd) else " ± " + fmt.format(sd)))
         info = [training_info(a.runs, arm, s) for s in seeds] if a.runs else []
@@ -83,11 +90,13 @@ def main():
         else:
             cells += ["-", "-"]
         lines.append("| " + " | ".join(cells) + " |")
-    pid = os.path.join(a.expdir, "pid", "summary.json")
-    if os.path.exists(pid):
-        with open(pid) as fh:
-            s = json.load(fh)
-        lines.append("| PID (nominal mass) | - | " + " | ".join(fmt.format(float(s[k])) for k, _, fmt in METRICS) + " | - | - |")
+    for sub, label in BASELINES:
+        pid = os.path.join(a.expdir, sub, "summary.json")
+        if os.path.exists(pid):
+            with open(pid) as fh:
+                s = json.load(fh)
+            cells = [fmt.format(float(s[k])) if k in s else "-" for k, _, fmt in METRICS]
+            lines.append(f"| {label} | - | " + " | ".join(cells) + " | - | - |")
     if cond:
         print(f"Condition: {cond['mode']} waypoint ({cond['waypoints']}), noise {cond['noise']}, "
               f"variable mass {cond['variable_mass']}, wind {cond['wind']}; {cond['trials']} trials, trial seed {cond['seed']}.\n")

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Skyforge plots: learning curves, error distributions, 3-D trajectories and reward surfaces.
+"""Skyforge plots: learning curves, error distributions, flight envelope, 3-D trajectories, reward surfaces.
 
 Reads the files the C++ tools write and renders PNGs (matplotlib, Agg backend, dpi 120):
 
@@ -7,7 +7,10 @@ Reads the files the C++ tools write and renders PNGs (matplotlib, Agg backend, d
            (mean over its runs, band = min..max or +-1 std across runs)      RUN/episodes.csv
   kde      kernel density of final positional errors per group              EVAL/trials.csv
   hist     histogram of final distances with a fitted gamma distribution    EVAL/trials.csv
-  traj3d   3-D trajectory through its waypoints, coloured by mass           EVAL/trajectory_<k>.csv
+  peaks    per-trial peak tilt, peak speed and actuator saturation, a box   EVAL/trials.csv
+           plot per group over the trials (optional envelope lines)
+  traj3d   3-D trajectories through their waypoints, coloured by mass, or   EVAL/trajectory_<k>.csv
+           one colour per labelled trajectory (--label, e.g. TD3 vs PID)
   surface  reward surface over x-y around the target                        skyforge_eval --reward-surface
   all      several of the above from a JSON spec (see `plots.py all --help`)
 
@@ -19,7 +22,11 @@ Examples:
   deploy/plots.py curves -o out/curves.png --group TD3=runs/td3_s1,runs/td3_s2 --group DDPG=runs/ddpg_s1
   deploy/plots.py kde -o out/kde.png --group curriculum=out/eval_c --group none=out/eval_n
   deploy/plots.py hist -o out/hist.png out/eval_c
+  deploy/plots.py peaks -o out/peaks.png --group TD3=out/eval_c --group PID=out/eval_pid \
+      --limit peak_tilt_deg=35 --limit peak_speed_mps=2
   deploy/plots.py traj3d -o out/traj.png out/eval_c/trajectory_0.csv
+  deploy/plots.py traj3d -o out/vs.png out/eval_c/trajectory_0.csv out/eval_pid/trajectory_0.csv \
+      --label TD3 --label PID
   deploy/plots.py surface -o out/surface.png out/surface.csv
 """
 
@@ -164,6 +171,13 @@ def eval_errors(path):
     return e
 
 
+def eval_columns(path, columns):
+    """{column: float array} of one evaluation directory (or its trials.csv), and the file's path."""
+    check_exists(path, "evaluation directory")
+    d = read_csv(resolve(path, "trials.csv"), columns, "trials file")
+    return {c: numbers(d, c) for c in columns}, d["__path__"]
+
+
 # ----------------------------------------------------------------------------- output
 
 
@@ -289,6 +303,102 @@ def plot_hist(out, evals, bins="auto", title=None):
     save(fig, out)
 
 
+# trials.csv column -> (axis label, panel title, format of a value with its unit)
+PEAK_METRICS = {
+    "peak_tilt_deg": ("peak tilt over the trial (deg)", "Peak tilt", "{:g}°"),
+    "peak_speed_mps": ("peak speed over the trial (m/s)", "Peak speed", "{:g} m/s"),
+    "saturated_fraction": ("fraction of control steps with a saturated action", "Actuator saturation", "{:g}"),
+}
+
+
+def peak_options(metrics, limits):
+    """Checks the panels (trials.csv columns) and the envelope limits {column: value}."""
+    if metrics is None:
+        metrics = list(PEAK_METRICS)
+    if isinstance(metrics, str):
+        metrics = [metrics]
+    if not isinstance(metrics, list) or not metrics:
+        raise PlotError(f'"metrics" must be a non-empty list of {", ".join(PEAK_METRICS)}, got {metrics!r}')
+    for m in metrics:
+        if m not in PEAK_METRICS:
+            raise PlotError(f"unknown peaks metric {m!r} (one of {', '.join(PEAK_METRICS)})")
+    if len(set(metrics)) != len(metrics):
+        raise PlotError(f"peaks metrics repeated: {', '.join(metrics)}")
+    limits = {} if limits is None else limits
+    if not isinstance(limits, dict):
+        raise PlotError(f'"limits" must be an object {{column: value}}, got {limits!r}')
+    for m, v in limits.items():
+        if m not in PEAK_METRICS:
+            raise PlotError(f"limit for unknown metric {m!r} (one of {', '.join(PEAK_METRICS)})")
+        if m not in metrics:
+            raise PlotError(f"limit for {m}, which is not one of the panels ({', '.join(metrics)})")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise PlotError(f"limit for {m} must be a finite number, got {v!r}")
+    return metrics, {m: float(v) for m, v in limits.items()}
+
+
+def plot_peaks(out, groups, metrics=None, limits=None, title=None):
+    metrics, limits = peak_options(metrics, limits)
+    pooled = []  # (label, {metric: finite values}, number of evals)
+    for label, evals in groups:
+        cols = {m: [] for m in metrics}
+        paths = []
+        for path in evals:
+            c, f = eval_columns(path, metrics)
+            paths.append(f)
+            for m in metrics:
+                cols[m].append(c[m])
+        vals = {}
+        for m in metrics:
+            v = np.concatenate(cols[m])
+            v = v[np.isfinite(v)]
+            if len(v) == 0:
+                raise PlotError(f"group {label}: no finite {m} values in {', '.join(paths)}")
+            vals[m] = v
+        pooled.append((label, vals, len(evals)))
+    prop = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    pos = np.arange(1, len(pooled) + 1)
+    fig, axes = plt.subplots(1, len(metrics), figsize=(1.2 + (2.2 + 1.1 * len(pooled)) * len(metrics), 5.8),
+                             squeeze=False)
+    for ax, m in zip(axes[0], metrics):
+        ylabel, name, fmt = PEAK_METRICS[m]
+        data = [vals[m] for _, vals, _ in pooled]
+        bp = ax.boxplot(data, positions=pos, widths=0.55, showfliers=False, patch_artist=True,
+                        medianprops={"color": "black", "lw": 1.8}, zorder=2)
+        for g, box in enumerate(bp["boxes"]):
+            box.set_facecolor(prop[g % len(prop)])
+            box.set_alpha(0.35)
+        # Every trial as a light jittered strip; a fixed seed per group keeps the PNG deterministic and
+        # puts each trial at the same x in every panel.
+        for g, v in enumerate(data):
+            jitter = np.random.default_rng(1000 + g).uniform(-0.17, 0.17, len(v))
+            ax.scatter(pos[g] + jitter, v, s=9, color=prop[g % len(prop)], alpha=0.45, lw=0, zorder=3)
+        ticks = []
+        for (label, vals, k), v in zip(pooled, data):
+            t = f"{label}\nn={len(v)}" + (f" ({k} evals)" if k > 1 else "")
+            if m in limits:
+                t += f"\n{100 * np.mean(v > limits[m]):.0f}% above"
+            ticks.append(t)
+        ax.set_xticks(pos)
+        ax.set_xticklabels(ticks)
+        ax.set_xlim(0.4, len(pooled) + 0.6)
+        top = max(float(np.max(v)) for v in data)
+        if m in limits:
+            lim = limits[m]
+            ax.axhline(lim, color="#c44e52", ls="--", lw=1.6, zorder=4, label=f"envelope: {fmt.format(lim)}")
+            top = max(top, lim)
+            ax.legend(loc="lower right", fontsize=8)
+        top = top * 1.08 if top > 0 else 1.0
+        ax.set_ylim(-0.03 * top, top)
+        ax.set_ylabel(ylabel)
+        ax.set_title(name)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(title or "Per-trial flight envelope: " + ", ".join(PEAK_METRICS[m][1].lower() for m in metrics)
+                 + "\n(box: quartiles and median, whiskers 1.5 IQR; dots: trials)")
+    fig.tight_layout()
+    save(fig, out)
+
+
 TRAJ_COLS = ["t", "x", "y", "z", "mass", "target_x", "target_y", "target_z"]
 
 
@@ -309,8 +419,38 @@ def read_trajectory(path):
     return cols
 
 
-def plot_traj3d(out, files, title=None):
+TRAJ_COLOURS = ["tab:blue", "tab:red", "tab:purple", "tab:green", "tab:brown", "tab:pink", "tab:cyan",
+                "tab:olive", "tab:gray"]  # no orange: that is the waypoints' colour
+TRAJ_STYLES = ["solid", "dashed", "dotted", "dashdot"]
+
+
+def traj_options(files, labels, color_by):
+    """Checks the labels (one per file, distinct) and the colouring (mass or trajectory)."""
+    if labels is not None:
+        if isinstance(labels, str):
+            labels = [labels]
+        if not isinstance(labels, list) or not all(isinstance(x, str) and x.strip() for x in labels):
+            raise PlotError(f'"labels" must be a list of non-empty strings, got {labels!r}')
+        labels = [x.strip() for x in labels]
+        if len(labels) != len(files):
+            raise PlotError(f"{len(labels)} label(s) for {len(files)} trajectory file(s); give one label per file")
+        if len(set(labels)) != len(labels):
+            raise PlotError(f"labels must be distinct, got {', '.join(labels)}")
+    if color_by is None:
+        color_by = "trajectory" if labels else "mass"
+    if color_by not in ("mass", "trajectory"):
+        raise PlotError(f'"color_by" must be mass or trajectory, got {color_by!r}')
+    return labels, color_by
+
+
+def plot_traj3d(out, files, title=None, labels=None, color_by=None):
+    """Trajectories in one 3-D plot. Without labels each line is coloured by mass (legend: start/end per file);
+    with labels (one per file) each trajectory gets its own colour and legend entry, unless color_by="mass",
+    which keeps the mass colouring and tells the trajectories apart by line style."""
+    labels, color_by = traj_options(files, labels, color_by)
     trajs = [(f, read_trajectory(f)) for f in files]
+    by_mass = color_by == "mass"
+    names = labels or [os.path.basename(f) for f, _ in trajs]
     masses = np.concatenate([t["mass"] for _, t in trajs])
     mlo, mhi = float(np.nanmin(masses)), float(np.nanmax(masses))
     if not mhi > mlo:
@@ -323,19 +463,31 @@ def plot_traj3d(out, files, title=None):
     wp_done = set()
     wp_labelled = False
     markers = ["o", "s", "^", "D", "v", "P"]
+    first = []  # legend entries before the labelled artists: one per trajectory
     for k, (f, t) in enumerate(trajs):
         pts = np.stack([t["x"], t["y"], t["z"]], axis=1)
         allpts.append(pts)
-        seg = np.stack([pts[:-1], pts[1:]], axis=1)
-        lc = Line3DCollection(seg, cmap=cmap, norm=norm, linewidths=2)
-        lc.set_array(0.5 * (t["mass"][:-1] + t["mass"][1:]))
-        ax.add_collection3d(lc)
-        name = os.path.basename(f)
-        m = markers[k % len(markers)]
-        ax.scatter(*pts[0], color="tab:green", marker=m, s=70, edgecolor="black", depthshade=False,
-                   label=f"start ({name})" if len(trajs) > 1 else "start")
-        ax.scatter(*pts[-1], color="tab:red", marker="X", s=60, depthshade=False,
-                   label=f"end ({name})" if len(trajs) > 1 else "end")
+        name = names[k]
+        if by_mass:
+            seg = np.stack([pts[:-1], pts[1:]], axis=1)
+            if labels:
+                style = TRAJ_STYLES[k % len(TRAJ_STYLES)]
+                lc = Line3DCollection(seg, cmap=cmap, norm=norm, linewidths=2, linestyles=style)
+                first.append(plt.Line2D([], [], color="dimgray", lw=2, ls=style, label=name))
+            else:
+                lc = Line3DCollection(seg, cmap=cmap, norm=norm, linewidths=2)
+            lc.set_array(0.5 * (t["mass"][:-1] + t["mass"][1:]))
+            ax.add_collection3d(lc)
+            m = markers[k % len(markers)]
+            ax.scatter(*pts[0], color="tab:green", marker=m, s=70, edgecolor="black", depthshade=False,
+                       label=f"start ({name})" if len(trajs) > 1 or labels else "start")
+            ax.scatter(*pts[-1], color="tab:red", marker="X", s=60, depthshade=False,
+                       label=f"end ({name})" if len(trajs) > 1 or labels else "end")
+        else:
+            colour = TRAJ_COLOURS[k % len(TRAJ_COLOURS)]
+            first += ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], color=colour, lw=2, label=name)
+            ax.scatter(*pts[0], color=colour, marker="o", s=70, edgecolor="black", depthshade=False)
+            ax.scatter(*pts[-1], color=colour, marker="X", s=80, edgecolor="black", depthshade=False)
         wp = t["waypoints"]
         key = tuple(map(tuple, wp))
         if key in wp_done:
@@ -347,6 +499,9 @@ def plot_traj3d(out, files, title=None):
         wp_labelled = True
         for i, p in enumerate(wp, start=1):
             ax.text(p[0], p[1], p[2], f"  {i}", fontsize=11, fontweight="bold", color="black")
+    if not by_mass:
+        first += [plt.Line2D([], [], marker="o", ls="none", mfc="white", mec="black", ms=8, label="start"),
+                  plt.Line2D([], [], marker="X", ls="none", mfc="white", mec="black", ms=8, label="end")]
     # Equal scale on all three axes so the path is not distorted.
     allp = np.concatenate(allpts)
     allp = allp[np.all(np.isfinite(allp), axis=1)]
@@ -359,15 +514,27 @@ def plot_traj3d(out, files, title=None):
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
-    sm = cm.ScalarMappable(norm=norm, cmap=cmap)
-    sm.set_array([])
-    cb = fig.colorbar(sm, ax=ax, shrink=0.65, pad=0.1)
-    cb.set_label("mass (kg)")
+    if by_mass:
+        sm = cm.ScalarMappable(norm=norm, cmap=cmap)
+        sm.set_array([])
+        cb = fig.colorbar(sm, ax=ax, shrink=0.65, pad=0.1)
+        cb.set_label("mass (kg)")
     n = len(trajs)
-    ax.set_title(title or (f"3-D trajectory through {len(trajs[0][1]['waypoints'])} waypoints"
-                           if n == 1 else f"{n} 3-D trajectories through their waypoints")
-                 + "\n(line colour = vehicle mass)")
-    ax.legend(loc="upper left", fontsize=8)
+    nwp = len(trajs[0][1]["waypoints"])
+    if labels:
+        through = f"{nwp} waypoint{'s' if nwp != 1 else ''}" if len(wp_done) == 1 else "their waypoints"
+        default = f"{' vs '.join(labels)}: 3-D trajector{'y' if n == 1 else 'ies'} through {through}"
+    else:
+        default = (f"3-D trajectory through {nwp} waypoints"
+                   if n == 1 else f"{n} 3-D trajectories through their waypoints")
+    suffix = ("\n(line colour = vehicle mass" + (", line style = trajectory)" if labels else ")")
+              if by_mass else "")
+    ax.set_title(title or default + suffix)  # a given title is used as is
+    handles, texts = ax.get_legend_handles_labels()
+    rest = [(h, x) for h, x in zip(handles, texts) if h not in first]
+    handles = first + [h for h, _ in rest]
+    texts = [h.get_label() for h in first] + [x for _, x in rest]
+    ax.legend(handles, texts, loc="upper left", fontsize=8)
     save(fig, out)
 
 
@@ -410,10 +577,20 @@ relative to the directory of SPEC.json. Keys per kind:
            optional "metric" (return|success|error), "smooth" (episodes), "band" (minmax|std)
   kde    : "groups" (as for curves, of evaluation directories)
   hist   : "evals"  (list of evaluation directories), optional "bins"
-  traj3d : "files"  (list of trajectory_<k>.csv)
+  peaks  : "groups" (as for kde: evaluation directories or trials.csv files, trials pooled per group),
+           optional "metrics" (panels, trials.csv columns; default all of peak_tilt_deg,
+           peak_speed_mps, saturated_fraction) and "limits" ({"peak_tilt_deg": 35,
+           "peak_speed_mps": 2}: dashed envelope lines, with the share of trials above per group)
+  traj3d : "files"  (list of trajectory_<k>.csv), optional "labels" (one per file, e.g. ["TD3", "PID"]:
+           one colour and legend entry per trajectory) and "color_by" (mass|trajectory; default
+           trajectory with labels, else mass)
   surface: "file"   (reward surface CSV)
 Every kind also takes an optional "title". Example:
   [{"kind": "curves", "out": "curves.png", "groups": {"TD3": ["../runs/td3_s1"]}, "smooth": 50},
+   {"kind": "peaks", "out": "peaks.png", "groups": {"TD3": ["eval_td3"], "PID": ["eval_pid"]},
+    "limits": {"peak_tilt_deg": 35, "peak_speed_mps": 2}},
+   {"kind": "traj3d", "out": "vs.png", "files": ["eval_td3/trajectory_0.csv", "eval_pid/trajectory_0.csv"],
+    "labels": ["TD3", "PID"]},
    {"kind": "surface", "out": "surface.png", "file": "surface.csv"}]
 """
 
@@ -493,12 +670,15 @@ def run_spec(spec_path, outdir):
                 plot_kde(out, groups(need(entry, "groups")), title)
             elif kind == "hist":
                 plot_hist(out, plist(need(entry, "evals"), "evals"), entry.get("bins", "auto"), title)
+            elif kind == "peaks":
+                plot_peaks(out, groups(need(entry, "groups")), entry.get("metrics"), entry.get("limits"), title)
             elif kind == "traj3d":
-                plot_traj3d(out, plist(need(entry, "files"), "files"), title)
+                plot_traj3d(out, plist(need(entry, "files"), "files"), title, entry.get("labels"),
+                            entry.get("color_by"))
             elif kind == "surface":
                 plot_surface(out, p(need(entry, "file")), title)
             else:
-                raise PlotError(f"unknown kind {kind!r} (curves, kde, hist, traj3d, surface)")
+                raise PlotError(f"unknown kind {kind!r} (curves, kde, hist, peaks, traj3d, surface)")
         except PlotError as e:
             raise PlotError(f"{spec_path}: plot {n} ({kind or '?'}): {e}")
 
@@ -512,6 +692,27 @@ def bins_arg(v):
     if v in ("auto", "fd", "doane", "scott", "stone", "rice", "sturges", "sqrt"):
         return v
     raise argparse.ArgumentTypeError(f"expected a positive integer or a numpy bin rule, got {v!r}")
+
+
+def limit_arg(v):
+    """COLUMN=VALUE -> (column, value)."""
+    name, sep, value = v.partition("=")
+    try:
+        x = float(value)
+    except ValueError:
+        x = None
+    if not sep or name.strip() not in PEAK_METRICS or x is None or not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"expected COLUMN=VALUE with COLUMN one of {', '.join(PEAK_METRICS)} "
+                                         f"and a finite number, got {v!r}")
+    return name.strip(), x
+
+
+def metrics_arg(v):
+    items = [m.strip() for m in v.split(",") if m.strip()]
+    bad = [m for m in items if m not in PEAK_METRICS]
+    if not items or bad:
+        raise argparse.ArgumentTypeError(f"expected a comma list of {', '.join(PEAK_METRICS)}, got {v!r}")
+    return items
 
 
 def main(argv=None):
@@ -552,10 +753,28 @@ def main(argv=None):
     h.add_argument("evals", nargs="+", metavar="EVAL", help="evaluation directories (or trials.csv files)")
     h.add_argument("--bins", type=bins_arg, default="auto", help="number of bins or a numpy rule (auto)")
 
-    t = add("traj3d", "3-D trajectory through its waypoints, coloured by mass",
-            "3-D trajectory from trajectory_<k>.csv: waypoints (distinct targets, in order) marked and\n"
-            "numbered, start and end marked, the line coloured by mass (kg).")
+    pk = add("peaks", "per-trial peak tilt, peak speed and saturation (trials.csv), a box plot per group",
+             "Side-by-side panels of trials.csv peak_tilt_deg, peak_speed_mps and saturated_fraction: per group\n"
+             "a box plot over the trials of its evaluation directories, every trial as a jittered dot, and\n"
+             "optional dashed envelope lines (--limit), e.g. --group TD3=EVAL1,EVAL2 --group PID=EVAL3\n"
+             "--limit peak_tilt_deg=35 --limit peak_speed_mps=2.")
+    pk.add_argument("--group", action="append", type=parse_group, required=True, metavar="LABEL=EVAL1,EVAL2,...",
+                    help="a labelled group of evaluation directories or trials.csv files (repeatable)")
+    pk.add_argument("--metrics", type=metrics_arg, metavar="COL,COL,...",
+                    help=f"panels, in order (default {','.join(PEAK_METRICS)})")
+    pk.add_argument("--limit", action="append", type=limit_arg, default=[], metavar="COLUMN=VALUE",
+                    help="envelope line for a panel (repeatable), e.g. peak_tilt_deg=35")
+
+    t = add("traj3d", "3-D trajectories through their waypoints, coloured by mass or per --label",
+            "3-D trajectories from trajectory_<k>.csv in one plot: waypoints (distinct targets, in order)\n"
+            "marked and numbered, start and end marked. Without --label the lines are coloured by mass (kg);\n"
+            "with one --label per file (e.g. --label TD3 --label PID) each trajectory gets its own colour and\n"
+            "legend entry (--color-by mass keeps the mass colouring and varies the line style instead).")
     t.add_argument("files", nargs="+", metavar="TRAJ.csv", help="trajectory files from skyforge_eval")
+    t.add_argument("--label", action="append", metavar="LABEL",
+                   help="legend label of the next file (repeatable, one per file, in order)")
+    t.add_argument("--color-by", choices=["mass", "trajectory"],
+                   help="line colour: mass or trajectory (default trajectory with --label, else mass)")
 
     s = add("surface", "reward surface over x-y (skyforge_eval --reward-surface)",
             "Filled contours of a reward surface CSV (x,y,reward on a regular grid, target at the origin).")
@@ -574,8 +793,15 @@ def main(argv=None):
             plot_kde(args.out, args.group, args.title)
         elif args.cmd == "hist":
             plot_hist(args.out, args.evals, args.bins, args.title)
+        elif args.cmd == "peaks":
+            limits = {}
+            for name, value in args.limit:
+                if name in limits:
+                    raise PlotError(f"--limit {name} given twice")
+                limits[name] = value
+            plot_peaks(args.out, args.group, args.metrics, limits, args.title)
         elif args.cmd == "traj3d":
-            plot_traj3d(args.out, args.files, args.title)
+            plot_traj3d(args.out, args.files, args.title, args.label, args.color_by)
         elif args.cmd == "surface":
             plot_surface(args.out, args.file, args.title)
         elif args.cmd == "all":

@@ -1,14 +1,18 @@
 #!/usr/bin/env bash
 # Skyforge's main job on one machine: installs what is missing, builds, then runs a distributed
 # training run on local DDS (deploy/launch.sh: skyforge_replay, skyforge_learner, 2 x
-# skyforge_actor and skyforge_monitor as separate processes on a fresh domain): TD3 with the
-# small 64-64 preset on the paper's target-reaching task (stage C1),
-# deploy/configs/td3_small.pbtxt, 1M environment steps (~10 min on 2 cores). Results:
+# skyforge_actor and skyforge_monitor as separate processes on a fresh domain): TD3 in the
+# Skyforge arm (35 deg tilt bound, 3.5 N thrust, drag, arrival = 0.5 s held within 5 cm, a
+# smoothness cost; docs/SIMULATOR.md "Two arms") on target reaching (stage C1),
+# deploy/configs/td3_small.pbtxt: 300k environment steps, about 2.5 min on 2 cores; the
+# 99 %-success / 2 cm target is reached after 15-40 s of it (docs/RESULTS.md). Results:
 # runs/td3_small/ (metrics.csv, eval.csv, episodes.csv, checkpoints/, logs/, monitor/).
 # Ctrl-C stops every process cleanly. Extra arguments go to launch.sh, e.g.
 # `bash deploy/run.sh --actors 4 --set 'trainer { total_steps: 200000 }'` or
-# `--config deploy/configs/td3_paper.pbtxt`. The single-process trainer is
-# build/release/learner/skyforge_train (same config files).
+# `--config deploy/configs/td3_paper.pbtxt` (the paper arm). The single-process trainer is
+# build/release/learner/skyforge_train (same config files); `skyforge_train --config
+# deploy/configs/waypoints.pbtxt` trains the full six-waypoint task through the curriculum
+# in 15 min of wall time.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# deploy/plots.py end to end: builds a small fixture (2 groups x 2 training runs, 2 evaluation
-# directories with trajectories, a reward surface) in a temp dir, runs every subcommand and `all`,
-# checks each PNG (exists, PNG magic bytes, more than a few kB) and that bad input gives exit
-# status 2 with a one-line message. Usage: plots_test.sh <source dir>
+# deploy/plots.py end to end: builds a small fixture (2 groups x 2 training runs, 3 evaluation
+# directories with trajectories -- two TD3-like, one PID-like --, a reward surface) in a temp dir, runs
+# every subcommand and `all`, checks each PNG (exists, PNG magic bytes, more than a few kB) and that
+# bad input gives exit status 2 with a one-line message. Usage: plots_test.sh <source dir>
 set -euo pipefail
 src="${1:?usage: plots_test.sh <source dir>}"
 plots="$src/deploy/plots.py"
@@ -72,9 +72,12 @@ for algo, rate in (("td3", 1.0), ("ddpg", 0.6)):
         with open(os.path.join(d, "config.pbtxt"), "w") as f:
             f.write(f'name: "{algo}_s{seed}"\n')
 
-# Evaluations: curriculum (tighter errors) vs none.
+# Evaluations: curriculum (tighter errors) vs none, and a PID baseline on the same waypoints (gentler:
+# lower peak tilt and speed, no saturation, a smoother path). trials.csv has the peak columns.
 wps = np.array([[1, 0, 1.5], [1, 1, 1.0], [0, 1, 2.0], [-1, 1, 1.5], [-1, 0, 1.0], [0, -1, 2.0]], float)
-for name, scale in (("eval_curriculum", 0.05), ("eval_none", 0.15)):
+for name, scale, tilt, speed, sat, gain, wobble in (("eval_curriculum", 0.05, 30.0, 2.2, 0.10, 0.018, 0.002),
+                                                     ("eval_none", 0.15, 33.0, 2.6, 0.20, 0.018, 0.002),
+                                                     ("eval_pid", 0.10, 18.0, 1.4, 0.0, 0.012, 0.0)):
     d = os.path.join(root, name)
     os.makedirs(d)
     rows = []
@@ -83,11 +86,13 @@ for name, scale in (("eval_curriculum", 0.05), ("eval_none", 0.15)):
         ok = err < 0.2
         rows.append([k, "success" if ok else "time_limit", int(ok), round(100 - 50 * err, 4), round(err, 6),
                      0.1, 0.2, 1.5, 0, -1, 2, 6 if ok else 4, 6, 12.5, 30.0, 1.2, 0.9,
-                     "nan" if k % 10 == 0 else 1.9, 2.1])
+                     "nan" if k % 10 == 0 else 1.9, 2.1,
+                     round(min(35.5, tilt + rng.normal(0, 3)), 4), round(abs(speed + rng.normal(0, 0.4)), 4),
+                     round(float(np.clip(sat + rng.normal(0, 0.05), 0, 1)) if sat > 0 else 0.0, 5)])
     write_csv(os.path.join(d, "trials.csv"),
               "trial,end,success,return,final_error,final_x,final_y,final_z,target_x,target_y,target_z,"
               "waypoints_reached,waypoints,time_s,effort,mass_start,mass_end,first_waypoint_time_s,"
-              "mean_waypoint_time_s".split(","), rows)
+              "mean_waypoint_time_s,peak_tilt_deg,peak_speed_mps,saturated_fraction".split(","), rows)
     with open(os.path.join(d, "summary.json"), "w") as f:
         json.dump({"controller": "td3", "mode": "multi", "noise": True, "variable_mass": True, "wind": False,
                    "trials": 50, "seed": 1, "mean_return": 90.0, "std_return": 5.0, "mean_error": 0.1,
@@ -100,7 +105,7 @@ for name, scale in (("eval_curriculum", 0.05), ("eval_none", 0.15)):
             tgt = wps[wi]
             step = tgt - pos
             dist = np.linalg.norm(step)
-            pos = pos + step * min(1.0, 0.018 / max(dist, 1e-9)) + 0.002 * np.sin([i * 0.3, i * 0.2, i * 0.1])
+            pos = pos + step * min(1.0, gain / max(dist, 1e-9)) + wobble * np.sin([i * 0.3, i * 0.2, i * 0.1])
             if dist < 0.08 and wi < len(wps) - 1:
                 wi += 1
             mass = 1.2 - 0.3 * i / 499
@@ -124,6 +129,11 @@ json.dump([
     {"kind": "kde", "out": "all_kde.png", "groups": ["curriculum=eval_curriculum", "none=eval_none"]},
     {"kind": "hist", "out": "all_hist.png", "evals": ["eval_curriculum", "eval_none"], "bins": 15},
     {"kind": "traj3d", "out": "sub/all_traj.png", "files": ["eval_curriculum/trajectory_0.csv"]},
+    {"kind": "traj3d", "out": "all_traj_vs.png", "files": ["eval_curriculum/trajectory_0.csv",
+                                                          "eval_pid/trajectory_0.csv"], "labels": ["TD3", "PID"]},
+    {"kind": "peaks", "out": "all_peaks.png", "groups": {"TD3": ["eval_curriculum", "eval_none/trials.csv"],
+                                                         "PID": ["eval_pid"]},
+     "limits": {"peak_tilt_deg": 35, "peak_speed_mps": 2}, "title": "Flight envelope (fixture)"},
     {"kind": "surface", "out": "all_surface.png", "file": "surface.csv", "title": "Reward surface (fixture)"},
 ], open(os.path.join(root, "spec.json"), "w"), indent=1)
 EOF
@@ -148,13 +158,17 @@ check_png() {  # check_png <file>
 
 # ---------------------------------------------------------------- help
 "$py" "$plots" --help >"$tmp/help" || fail "--help failed"
-for cmd in curves kde hist traj3d surface all; do
+for cmd in curves kde hist peaks traj3d surface all; do
   grep -q "$cmd" "$tmp/help" || fail "--help lacks $cmd"
   "$py" "$plots" "$cmd" --help >"$tmp/help_$cmd" 2>&1 || fail "$cmd --help failed"
 done
 grep -q -- "--group" "$tmp/help_curves" || fail "curves --help lacks --group"
 grep -q -- "--smooth" "$tmp/help_curves" || fail "curves --help lacks --smooth"
 grep -q -- "--spec" "$tmp/help_all" || fail "all --help lacks --spec"
+grep -q -- "--limit" "$tmp/help_peaks" || fail "peaks --help lacks --limit"
+grep -q -- "--label" "$tmp/help_traj3d" || fail "traj3d --help lacks --label"
+grep -q '"peaks"' "$tmp/help_all" || fail "all --help lacks the peaks spec keys"
+grep -q '"labels"' "$tmp/help_all" || fail "all --help lacks the traj3d labels key"
 
 # ---------------------------------------------------------------- every subcommand
 r="$fx/runs"
@@ -166,16 +180,30 @@ run hist -o "$out/hist.png" "$fx/eval_curriculum" "$fx/eval_none/trials.csv"
 grep -q "wrote" "$tmp/log" || fail "hist: no 'wrote' line"
 run traj3d -o "$out/traj3d.png" "$fx/eval_curriculum/trajectory_0.csv"
 run traj3d -o "$out/traj3d_two.png" "$fx/eval_curriculum/trajectory_0.csv" "$fx/eval_curriculum/trajectory_1.csv"
+# TD3 vs PID on the same trial in one plot: a colour and legend entry per label, or mass colour + line style.
+run traj3d -o "$out/traj3d_vs.png" "$fx/eval_curriculum/trajectory_0.csv" "$fx/eval_pid/trajectory_0.csv" \
+  --label TD3 --label PID
+run traj3d -o "$out/traj3d_vs_mass.png" "$fx/eval_curriculum/trajectory_0.csv" "$fx/eval_pid/trajectory_0.csv" \
+  --label TD3 --label PID --color-by mass
+run peaks -o "$out/peaks.png" --group "TD3=$fx/eval_curriculum,$fx/eval_none" --group "PID=$fx/eval_pid/trials.csv" \
+  --limit peak_tilt_deg=35 --limit peak_speed_mps=2
+run peaks -o "$out/peaks_two.png" --group "curriculum=$fx/eval_curriculum" --group "none=$fx/eval_none" \
+  --metrics peak_tilt_deg,peak_speed_mps --limit peak_speed_mps=2.5
 run surface -o "$out/surface.png" "$fx/surface.csv"
 run all --spec "$fx/spec.json" -o "$out/all"
-for f in curves curves_error kde hist traj3d traj3d_two surface \
-         all/all_curves all/all_kde all/all_hist all/sub/all_traj all/all_surface; do
+for f in curves curves_error kde hist traj3d traj3d_two traj3d_vs traj3d_vs_mass peaks peaks_two surface \
+         all/all_curves all/all_kde all/all_hist all/sub/all_traj all/all_traj_vs all/all_peaks all/all_surface; do
   check_png "$out/$f.png"
 done
 
 # Deterministic: the same input gives the same bytes.
 run surface -o "$out/surface2.png" "$fx/surface.csv"
 cmp -s "$out/surface.png" "$out/surface2.png" || fail "surface plot is not deterministic"
+run peaks -o "$out/peaks2.png" --group "TD3=$fx/eval_curriculum,$fx/eval_none" --group "PID=$fx/eval_pid/trials.csv" \
+  --limit peak_tilt_deg=35 --limit peak_speed_mps=2
+cmp -s "$out/peaks.png" "$out/peaks2.png" || fail "peaks plot (jittered strip) is not deterministic"
+# Without labels traj3d is what it was: the label-free overlay differs from the labelled one.
+! cmp -s "$out/traj3d_two.png" "$out/traj3d_vs.png" || fail "labelled traj3d overlay looks like the unlabelled one"
 
 # ---------------------------------------------------------------- bad input: exit 2, one line
 expect_error() {  # expect_error <pattern> <args...>
@@ -203,6 +231,33 @@ expect_error "not a number" surface -o "$out/x.png" "$fx/nan_surface.csv"; expec
 expect_error "LABEL=PATH" curves -o "$out/x.png" --group "nolabel"
 printf '[{"kind": "pie", "out": "p.png"}]' >"$fx/bad_spec.json"
 expect_error "unknown kind" all --spec "$fx/bad_spec.json" -o "$out/x"; expect_one_line
+# peaks: a trials.csv without the peak columns (an older skyforge_eval) names the file and the column.
+mkdir -p "$fx/eval_old"
+printf 'trial,end,success,final_error,peak_tilt_deg\n0,success,1,0.01,20\n1,success,1,0.02,25\n' \
+  >"$fx/eval_old/trials.csv"
+expect_error "missing column(s) peak_speed_mps" peaks -o "$out/x.png" --group "TD3=$fx/eval_curriculum" \
+  --group "old=$fx/eval_old"; expect_one_line
+grep -q "eval_old/trials.csv" "$tmp/err" || { cat "$tmp/err"; fail "peaks: message does not name the file"; }
+expect_error "missing column(s) saturated_fraction" peaks -o "$out/x.png" --group "old=$fx/eval_old" \
+  --metrics peak_tilt_deg,saturated_fraction; expect_one_line
+expect_error "no such" peaks -o "$out/x.png" --group "A=$fx/nope_eval"; expect_one_line
+expect_error "COLUMN=VALUE" peaks -o "$out/x.png" --group "A=$fx/eval_pid" --limit tilt=35
+expect_error "not one of the panels" peaks -o "$out/x.png" --group "A=$fx/eval_pid" --metrics peak_tilt_deg \
+  --limit peak_speed_mps=2; expect_one_line
+printf '[{"kind": "peaks", "out": "p.png", "groups": {"old": ["eval_old"]}}]' >"$fx/bad_peaks_spec.json"
+expect_error "plot 1 (peaks): .*eval_old/trials.csv: missing column(s) peak_speed_mps" \
+  all --spec "$fx/bad_peaks_spec.json" -o "$out/x"; expect_one_line
+printf '[{"kind": "peaks", "out": "p.png", "groups": {"A": ["eval_pid"]}, "limits": {"peak_tilt_deg": "35"}}]' \
+  >"$fx/bad_limit_spec.json"
+expect_error "must be a finite number" all --spec "$fx/bad_limit_spec.json" -o "$out/x"; expect_one_line
+# traj3d: one label per file.
+expect_error "1 label(s) for 2 trajectory file(s)" traj3d -o "$out/x.png" "$fx/eval_curriculum/trajectory_0.csv" \
+  "$fx/eval_pid/trajectory_0.csv" --label TD3; expect_one_line
+printf '[{"kind": "traj3d", "out": "t.png", "files": ["eval_pid/trajectory_0.csv"], "labels": ["PID", "TD3"]}]' \
+  >"$fx/bad_labels_spec.json"
+expect_error "plot 1 (traj3d): 2 label(s) for 1 trajectory file(s)" all --spec "$fx/bad_labels_spec.json" \
+  -o "$out/x"; expect_one_line
 [ ! -e "$out/x.png" ] || fail "an output was written despite bad input"
+[ ! -e "$out/x" ] || fail "an output directory was written despite bad input"
 
 echo "plots_test: all checks passed"
