@@ -54,7 +54,9 @@ n_ckpt=$(ls "$tmp/B/checkpoints"/state_*.ckpt | wc -l)
 [[ $n_ckpt -eq 2 ]] || fail "keep_checkpoints 2 left $n_ckpt state files"
 
 # C: SIGKILL mid-run, once a state checkpoint exists (and before the run ends).
-run --steps 16000 --run-dir "$tmp/C" &
+# The trainer itself in the background (not the run() function: $! would be a subshell, and
+# SIGKILL to it would leave the trainer running beside the resume, both writing C).
+"$train" --set "$set_cfg" --log-level warn --steps 16000 --run-dir "$tmp/C" &
 victim=$!
 for (( i = 0; i < 600; i++ )); do
   compgen -G "$tmp/C/checkpoints/state_*.ckpt" >/dev/null && break
@@ -63,6 +65,7 @@ done
 sleep 0.3
 kill -KILL "$victim" 2>/dev/null; wait "$victim" 2>/dev/null; rc=$?; victim=""
 [[ $rc -eq 137 ]] || fail "run C ended before it could be killed (status $rc): make it longer"
+pgrep -f -- "--run-dir $tmp/C" >/dev/null && fail "a trainer of run C still runs after the SIGKILL"
 killed_at=$(ls "$tmp/C/checkpoints"/state_*.ckpt | sed 's/.*state_\([0-9]*\).ckpt/\1/' | sort -n | tail -1)
 "$train" --resume "$tmp/C" --steps 16000 2>"$tmp/C.log" || { cat "$tmp/C.log"; fail "resume of C failed"; }
 same_policy "$tmp/A/checkpoints/policy_final.pb" "$tmp/C/checkpoints/policy_final.pb" || fail "C's final policy differs from A's"
