@@ -11,7 +11,6 @@ bin="$1" src="$2"
 source "$(dirname "${BASH_SOURCE[0]}")/run_lib.sh"
 setup_run 0
 
-ls /dev/shm > "$tmp/shm_before"
 # Curriculum that promotes at every evaluation whatever its outcome (the Skyforge arm's gate: the
 # learner's periodic test-protocol evaluations, every 5000 steps here): stage changes happen
 # within seconds. A small run so the test takes well under a minute.

@@ -1,5 +1,6 @@
 # Shared by the tests that run the distributed system through deploy/launch.sh (sourced):
-#   setup_run OFFSET   domain from the pid + OFFSET, a temp dir ($tmp, $run), cleanup on exit
+#   setup_run OFFSET   domain from the pid + OFFSET, a temp dir ($tmp, $run), the /dev/shm
+#                      listing at the start ($tmp/shm_before), cleanup on exit
 #   fail MSG           print, show the tail of every process log, exit 1
 #   col FILE NAME      column index of NAME in a CSV header;  max_of FILE NAME  its maximum
 #   left_processes     command-line files of Skyforge processes still running on $domain
@@ -8,10 +9,24 @@ setup_run() {
   domain=$(( 20 + ($$ + $1) % 200 ))
   tmp="$(mktemp -d)"
   run="$tmp/run"
+  ls /dev/shm > "$tmp/shm_before"
   trap cleanup EXIT
+}
+#   remove_new_shm     removes the Fast DDS files in /dev/shm (port segments and mutexes,
+#                      data-sharing segments) that were not there at the start: the tests are
+#                      RUN_SERIAL, so they are this test's (SIGKILLed processes leave theirs,
+#                      and Fast DDS sometimes leaves a port file after a clean stop); sets
+#                      shm_removed to their number.
+remove_new_shm() {
+  local f n=0
+  for f in $(comm -13 <(sort "$tmp/shm_before") <(ls /dev/shm | sort) | grep -E 'fastrtps|fast_datasharing|_mutex' || true); do
+    rm -f "/dev/shm/$f"; n=$(( n + 1 ))
+  done
+  shm_removed=$n
 }
 cleanup() {
   [[ -n "$launcher_pid" ]] && kill -TERM "$launcher_pid" 2>/dev/null && wait "$launcher_pid" 2>/dev/null
+  [[ -f "$tmp/shm_before" ]] && remove_new_shm
   rm -rf "$tmp"
 }
 fail() { echo "FAIL: $*"; [[ -d "$run/logs" ]] && tail -n 5 "$run"/logs/*.log; exit 1; }
@@ -25,17 +40,11 @@ left_processes() {
 above() { [[ -s "$1" && $(max_of "$1" "$2") -gt $3 ]]; }
 #   stop_run_killed    SIGINT to the launcher: exit 130, no process of $domain left, and the
 #                      shared-memory files a SIGKILLed process leaves (Fast DDS cannot remove
-#                      them; RUN_SERIAL, so they are this test's) removed; prints how many.
-#                      Needs $tmp/shm_before (ls /dev/shm at the start).
+#                      them) removed (remove_new_shm).
 stop_run_killed() {
   kill -INT "$launcher_pid"; wait "$launcher_pid"; local rc=$?; launcher_pid=""
   [[ $rc -eq 130 ]] || fail "launcher exit status $rc after SIGINT, expected 130"
   local left; left=$(left_processes)
   [[ -z "$left" ]] || fail "processes left: $left"
-  ls /dev/shm > "$tmp/shm_after"
-  local f n=0
-  for f in $(comm -13 <(sort "$tmp/shm_before") <(sort "$tmp/shm_after") | grep -E 'fastrtps|_mutex' || true); do
-    rm -f "/dev/shm/$f"; n=$(( n + 1 ))
-  done
-  shm_removed=$n
+  remove_new_shm
 }

@@ -16,7 +16,6 @@ actor_pid() {  # the running skyforge_actor of this domain with --actor-id $1
     head -1 | cut -d/ -f3
 }
 
-ls /dev/shm > "$tmp/shm_before"
 # Promotion on training episodes (the paper's gate), after every 5 whatever their outcome: a
 # stage other than the first exists within seconds, for the restarted actor to be told.
 sets=(--set 'curriculum { enabled: true gate: TRAINING_EPISODES window: 5 promote_success_rate: 0 }'

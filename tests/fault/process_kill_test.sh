@@ -35,7 +35,6 @@ wait_for() {  # wait_for SECONDS CMD...: poll CMD every 50 ms
 stopped_pid=""
 trap '[[ -n "$stopped_pid" ]] && kill -CONT "$stopped_pid" 2>/dev/null; cleanup' EXIT
 
-ls /dev/shm > "$tmp/shm_before"
 sets=(--set 'trainer { total_steps: 100000000 eval_interval_steps: 0 checkpoint_interval_steps: 0 }'
       --set 'distributed { weights_every_updates: 50 stats_period_s: 0.25 learner_checkpoint_period_s: 1 replay_snapshot_period_s: 1 }')
 # The learner stays away 5 s (longer than the 3 s liveness timeout) so that the actors must

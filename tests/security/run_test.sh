@@ -11,7 +11,6 @@ source "$src/tests/e2e/run_lib.sh"
 setup_run 57
 sec="$tmp/security"
 
-ls /dev/shm > "$tmp/shm_before"
 "$src/deploy/security.sh" "$sec" --days 2 > "$tmp/security.log" 2>&1 || fail "security.sh failed: $(cat "$tmp/security.log")"
 # A second run of the script changes nothing (idempotent).
 "$src/deploy/security.sh" "$sec" --days 2 > "$tmp/security2.log" 2>&1 || fail "security.sh failed the second time"
