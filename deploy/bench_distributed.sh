@@ -27,7 +27,21 @@ while [[ $# -gt 0 ]]; do
 done
 tmp="$(mktemp -d)"
 lpid=""
-cleanup() { [[ -n "$lpid" ]] && kill -TERM "$lpid" 2>/dev/null && wait "$lpid" 2>/dev/null; rm -rf "$tmp"; }
+ls /dev/shm > "$tmp/shm_before"
+# Fast DDS files the runs left in /dev/shm (a port file now and then after a clean stop): those
+# that are new and mapped by no live process (another run on the machine keeps its own).
+remove_left_shm() {
+  local mapped f
+  mapped=$(cat /proc/[0-9]*/maps 2>/dev/null | grep -o '/dev/shm/[^ ]*' | sort -u)
+  for f in $(comm -13 <(sort "$tmp/shm_before") <(ls /dev/shm | sort) | grep -E 'fastrtps|fast_datasharing|_mutex' || true); do
+    grep -qx "/dev/shm/$f" <<<"$mapped" || rm -f "/dev/shm/$f"
+  done
+}
+cleanup() {
+  [[ -n "$lpid" ]] && kill -TERM "$lpid" 2>/dev/null && wait "$lpid" 2>/dev/null
+  remove_left_shm
+  rm -rf "$tmp"
+}
 trap cleanup EXIT
 
 # stat FILE COLUMN [skip_seconds] -> "mean p50 p99 max" of COLUMN over rows after skip_seconds
