@@ -12,6 +12,7 @@
 
 #include "skyforge/common/config.h"
 #include "skyforge/learner/td3.h"
+#include "skyforge/sim/env.h"
 
 namespace {
 
@@ -28,6 +29,18 @@ double forward_flops(int in, const std::vector<int>& hidden, int out) {
   return f + 2.0 * prev * out;
 }
 
+// One mini-batch of uniform [-1, 1] observations, actions and rewards, no terminals.
+replay::Batch random_batch(std::size_t n, int obs, int act) {
+  Rng rng(2);
+  replay::Batch b;
+  b.resize(n, obs, act);
+  for (auto* v : {&b.obs, &b.next_obs, &b.action, &b.reward})
+    for (float& x : *v) x = static_cast<float>(rng.uniform(-1, 1));
+  for (float& d : b.done) d = 0.0f;
+  b.weight.clear();
+  return b;
+}
+
 void td3_update(benchmark::State& state, const char* algorithm, int width1, int width2) {
   char text[256];
   std::snprintf(text, sizeof text,
@@ -36,13 +49,7 @@ void td3_update(benchmark::State& state, const char* algorithm, int width1, int 
   const auto cfg = resolve_experiment(text, "bench");
   const int obs = 13, act = 3;
   learner::Td3 agent(cfg.agent(), obs, act, 1);
-  Rng rng(2);
-  replay::Batch b;
-  b.resize(256, obs, act);
-  for (auto* v : {&b.obs, &b.next_obs, &b.action, &b.reward})
-    for (float& x : *v) x = static_cast<float>(rng.uniform(-1, 1));
-  for (float& d : b.done) d = 0.0f;
-  b.weight.clear();
+  const auto b = random_batch(256, obs, act);
   for (auto _ : state) {
     auto st = agent.update(b);
     benchmark::DoNotOptimize(st.critic_loss);
@@ -72,16 +79,10 @@ BENCHMARK(BM_ddpg_update_64_64)->Unit(benchmark::kMicrosecond)->UseRealTime();
 void BM_td3_update_skyforge(benchmark::State& state) {
   const auto threads = state.range(0);
   const auto cfg = resolve_experiment("agent { threads: " + std::to_string(threads) + " }", "bench");
-  const int obs = 19, act = 3;
+  const int obs = sim::EnvModel(cfg).obs_dim(), act = sim::kActionDim;
   const auto batch = static_cast<std::size_t>(cfg.agent().batch_size());
   learner::Td3 agent(cfg.agent(), obs, act, 1);
-  Rng rng(2);
-  replay::Batch b;
-  b.resize(batch, obs, act);
-  for (auto* v : {&b.obs, &b.next_obs, &b.action, &b.reward})
-    for (float& x : *v) x = static_cast<float>(rng.uniform(-1, 1));
-  for (float& d : b.done) d = 0.0f;
-  b.weight.clear();
+  const auto b = random_batch(batch, obs, act);
   for (auto _ : state) {
     auto st = agent.update(b);
     benchmark::DoNotOptimize(st.critic_loss);
