@@ -140,10 +140,11 @@ UpdateStats Td3::update(const replay::Batch& b, std::vector<double>* td_error) {
     for_each_critic([&](std::size_t i) { critic_targets_[i].forward(q_next_in_, work_[i].ws_target); });
     y_ = work_[0].ws_target.output().cwiseMin(work_[1].ws_target.output());
   } else {
-    for (std::size_t i = 0; i < critics_.size(); ++i) {
+    critic_targets_[0].forward(q_next_in_, work_[0].ws_target);
+    y_ = work_[0].ws_target.output();
+    for (std::size_t i = 1; i < critics_.size(); ++i) {
       critic_targets_[i].forward(q_next_in_, work_[0].ws_target);
-      if (i == 0) y_ = work_[0].ws_target.output();
-      else y_ = y_.cwiseMin(work_[0].ws_target.output());
+      y_ = y_.cwiseMin(work_[0].ws_target.output());
     }
   }
   const auto gamma = static_cast<float>(std::pow(cfg_.gamma(), static_cast<double>(cfg_.n_step())));
