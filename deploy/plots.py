@@ -162,12 +162,11 @@ def moving_average(values, n):
 
 def eval_errors(path):
     """Final positional errors (m) of one evaluation directory (or its trials.csv)."""
-    check_exists(path, "evaluation directory")
-    d = read_csv(resolve(path, "trials.csv"), ["final_error"], "trials file")
-    e = numbers(d, "final_error")
+    cols, file = eval_columns(path, ["final_error"])
+    e = cols["final_error"]
     e = e[np.isfinite(e)]
     if len(e) == 0:
-        raise PlotError(f"{d['__path__']}: no finite final_error values")
+        raise PlotError(f"{file}: no finite final_error values")
     return e
 
 
