@@ -11,7 +11,9 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-option(SKYFORGE_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+# Off by default, so that a build can be copied to other hosts (docs/DEPLOY.md); deploy/build.sh
+# turns it on for the local build (its speed figures are measured with it).
+option(SKYFORGE_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 option(SKYFORGE_BUILD_TESTS "Build the test suite" ON)
 option(SKYFORGE_BUILD_BENCHMARKS "Build the Google Benchmark executables" ON)
 option(SKYFORGE_FUZZ "Link the fuzz targets with libFuzzer + ASan/UBSan (clang only)" OFF)

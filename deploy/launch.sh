@@ -3,19 +3,25 @@
 # N x skyforge_actor and skyforge_monitor (CSV), each a separate process talking over DDS on
 # one domain. Ctrl-C / SIGTERM stops every process cleanly (SIGTERM, then SIGKILL after a
 # grace period); the run also ends when the learner finishes (trainer.total_steps). A process
-# that dies (killed or crashed; at most --max-restarts restarts in all, default 10) is
-# restarted: an actor rejoins with the current weights and stage; the replay reloads its
-# snapshot (RUN_DIR/replay); the learner resumes from its newest checkpoint
-# (RUN_DIR/checkpoints/learner_<updates>.ckpt). A process exiting with an error stops the run.
+# that ends any other way than a clean stop (killed, crashed, or exiting with an error such as a
+# failed worker thread; at most --max-restarts restarts in all, default 10) is restarted: an
+# actor rejoins with the current weights and stage; the replay reloads its snapshot
+# (RUN_DIR/replay); the learner resumes from its newest checkpoint
+# (RUN_DIR/checkpoints/learner_<updates>.ckpt). Exit status 2 (a configuration or resume error,
+# which a restart would only repeat) stops the run; so does the replay stopping cleanly (status
+# 0 or 130: someone stopped it), while an actor or the monitor stopped that way is left stopped.
 # --restart-delay S waits S seconds before each restart (default 0). --resume continues a
 # stopped run in --run-dir the same way.
 #
 #   deploy/launch.sh -c deploy/configs/td3_small.pbtxt [--actors N] [--domain D] [--run-dir DIR]
 #                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
-#                    [--grace SECONDS] [--max-restarts N] [--restart-delay S] [--secure DIR] [--resume]
+#                    [--grace SECONDS] [--max-restarts N] [--restart-delay S] [--secure DIR] [--insecure]
+#                    [--resume]
 #
 # --secure DIR: DDS Security for every process (authentication, access control, encryption)
-# with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode").
+# with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode"). A profile that
+# reaches other hosts (skyforge_lan, skyforge_ds_client) needs --secure, or --insecure to run
+# plain mode there anyway (docs/DEPLOY.md "What plain mode allows").
 #
 # Output: the learner's run directory (metrics.csv, episodes.csv, eval.csv, checkpoints/),
 # with logs/ (one log per process) and monitor/ (actors.csv, replay.csv, learner.csv,
@@ -26,11 +32,11 @@ set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15 max_restarts=10
-secure="" resume=0 restart_delay=0
+secure="" resume=0 restart_delay=0 insecure=0
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
-usage() { sed -n '2,23p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,30p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 die() { echo "launch.sh: $*" >&2; exit 2; }
 
 while [[ $# -gt 0 ]]; do
@@ -47,6 +53,7 @@ while [[ $# -gt 0 ]]; do
     --max-restarts) max_restarts="${2:?}"; shift 2 ;;
     --secure) secure="${2:?}"; shift 2 ;;
     --resume) resume=1; shift ;;
+    --insecure) insecure=1; shift ;;
     --restart-delay) restart_delay="${2:?}"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
@@ -80,6 +87,7 @@ for s in "${sets[@]}"; do common+=(--set "$s"); done
 # Resolve the config once (validates it, and gives the actor count and run name).
 resolved="$("$bin/learner/skyforge_train" "${common[@]:6}" --print-config 2>&1)" || { echo "$resolved" >&2; exit 2; }
 [[ -n "$secure" ]] && common+=(--security "$secure")  # after the slice above: skyforge_train has no DDS
+[[ $insecure -eq 1 ]] && common+=(--insecure)
 n_actors=$(awk '/^distributed \{/{d=1} d && /num_actors:/{print $2; exit}' <<<"$resolved")
 n_actors="${n_actors:-2}"
 name=$(awk -F'"' '/^name:/{print $2; exit}' <<<"$resolved")
@@ -103,16 +111,17 @@ stop_all() {
   [[ $stopping -eq 1 ]] && return
   stopping=1
   local i
-  for i in "${!pids[@]}"; do kill -TERM "${pids[$i]}" 2>/dev/null; done
+  for i in "${!pids[@]}"; do [[ -n "${pids[$i]}" ]] && kill -TERM "${pids[$i]}" 2>/dev/null; done
   local deadline=$(( SECONDS + grace ))
   for i in "${!pids[@]}"; do
+    [[ -n "${pids[$i]}" ]] || continue
     while kill -0 "${pids[$i]}" 2>/dev/null && [[ $SECONDS -lt $deadline ]]; do sleep 0.1; done
     if kill -0 "${pids[$i]}" 2>/dev/null; then
       echo "launch.sh: ${names[$i]} (pid ${pids[$i]}) did not stop in ${grace} s: killing it" >&2
       kill -KILL "${pids[$i]}" 2>/dev/null
     fi
   done
-  for i in "${!pids[@]}"; do wait "${pids[$i]}" 2>/dev/null; done
+  for i in "${!pids[@]}"; do [[ -n "${pids[$i]}" ]] && wait "${pids[$i]}" 2>/dev/null; done
 }
 interrupted=0
 trap 'interrupted=1' INT TERM
@@ -153,14 +162,25 @@ status=0 failed=""
 while true; do
   if [[ $interrupted -eq 1 ]]; then status=130; break; fi
   for i in "${!pids[@]}"; do
+    [[ -n "${pids[$i]}" ]] || continue  # stopped on purpose, not restarted
     if ! kill -0 "${pids[$i]}" 2>/dev/null; then
       wait "${pids[$i]}"; rc=$?
       # The learner ending on its own (done: 0, interrupted: 130) ends the run.
       if [[ "${names[$i]}" == learner && ( $rc -eq 0 || $rc -eq 130 ) ]]; then status=$rc; break 2; fi
-      # Killed or crashed (status > 128): restart it. An actor rejoins with the current weights
-      # and stage (transient-local), the replay reloads its snapshot, the learner resumes from
-      # its checkpoint. Any other ending (an error) stops the run.
-      if [[ ( "${names[$i]}" == actor_* || $rc -gt 128 ) && $rc -ne 130 && $restarts -lt $max_restarts ]]; then
+      # A clean stop of another process (0, or 130 for SIGINT): someone stopped it. Without the
+      # replay the run cannot go on; an actor or the monitor is left stopped.
+      if [[ $rc -eq 0 || $rc -eq 130 ]]; then
+        if [[ "${names[$i]}" == replay ]]; then failed="replay stopped (exit status $rc) while the learner ran"; break 2; fi
+        echo "launch.sh: ${names[$i]} stopped (exit status $rc); not restarting it" >&2
+        pids[$i]=""
+        continue
+      fi
+      # A configuration or resume error (2) would only repeat: it stops the run.
+      if [[ $rc -eq 2 ]]; then failed="${names[$i]} exited with status 2 (configuration or resume error)"; break 2; fi
+      # Anything else (killed or crashed: status > 128; an error: 1): restart it. An actor
+      # rejoins with the current weights and stage (transient-local), the replay reloads its
+      # snapshot, the learner resumes from its checkpoint.
+      if [[ $restarts -lt $max_restarts ]]; then
         restarts=$(( restarts + 1 ))
         extra=""
         [[ "${names[$i]}" == learner ]] && extra="$(learner_resume)"

@@ -14,7 +14,7 @@ add_library(skyforge_idl_types STATIC ${GEN_SRCS})
 target_include_directories(skyforge_idl_types SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(skyforge_idl_types PUBLIC fastrtps fastcdr)
 
-skyforge_library(dds SOURCES src/dds.cpp src/validate.cpp DEPS skyforge_idl_types fastrtps fastcdr)
+skyforge_library(dds SOURCES src/dds.cpp src/validate.cpp DEPS skyforge_idl_types skyforge::common fastrtps fastcdr)
 skyforge_library(dds_bridge SOURCES src/bridge.cpp DEPS skyforge::dds skyforge::actor_core skyforge::replay_core skyforge::sim CLI11::CLI11 spdlog::spdlog)
 
 skyforge_executable(skyforge_monitor SOURCES tools/monitor_main.cpp DEPS skyforge::dds skyforge::common CLI11::CLI11)

@@ -2,6 +2,7 @@
 skyforge_test(common_config SOURCES common/config_test.cpp DEPS skyforge::common)
 skyforge_test(common_rng SOURCES common/rng_test.cpp DEPS skyforge::common)
 skyforge_test(common_shipped_configs SOURCES common/shipped_configs_test.cpp DEPS skyforge::common)
+skyforge_test(security_peer_binding SOURCES common/peer_binding_test.cpp DEPS skyforge::common)
 target_compile_definitions(common_shipped_configs PRIVATE SKYFORGE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/deploy/configs")
 
 skyforge_test(sim_guidance_model SOURCES sim/guidance_model_test.cpp DEPS skyforge::sim)
@@ -62,6 +63,9 @@ set_tests_properties(e2e_learn_c1_vs_single PROPERTIES TIMEOUT 600 RESOURCE_LOCK
 # Faults (issue 6): an actor killed with SIGKILL mid-run is restarted and rejoins.
 add_test(NAME fault_actor_kill COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/actor_kill_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(fault_actor_kill PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+# launch.sh's restart policy: an error exit (1) is restarted, a configuration error (2) stops the run.
+add_test(NAME fault_launch_policy COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/launch_policy_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(fault_launch_policy PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 # kill -9 the learner (resumes from its checkpoint; actors fly on, or pause with PAUSE) or the
 # replay (reloads its snapshot); an actor stopped with SIGSTOP is reported silent by the
 # learner (fault/process_kill_test.sh).

@@ -10,6 +10,9 @@
 // distributed.actor_window of its batches are in flight (and both the replay's transition reader
 // and the learner's episode reader are matched: volatile samples written before would be lost). Weights are polled every environment
 // step, also while waiting, so a new policy is applied within one step of its arrival.
+// Weights and stages are taken only from the learner this actor bound to (PeerBinding: the
+// first participant to send valid ones; another once that one is gone); any other writer's are
+// ignored and counted (ActorStats.foreign_writers / foreign_messages).
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -22,6 +25,7 @@
 #include "skyforge/replay/nstep.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
+#include "skyforge/common/peer_binding.h"
 #include "skyforge/common/rng.h"
 #include "skyforge/dds/bridge.h"
 #include "skyforge/dds/dds.h"
@@ -93,6 +97,30 @@ int main(int argc, char** argv) {
 
     sd::TopicReader<msg::LearnerStats> learner_stats(participant);
     sd::RejectLog bad_weights("weights"), bad_stage("curriculum stage"), bad_flow("replay flow");
+    sd::RejectLog foreign_log("message of a foreign participant");
+    skyforge::PeerBinding learner_binding;
+    skyforge::PeerId from{};
+    // Admits a valid weights or stage message from `from` (false: a foreign participant's).
+    auto from_learner = [&](const char* what) {
+      const auto& peer = learner_binding.peer();
+      const bool present = learner_binding.bound() && (weights.has_writer_from(peer) || stages.has_writer_from(peer) ||
+                                                       learner_stats.has_writer_from(peer));
+      switch (learner_binding.admit(from, present)) {
+        case skyforge::PeerBinding::Verdict::kAccept: return true;
+        case skyforge::PeerBinding::Verdict::kBound:
+          spdlog::info("actor {}: bound to learner participant {}", actor_id, skyforge::to_string(from));
+          return true;
+        case skyforge::PeerBinding::Verdict::kRebound:
+          spdlog::warn("actor {}: the learner it was bound to is gone; bound to participant {}", actor_id,
+                       skyforge::to_string(from));
+          return true;
+        case skyforge::PeerBinding::Verdict::kForeign:
+          foreign_log.reject(std::string(what) + " from participant " + skyforge::to_string(from) +
+                             ", not the bound learner " + skyforge::to_string(peer));
+          return false;
+      }
+      return false;
+    };
     std::uint64_t weights_received = 0, learner_instance = 0;
     // Learner liveness: its LearnerStats (every stats_period_s) and weights are its heartbeat.
     auto last_learner = clock_type::now();
@@ -100,8 +128,9 @@ int main(int argc, char** argv) {
     const bool pause_without_learner = dc.on_learner_loss() == skyforge::config::Distributed::PAUSE;
     msg::LearnerStats ls;
     auto learner_alive = [&] {
-      while (learner_stats.take(ls, ms(0)))
-        if (ls.schema_version() == msg::TYPES_VERSION) last_learner = clock_type::now();
+      while (learner_stats.take(ls, ms(0), &from))
+        if (ls.schema_version() == msg::TYPES_VERSION && (!learner_binding.bound() || from == learner_binding.peer()))
+          last_learner = clock_type::now();
       const bool alive = sd::seconds_since(last_learner) <= dc.liveness_timeout_s();
       if (!alive && !learner_lost)
         spdlog::warn("actor {}: no learner heard for {:.1f} s; {}", actor_id, sd::seconds_since(last_learner),
@@ -114,11 +143,12 @@ int main(int argc, char** argv) {
     msg::PolicyWeights w;
     msg::CurriculumStage stage_msg;
     auto poll_weights = [&] {
-      while (weights.take(w, ms(0))) {
+      while (weights.take(w, ms(0), &from)) {
         if (auto why = sd::validate(w, static_cast<std::uint32_t>(obs_dim), static_cast<std::uint32_t>(act_dim))) {
           bad_weights.reject(*why);
           continue;
         }
+        if (!from_learner("weights")) continue;
         // A lower version from the same learner is stale; a new learner instance (restarted from
         // its checkpoint, so usually with a lower version) is taken at once.
         if (have_policy && w.instance() == learner_instance && w.version() < policy_version) continue;
@@ -139,11 +169,12 @@ int main(int argc, char** argv) {
       }
       bad_weights.count_undecodable(weights);
       bad_stage.count_undecodable(stages);
-      while (stages.take(stage_msg, ms(0))) {
+      while (stages.take(stage_msg, ms(0), &from)) {
         if (auto why = sd::validate(stage_msg, num_stages)) {
           bad_stage.reject(*why);
           continue;
         }
+        if (!from_learner("curriculum stage")) continue;
         if (static_cast<int>(stage_msg.stage()) != env.stage()) {
           env.set_stage(static_cast<int>(stage_msg.stage()));
           spdlog::info("actor {}: stage {} ({})", actor_id, stage_msg.stage(), stage_msg.name());
@@ -239,6 +270,8 @@ int main(int argc, char** argv) {
       s.flow_wait_fraction((waited_s - waited_at_stats) / dt);
       s.uptime_s(std::chrono::duration<double>(now - t0).count());
       s.instance(instance);
+      s.foreign_writers(learner_binding.foreign_writers());
+      s.foreign_messages(learner_binding.foreign_messages());
       stats_writer.write(s);
       latencies.clear();
       last_stats = now;

@@ -58,6 +58,7 @@ void extract_minibatch(const msg::SampleBatch& b, std::size_t k, replay::Batch& 
   copy(b.done(), o, n, out.done);
   copy(b.weight(), o, n, out.weight);
   copy(b.index(), o, n, out.index);
+  copy(b.generation(), o, n, out.generation);
 }
 
 void fill_sample_batch(const replay::Batch& in, std::uint32_t num_batches, std::uint32_t batch_size,
@@ -75,6 +76,7 @@ void fill_sample_batch(const replay::Batch& in, std::uint32_t num_batches, std::
   out.done().assign(in.done.begin(), in.done.begin() + static_cast<std::ptrdiff_t>(n));
   out.weight().assign(in.weight.begin(), in.weight.begin() + static_cast<std::ptrdiff_t>(n));
   out.index().assign(in.index.begin(), in.index.begin() + static_cast<std::ptrdiff_t>(n));
+  out.generation().assign(in.generation.begin(), in.generation.begin() + static_cast<std::ptrdiff_t>(n));
 }
 
 void fill_episodes(std::span<const sim::EpisodeSummary> episodes, msg::EpisodeBatch& out) {

@@ -37,6 +37,9 @@ std::optional<std::string> validate(const msg::TransitionBatch& b, const Transit
   if (auto e = check_values(b.reward(), lim.max_abs_reward, "reward")) return e;
   for (std::size_t i = 0; i < b.done().size(); ++i)
     if (b.done()[i] > 1) return "done[" + str(i) + "] is not 0 or 1";
+  // Each transition ends at most one episode: more claimed episodes would only inflate the
+  // update schedule (PER_EPISODE pays updates per ended episode).
+  if (b.episodes() > b.count()) return "episodes " + str(b.episodes()) + " exceed count " + str(b.count());
   return std::nullopt;
 }
 
@@ -44,6 +47,8 @@ std::optional<std::string> validate(const msg::PolicyWeights& w, std::uint32_t e
                                     std::uint32_t expected_outputs) {
   if (w.schema_version() != msg::TYPES_VERSION)
     return "schema_version " + str(w.schema_version()) + ", expected " + str(msg::TYPES_VERSION);
+  // Versions count actor updates: 2^40 of them would take decades.
+  if (w.version() > (1ull << 40)) return "version " + str(w.version()) + " is implausible (beyond 2^40 updates)";
   const auto& ls = w.layer_sizes();
   if (ls.size() < 2) return std::string("fewer than two layer sizes");
   std::uint64_t params = 0;
@@ -92,7 +97,8 @@ std::optional<std::string> validate(const msg::SampleBatch& b, std::uint32_t obs
   const std::uint64_t n = static_cast<std::uint64_t>(b.num_batches()) * b.batch_size();
   if (n == 0) return std::string("empty sample batch");
   if (b.obs().size() != n * obs_dim || b.next_obs().size() != n * obs_dim || b.action().size() != n * action_dim ||
-      b.reward().size() != n || b.done().size() != n || b.weight().size() != n || b.index().size() != n)
+      b.reward().size() != n || b.done().size() != n || b.weight().size() != n || b.index().size() != n ||
+      b.generation().size() != n)
     return std::string("array sizes do not match num_batches x batch_size and dimensions");
   if (b.norm_mean().size() != obs_dim || b.norm_std().size() != obs_dim)
     return std::string("normaliser size does not match obs_dim");
@@ -112,7 +118,8 @@ std::optional<std::string> validate(const msg::SampleBatch& b, std::uint32_t obs
 
 std::optional<std::string> validate(const msg::PriorityUpdate& u, std::uint64_t capacity) {
   if (auto e = check_version(u.schema_version())) return e;
-  if (u.index().size() != u.priority().size()) return std::string("index and priority sizes differ");
+  if (u.index().size() != u.priority().size() || u.generation().size() != u.index().size())
+    return std::string("index, generation and priority sizes differ");
   if (u.index().empty()) return std::string("empty priority update");
   for (std::size_t i = 0; i < u.index().size(); ++i) {
     if (u.index()[i] >= capacity) return "index " + str(u.index()[i]) + " beyond capacity " + str(capacity);

@@ -242,6 +242,7 @@ int main(int argc, char** argv) {
     msg::EpisodeBatch eb;
     msg::ActorStats as;
     msg::PriorityUpdate pu;
+    std::uint64_t failed_priority_writes = 0;
     pu.schema_version(msg::TYPES_VERSION);
     skyforge::replay::Batch batch;
     std::vector<double> td_error;
@@ -423,9 +424,12 @@ int main(int argc, char** argv) {
             last_update = agent.update(batch, prioritized ? &td_error : nullptr);
             if (prioritized) {
               for (double& e : td_error) e += 1e-6;
+              pu.replay_instance(sb.replay_instance());
               pu.index(std::vector<std::uint64_t>(batch.index.begin(), batch.index.end()));
+              pu.generation(std::vector<std::uint64_t>(batch.generation.begin(), batch.generation.end()));
               pu.priority(td_error);
-              priority_writer.write(pu);
+              if (priority_writer.write(pu) != sd::WriteResult::kOk && failed_priority_writes++ == 0)
+                spdlog::warn("learner: a priority update could not be written (the replay keeps the old priorities)");
             }
             if (static_cast<std::uint64_t>(agent.updates()) >= weights_at + dc.weights_every_updates()) {
               weights_at = static_cast<std::uint64_t>(agent.updates());

@@ -28,6 +28,7 @@ void Batch::resize(std::size_t n, int obs_d, int act_d) {
   next_obs.resize(n * od);
   done.resize(n);
   weight.resize(n);
+  generation.resize(n);
   index.resize(n);
 }
 
@@ -162,6 +163,7 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& cfg)
       next_obs_(cfg.capacity * static_cast<std::size_t>(cfg.obs_dim)),
       done_(cfg.capacity),
       tree_(cfg.prioritized ? cfg.capacity : 1),  // one leaf only when uniform
+      generation_(cfg.prioritized ? cfg.capacity : 0),
       max_priority_(cfg.initial_priority) {}
 
 bool ReplayBuffer::can_insert_locked(std::size_t n) const {
@@ -216,7 +218,10 @@ Status ReplayBuffer::insert(std::size_t n, std::span<const float> obs, std::span
   if (cfg_.prioritized) {
     // New (or overwriting) items get the maximum priority so they are sampled at least once.
     const double leaf = std::pow(max_priority_, cfg_.priority_exponent);
-    for (std::size_t k = 0, s = slot; k < rows; ++k, s = (s + 1 == cap) ? 0 : s + 1) tree_.set(s, leaf);
+    for (std::size_t k = 0, s = slot; k < rows; ++k, s = (s + 1 == cap) ? 0 : s + 1) {
+      tree_.set(s, leaf);
+      generation_[s] = stats_.inserted + skip + k;
+    }
   }
   next_ = (slot + rows) % cap;
   size_ = std::min(cap, size_ + rows);
@@ -307,6 +312,10 @@ Status ReplayBuffer::sample(std::size_t n, Rng& rng, Batch& out, std::chrono::mi
   } else {
     std::fill(out.weight.begin(), out.weight.end(), 1.0f);
   }
+  if (cfg_.prioritized)
+    for (std::size_t i = 0; i < n; ++i) out.generation[i] = generation_[static_cast<std::size_t>(index[i])];
+  else
+    std::fill(out.generation.begin(), out.generation.end(), 0);
   stats_.sampled += n;
   lock.unlock();
   cv_.notify_all();
@@ -336,6 +345,32 @@ void ReplayBuffer::update_priorities(std::span<const std::uint64_t> index, std::
     max_priority_ = std::max(max_priority_, p);
     tree_.set(static_cast<std::size_t>(index[k]), std::pow(p, alpha));
   }
+}
+
+std::size_t ReplayBuffer::update_priorities(std::span<const std::uint64_t> index,
+                                            std::span<const std::uint64_t> generation,
+                                            std::span<const double> priority) {
+  if (!cfg_.prioritized) return 0;
+  if (index.size() != priority.size() || index.size() != generation.size()) {
+    throw std::invalid_argument("ReplayBuffer::update_priorities: " + std::to_string(index.size()) + " indices, " +
+                                std::to_string(generation.size()) + " generations, " +
+                                std::to_string(priority.size()) + " priorities");
+  }
+  for (const double p : priority)
+    if (!(p >= 0.0) || !std::isfinite(p))
+      throw std::invalid_argument("ReplayBuffer::update_priorities: priority must be finite and >= 0");
+  std::lock_guard lock(mu_);
+  const double alpha = cfg_.priority_exponent;
+  std::size_t ignored = 0;
+  for (std::size_t k = 0; k < index.size(); ++k) {
+    if (index[k] >= size_ || generation_[static_cast<std::size_t>(index[k])] != generation[k]) {
+      ++ignored;
+      continue;
+    }
+    max_priority_ = std::max(max_priority_, priority[k]);
+    tree_.set(static_cast<std::size_t>(index[k]), std::pow(priority[k], alpha));
+  }
+  return ignored;
 }
 
 void ReplayBuffer::close() {
@@ -408,6 +443,7 @@ void ReplayBuffer::restore_state(const config::ReplayState& s) {
   if (n > s.capacity() || s.next() >= std::max<std::uint64_t>(s.capacity(), 1) || (n < s.capacity() && s.next() != n))
     fail("inconsistent ring position (size " + std::to_string(n) + ", next " + std::to_string(s.next()) +
          ", capacity " + std::to_string(s.capacity()) + ")");
+  if (s.inserted() < n) fail("inserted " + std::to_string(s.inserted()) + " is below its size of " + std::to_string(n));
   if (s.capacity() > cfg_.capacity)
     fail("capacity " + std::to_string(s.capacity()) + " is larger than this replay's " + std::to_string(cfg_.capacity));
   const auto od = static_cast<std::uint64_t>(cfg_.obs_dim), ad = static_cast<std::uint64_t>(cfg_.action_dim);
@@ -435,6 +471,10 @@ void ReplayBuffer::restore_state(const config::ReplayState& s) {
     tree_ = SumTree(cfg_.capacity);
     for (std::uint64_t i = 0; i < n; ++i) tree_.set(i, s.priority(static_cast<int>(i)));
     max_priority_ = s.max_priority();
+    // Generations are not saved: a restarted replay is a new instance, so no sample taken
+    // before names its items. The restored ones get distinct numbers below every new insert's.
+    std::fill(generation_.begin(), generation_.end(), 0);
+    for (std::uint64_t i = 0; i < n; ++i) generation_[i] = s.inserted() - n + i;
   }
   size_ = n;
   // A full ring of the same capacity continues where it was; otherwise writing resumes after

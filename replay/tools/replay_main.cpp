@@ -13,7 +13,11 @@
 // application, never in DDS reader queues (see docs/DDS.md on KEEP_ALL reader limits).
 //
 // Serve (second thread): answers the learner's SampleRequests with SampleBatches of at most the
-// scheduled-but-unserved number of mini-batches, and applies PriorityUpdates.
+// scheduled-but-unserved number of mini-batches, and applies PriorityUpdates. Both are taken
+// only from the learner this replay bound to (PeerBinding: the first participant to send a
+// valid request; another one once that one is gone); others are counted as foreign. A priority
+// update names items by (replay instance, slot, generation): entries for another instance or
+// an overwritten slot are ignored and counted (stale). If this thread fails, the process exits 1.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -31,6 +35,7 @@
 #include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
+#include "skyforge/common/peer_binding.h"
 #include "skyforge/common/rng.h"
 #include "skyforge/dds/bridge.h"
 #include "skyforge/dds/dds.h"
@@ -61,6 +66,9 @@ struct Shared {
   std::uint64_t served = 0;                 // mini-batches sent
   std::uint64_t episodes = 0;
   std::uint64_t rejected_requests = 0, rejected_priorities = 0;
+  std::uint64_t stale_priorities = 0, foreign_messages = 0;
+  std::uint32_t foreign_writers = 0;
+  std::atomic<bool> serve_failed{false};
   std::uint64_t learner_version = 0;        // from the latest request
   clock_type::time_point learner_seen = clock_type::now();  // latest SampleRequest
   std::uint64_t backlog_cap = 0;            // 4 x distributed.max_update_backlog (0 = none)
@@ -73,12 +81,38 @@ std::chrono::milliseconds to_ms(double seconds) {
   return std::chrono::milliseconds(std::max<long>(1, static_cast<long>(seconds * 1000.0)));
 }
 
+// Admits a valid learner message from `from` through `binding`; false (and logged, rate-limited)
+// for a foreign participant's.
+template <class R1, class R2>
+bool from_learner(skyforge::PeerBinding& binding, const skyforge::PeerId& from, const R1& a, const R2& b,
+                  sd::RejectLog& foreign_log, const char* what) {
+  const bool present = binding.bound() && (a.has_writer_from(binding.peer()) || b.has_writer_from(binding.peer()));
+  switch (binding.admit(from, present)) {
+    case skyforge::PeerBinding::Verdict::kAccept: return true;
+    case skyforge::PeerBinding::Verdict::kBound:
+      spdlog::info("replay: bound to learner participant {}", skyforge::to_string(from));
+      return true;
+    case skyforge::PeerBinding::Verdict::kRebound:
+      spdlog::warn("replay: the learner it was bound to is gone; bound to participant {}", skyforge::to_string(from));
+      return true;
+    case skyforge::PeerBinding::Verdict::kForeign:
+      foreign_log.reject(std::string(what) + " from participant " + skyforge::to_string(from) +
+                         ", not the bound learner " + skyforge::to_string(binding.peer()));
+      return false;
+  }
+  return false;
+}
+
 void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& buffer, Shared& sh,
-                std::uint64_t seed, std::size_t max_pending) {
+                std::uint64_t seed, std::size_t max_pending, std::uint64_t instance) {
   sd::TopicReader<msg::SampleRequest> requests(participant);
   sd::TopicWriter<msg::SampleBatch> batches(participant);
   sd::TopicReader<msg::PriorityUpdate> priorities(participant);
   sd::RejectLog bad_requests("sample request"), bad_priorities("priority update");
+  sd::RejectLog foreign_log("message of a foreign participant");
+  skyforge::PeerBinding binding;
+  skyforge::PeerId from{};
+  std::uint64_t stale = 0;
   skyforge::Rng rng(seed);
   skyforge::replay::Batch batch;
   msg::SampleBatch out;
@@ -87,20 +121,25 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
   std::deque<msg::SampleRequest> pending;
   const std::uint32_t max_transitions = 1u << 22;
   while (!sd::stop_requested()) {
-    while (priorities.take(pu, ms(0))) {
+    while (priorities.take(pu, ms(0), &from)) {
       if (auto why = sd::validate(pu, buffer.config().capacity)) {
         bad_priorities.reject(*why);
         continue;
       }
-      buffer.update_priorities(pu.index(), pu.priority());
+      if (!from_learner(binding, from, requests, priorities, foreign_log, "priority update")) continue;
+      if (pu.replay_instance() != instance)
+        stale += pu.index().size();  // for the items of a replay before a restart
+      else
+        stale += buffer.update_priorities(pu.index(), pu.generation(), pu.priority());
     }
     bad_priorities.count_undecodable(priorities);
     bad_requests.count_undecodable(requests);
-    while (requests.take(req, pending.empty() ? ms(20) : ms(0))) {
+    while (requests.take(req, pending.empty() ? ms(20) : ms(0), &from)) {
       if (auto why = sd::validate(req, max_transitions)) {
         bad_requests.reject(*why);
         continue;
       }
+      if (!from_learner(binding, from, requests, priorities, foreign_log, "sample request")) continue;
       // A learner re-sends requests that went unanswered (one written before this reader
       // matched it is lost): only the newest requests_in_flight are kept, so repeats add no
       // credit and the queue stays bounded.
@@ -115,6 +154,9 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
       std::lock_guard<std::mutex> lock(sh.mu);
       sh.rejected_requests = bad_requests.total();
       sh.rejected_priorities = bad_priorities.total();
+      sh.stale_priorities = stale;
+      sh.foreign_messages = binding.foreign_messages();
+      sh.foreign_writers = binding.foreign_writers();
     }
     if (pending.empty()) continue;
     if (batches.matched() == 0) {  // the learner's reader is not there (yet): keep the requests
@@ -158,6 +200,7 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
     }
     sd::fill_sample_batch(batch, k, r.batch_size(), out);
     out.request_id(r.request_id());
+    out.replay_instance(instance);
     const auto st = buffer.stats();
     out.replay_size(st.size);
     out.inserted(st.inserted);
@@ -198,6 +241,7 @@ int main(int argc, char** argv) {
     const bool keep_flying = dc.on_learner_loss() == skyforge::config::Distributed::KEEP_FLYING;
     std::map<std::uint32_t, std::uint64_t> last_seq;  // per actor
     std::uint64_t restored_rejected = 0;
+    const double max_updates_per_transition = dc.max_updates_per_transition();
 
     // Snapshots: the newest valid one is reloaded; a corrupt one is reported and skipped.
     std::unique_ptr<skyforge::CheckpointRotation> snapshots;
@@ -245,9 +289,10 @@ int main(int argc, char** argv) {
 
     std::thread server([&] {
       try {
-        serve_loop(participant, buffer, sh, skyforge::derive_seed(cfg.seed(), 400), dc.requests_in_flight());
+        serve_loop(participant, buffer, sh, skyforge::derive_seed(cfg.seed(), 400), dc.requests_in_flight(), instance);
       } catch (const std::exception& e) {
-        spdlog::error("replay serve thread: {}", e.what());
+        spdlog::error("replay serve thread failed: {}; stopping (exit status 1)", e.what());
+        sh.serve_failed = true;
         sd::stop_flag() = true;
       }
     });
@@ -274,7 +319,9 @@ int main(int argc, char** argv) {
     auto rejected_locked = [&] {
       return restored_rejected + bad_batches.total() + sh.rejected_requests + sh.rejected_priorities;
     };
-    std::uint64_t inserted_at_stats = 0, sampled_at_stats = 0;
+    // Rates are over this process's life: the baselines start at what a snapshot restored.
+    std::uint64_t inserted_at_stats = buffer.stats().inserted, sampled_at_stats = buffer.stats().sampled;
+    std::uint64_t refused = 0, capped = 0;
     std::vector<float> done;
     std::vector<double> lags;  // per ingested batch, since the last stats message
     auto first_insert = t0, last_insert = t0;  // for the ingest rate
@@ -388,7 +435,12 @@ int main(int argc, char** argv) {
         s.episodes(sh.episodes);
         s.updates_scheduled(sh.schedule.scheduled());
         s.updates_served(sh.served);
+        s.stale_priorities(sh.stale_priorities);
+        s.foreign_messages(sh.foreign_messages);
+        s.foreign_writers(sh.foreign_writers);
       }
+      s.refused(refused);
+      s.capped_batches(capped);
       s.accepting(accepting().first);
       if (!lags.empty()) {
         std::sort(lags.begin(), lags.end());
@@ -438,7 +490,9 @@ int main(int argc, char** argv) {
       // limit still applies to the learner's side.
       if (buffer.insert(b.count(), b.obs(), b.action(), b.reward(), b.next_obs(), done, ms(0)) !=
           skyforge::replay::Status::kOk) {
-        bad_batches.reject("refused by the samples-per-insert limiter (replay.error_buffer too small)");
+        // Flow control, not bad input: counted apart from the rejects.
+        if (refused++ == 0)
+          spdlog::warn("replay: a batch refused by the samples-per-insert limiter (replay.error_buffer too small?)");
         continue;
       }
       last_seq[b.actor_id()] = b.seq();
@@ -453,7 +507,14 @@ int main(int argc, char** argv) {
         // Transitions = environment steps (with agent.n_step > 1, n - 1 fewer per truncated
         // episode: the steps that could not bootstrap n steps ahead are not sent).
         const std::size_t steps = b.count();
-        sh.schedule.on_experience(steps, b.episodes(), buffer.size());
+        const auto cap = static_cast<std::uint64_t>(max_updates_per_transition * static_cast<double>(steps));
+        if (sh.schedule.would_add(steps, b.episodes(), buffer.size()) > cap) {
+          if (capped++ == 0)
+            spdlog::warn("replay: a batch of {} transitions from actor {} claims {} ended episodes: its updates are "
+                         "capped at {} (distributed.max_updates_per_transition)",
+                         steps, b.actor_id(), b.episodes(), cap);
+        }
+        sh.schedule.on_experience(steps, b.episodes(), buffer.size(), cap);
         sh.episodes += b.episodes();
         if (sh.learner_version > 0)
           lags.push_back(static_cast<double>(sh.learner_version) - static_cast<double>(b.policy_version()));
@@ -471,11 +532,12 @@ int main(int argc, char** argv) {
     const auto st = buffer.stats();
     const double ingest_s = std::chrono::duration<double>(last_insert - first_insert).count();
     const double row_bytes = (2.0 * rc.obs_dim + rc.action_dim + 2) * sizeof(float);
-    spdlog::info("replay server stopping: {} transitions stored, {} sampled, {} batches rejected; ingest {:.0f} "
+    spdlog::info("replay server stopping: {} transitions stored, {} sampled, {} batches rejected, {} refused by "
+                 "the limiter, {} capped; ingest {:.0f} "
                  "transitions/s over {:.1f} s; storage {:.1f} MiB for {} slots ({} B each), peak RSS {:.1f} MiB",
-                 st.inserted, st.sampled, bad_batches.total(),
+                 st.inserted, st.sampled, bad_batches.total(), refused, capped,
                  ingest_s > 0 ? static_cast<double>(st.inserted - first_count) / ingest_s : 0.0, ingest_s,
                  row_bytes * static_cast<double>(rc.capacity) / (1 << 20), rc.capacity, row_bytes, sd::peak_rss_mib());
-    return 0;
+    return sh.serve_failed ? 1 : 0;
   });
 }

@@ -54,6 +54,7 @@ TEST(Bridge, SampleBatchSplitsIntoItsMiniBatches) {
   for (std::size_t i = 0; i < 6; ++i) {
     all.reward[i] = static_cast<float>(i);
     all.index[i] = 100 + i;
+    all.generation[i] = 7000 + i;
     all.weight[i] = 1.0f;
     all.done[i] = i == 4 ? 1.0f : 0.0f;
   }
@@ -68,6 +69,7 @@ TEST(Bridge, SampleBatchSplitsIntoItsMiniBatches) {
   EXPECT_EQ(b.reward[0], 4.0f);
   EXPECT_EQ(b.done[0], 1.0f);
   EXPECT_EQ(b.index[1], 105u);
+  EXPECT_EQ(b.generation[1], 7005u);
   EXPECT_EQ(b.obs[0], static_cast<float>(4 * 13));
 }
 
@@ -85,8 +87,12 @@ TEST(Validate, ControlMessages) {
   msg::PriorityUpdate u;
   u.schema_version(msg::TYPES_VERSION);
   u.index({1, 2});
+  u.generation({41, 42});
   u.priority({0.5, 1.0});
   EXPECT_FALSE(validate(u, 10).has_value());
+  u.generation({41});
+  EXPECT_TRUE(validate(u, 10).has_value());  // a generation missing
+  u.generation({41, 42});
   u.index({1, 20});
   EXPECT_TRUE(validate(u, 10).has_value());  // beyond capacity
   u.index({1, 2});

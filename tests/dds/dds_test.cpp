@@ -138,6 +138,12 @@ TEST(Validate, RejectsEveryKindOfMalformedBatch) {
   b = make_batch(1, 0, 4);
   b.count(1000000);
   expect_reject(b, "exceeds");
+  // More ended episodes than transitions (the schedule-inflation attack): refused; as many is fine.
+  b = make_batch(1, 0, 4);
+  b.episodes(4);
+  EXPECT_FALSE(validate(b, lim).has_value());
+  b.episodes(100000);
+  expect_reject(b, "episodes 100000 exceed count 4");
 }
 
 TEST(Validate, Weights) {

@@ -11,8 +11,8 @@
 # the namespaces share /dev/shm, so this shows shared memory was not used between them), the
 # learner updates, both actors fly weights versions > 0; then SIGTERM stops everything cleanly.
 # Prints the discovery time and the transitions/s across the namespaces.
-# Exit 77 (ctest SKIP) where namespaces cannot be created (not root, no CAP_NET_ADMIN, no `ip`)
-# or the discovery server is not installed. The namespaces, the veth and every process started
+# Exit 77 (ctest SKIP) where namespaces cannot be created or entered (not root, no CAP_NET_ADMIN,
+# no `ip`, a chroot where `ip netns exec` cannot remount) or the discovery server is not installed. The namespaces, the veth and every process started
 # here (by PID) are removed on exit, on failure too, with the /dev/shm files those processes mapped.
 #   netns_test.sh BIN_DIR SOURCE_DIR
 set -uo pipefail
@@ -78,6 +78,9 @@ fail() {
 # ---- the two "hosts" ----
 if ! ip netns add "$ns_a" 2>"$tmp/ns.err"; then skip "cannot create a network namespace: $(cat "$tmp/ns.err")"; fi
 made_ns=1
+# `ip netns exec` needs to make / a slave mount and remount /sys, which a chroot or a restricted
+# container does not allow: then the namespaces cannot be used here (skip, not fail).
+if ! ip netns exec "$ns_a" true 2>"$tmp/ns.err"; then skip "cannot enter a network namespace (ip netns exec): $(head -c 300 "$tmp/ns.err")"; fi
 ip netns add "$ns_b" || fail "cannot create namespace $ns_b"
 ip link add "$veth_a" type veth peer name "$veth_b" || skip "cannot create a veth pair (no veth support?)"
 ip link set "$veth_a" netns "$ns_a" && ip link set "$veth_b" netns "$ns_b" || fail "cannot move the veth ends"
@@ -131,13 +134,13 @@ server_child=$(ps -o pid= --ppid "${pids[0]}" | tr -d ' ' | head -1)
 kill -0 "${pids[0]}" 2>/dev/null || fail "the discovery server did not start: $(cat "$run/logs/discovery.log")"
 a_env=(env "ROS_DISCOVERY_SERVER=$ip_a:$port")
 b_env=(env -u ROS_DISCOVERY_SERVER)
-start replay "$ns_a" "${a_env[@]}" "$bin/replay/skyforge_replay" "${cfg[@]}" --qos "$qos_a" --profile skyforge_lan
-start learner "$ns_a" "${a_env[@]}" "$bin/learner/skyforge_learner" "${cfg[@]}" --qos "$qos_a" --profile skyforge_lan --run-dir "$run"
+start replay "$ns_a" "${a_env[@]}" "$bin/replay/skyforge_replay" "${cfg[@]}" --qos "$qos_a" --profile skyforge_lan --insecure
+start learner "$ns_a" "${a_env[@]}" "$bin/learner/skyforge_learner" "${cfg[@]}" --qos "$qos_a" --profile skyforge_lan --insecure --run-dir "$run"
 t0=$(now_ms)
 start monitor "$ns_b" "${b_env[@]}" "$bin/idl/skyforge_monitor" --domain "$domain" --qos "$qos_b" --profile skyforge_ds_client \
   --csv-dir "$run/monitor" --quiet
 for a in 0 1; do
-  start "actor_$a" "$ns_b" "${b_env[@]}" "$bin/actor/skyforge_actor" "${cfg[@]}" --qos "$qos_b" --profile skyforge_ds_client --actor-id "$a"
+  start "actor_$a" "$ns_b" "${b_env[@]}" "$bin/actor/skyforge_actor" "${cfg[@]}" --qos "$qos_b" --profile skyforge_ds_client --insecure --actor-id "$a"
 done
 
 col() { head -1 "$1" | tr ',' '\n' | grep -n -x "$2" | cut -d: -f1; }

@@ -486,5 +486,66 @@ TEST(PrioritizedReplay, UpdatePrioritiesValidation) {
   EXPECT_NO_THROW(uniform.update_priorities(std::vector<std::uint64_t>{0}, std::vector<double>{5}));
 }
 
+TEST(PrioritizedReplay, UpdatesNamedBySlotAndGenerationSkipOverwrittenAndUnknownSlots) {
+  auto cfg = small_config(4, true);
+  cfg.priority_exponent = 1.0;
+  ReplayBuffer rb(cfg);
+  ASSERT_EQ(insert_ids(rb, 0, 3), Status::kOk);
+  Rng rng(3);
+  Batch b;
+  ASSERT_EQ(rb.sample(64, rng, b, 0ms), Status::kOk);
+  const auto ids = checked_ids(b);
+  for (std::size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(b.generation[i], ids[i]);  // slot k holds insert k
+  // Two more inserts: item 3 goes to slot 3, item 4 overwrites slot 0 (generation 4 now).
+  ASSERT_EQ(insert_ids(rb, 3, 2), Status::kOk);
+  const std::vector<std::uint64_t> slot{0, 1, 2, 3, 9};
+  const std::vector<std::uint64_t> gen{0, 1, 2, 2, 9};  // slot 0: stale; slot 3: never that; 9: no such slot
+  const std::vector<double> prio{50, 0, 0, 50, 50};
+  EXPECT_EQ(rb.update_priorities(slot, gen, prio), 3u);
+  // Applied: slots 1 and 2 to 0. Slots 0 and 3 keep the initial priority: only they are sampled, equally.
+  const auto f = slot_frequencies(rb, rng, 100, 200);
+  EXPECT_EQ(f[1], 0.0);
+  EXPECT_EQ(f[2], 0.0);
+  EXPECT_NEAR(f[0], 0.5, 0.02);
+  EXPECT_NEAR(f[3], 0.5, 0.02);
+  // The current generations are accepted.
+  EXPECT_EQ(rb.update_priorities(std::vector<std::uint64_t>{0, 3}, std::vector<std::uint64_t>{4, 3},
+                                 std::vector<double>{1, 3}),
+            0u);
+  const auto g = slot_frequencies(rb, rng, 100, 200);
+  EXPECT_NEAR(g[3], 0.75, 0.02);
+  // Sizes that differ and bad priorities are programming errors.
+  EXPECT_THROW(rb.update_priorities(std::vector<std::uint64_t>{0}, std::vector<std::uint64_t>{}, std::vector<double>{1}),
+               std::invalid_argument);
+  EXPECT_THROW(rb.update_priorities(std::vector<std::uint64_t>{0}, std::vector<std::uint64_t>{4},
+                                    std::vector<double>{std::nan("")}),
+               std::invalid_argument);
+  // A uniform buffer ignores them all.
+  ReplayBuffer uniform(small_config(4, false));
+  ASSERT_EQ(insert_ids(uniform, 0, 2), Status::kOk);
+  EXPECT_EQ(uniform.update_priorities(slot, gen, prio), 0u);
+}
+
+TEST(PrioritizedReplay, RestoredItemsGetGenerationsNoNewInsertReuses) {
+  auto cfg = small_config(8, true);
+  ReplayBuffer a(cfg);
+  ASSERT_EQ(insert_ids(a, 0, 5), Status::kOk);
+  ReplayBuffer b(cfg);
+  b.restore_state(a.save_state());
+  ASSERT_EQ(insert_ids(b, 5, 3), Status::kOk);
+  Rng rng(4);
+  Batch s;
+  ASSERT_EQ(b.sample(256, rng, s, 0ms), Status::kOk);
+  std::set<std::pair<std::uint64_t, std::uint64_t>> seen;  // (slot, generation)
+  std::set<std::uint64_t> gens;
+  for (std::size_t i = 0; i < s.size; ++i) {
+    seen.insert({s.index[i], s.generation[i]});
+    gens.insert(s.generation[i]);
+  }
+  EXPECT_EQ(seen.size(), gens.size()) << "one generation per slot, never shared";
+  EXPECT_EQ(gens.size(), 8u);
+  EXPECT_EQ(*gens.rbegin(), 7u);
+}
+
 }  // namespace
 }  // namespace skyforge::replay

@@ -54,5 +54,23 @@ TEST(UpdateSchedule, ServingInManySmallPiecesEqualsOneBigPiece) {
   EXPECT_EQ(sa, b.on_experience(64, 0, 1000));
 }
 
+TEST(UpdateSchedule, ACapBoundsWhatOneBatchAddsAndWouldAddPredictsIt) {
+  config::Schedule c;  // PER_EPISODE, epochs 3, max_minibatches 100
+  UpdateSchedule s(c, 10, 0);
+  EXPECT_EQ(s.would_add(64, 100000, 5000), 100000ull * 300);  // the schedule-inflation attack
+  EXPECT_EQ(s.on_experience(64, 100000, 5000, 64 * 40), 64u * 40);
+  EXPECT_EQ(s.scheduled(), 64u * 40);
+  EXPECT_EQ(s.would_add(64, 2, 5000), 600u);
+  EXPECT_EQ(s.on_experience(64, 2, 5000, 64 * 40), 600u);  // under the cap: as before
+  EXPECT_EQ(s.scheduled(), 64u * 40 + 600);
+  config::Schedule p;
+  p.set_mode(config::Schedule::PER_STEP);
+  p.set_updates_per_step(0.5);
+  UpdateSchedule q(p, 10, 0);
+  EXPECT_EQ(q.would_add(3, 0, 100), 1u);  // 1.5: one now, the half carried
+  EXPECT_EQ(q.on_experience(3, 0, 100), 1u);
+  EXPECT_EQ(q.would_add(1, 0, 100), 1u);  // 0.5 + 0.5
+}
+
 }  // namespace
 }  // namespace skyforge::replay

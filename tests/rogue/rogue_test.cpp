@@ -47,6 +47,7 @@
 
 #include "../dds/batch_util.h"
 #include "../dds/child_util.h"
+#include "rogue_util.h"
 #include "skyforge/dds/dds.h"
 #include "skyforge/dds/topics.h"
 #include "skyforge/dds/validate.h"
@@ -61,6 +62,13 @@ using namespace std::chrono_literals;
 namespace fdds = eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
 using clock_type = std::chrono::steady_clock;
+using rogue::Child;
+using rogue::ShmSweeper;
+using rogue::add_shm_files;
+using rogue::count_lines;
+using rogue::read_file;
+using rogue::spawn;
+using rogue::stop;
 
 constexpr std::uint32_t kRogueId = 200;      // the rogue's actor id (the real actor is 0)
 constexpr float kBadMarker = 0.25f;          // action value of every bad batch; good ones use 0.5
@@ -185,73 +193,6 @@ std::vector<unsigned char> garbage(const std::vector<unsigned char>& base, int k
   return out;
 }
 
-// ---- spawned processes ----
-
-struct Child {
-  pid_t pid = 0;
-  std::string log;
-  testing::ChildReaper reaper{0};
-};
-
-void spawn(Child& c, const std::vector<std::string>& args, const std::string& log) {
-  c.pid = testing::spawn_logged(args, log);
-  ASSERT_GT(c.pid, 0) << "cannot spawn " << args[0];
-  c.reaper.pid = c.pid;
-  c.log = log;
-}
-
-// SIGTERM, then wait (up to 15 s) for exit status 0.
-void stop(Child& c, const char* what) {
-  if (c.pid <= 0) return;
-  ASSERT_EQ(0, ::kill(c.pid, SIGTERM));
-  int status = 0;
-  const auto t0 = clock_type::now();
-  while (::waitpid(c.pid, &status, WNOHANG) == 0) {
-    ASSERT_LT(clock_type::now() - t0, 15s) << what << " did not stop on SIGTERM";
-    std::this_thread::sleep_for(20ms);
-  }
-  c.reaper.pid = 0;
-  c.pid = 0;
-  EXPECT_TRUE(WIFEXITED(status)) << what << " ended by signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
-  EXPECT_EQ(WEXITSTATUS(status), 0) << what;
-}
-
-// The /dev/shm files a process has mapped (Fast DDS segments, port files, semaphores).
-void add_shm_files(pid_t pid, std::set<std::string>& out) {
-  std::ifstream maps("/proc/" + std::to_string(pid) + "/maps");
-  std::string line;
-  while (std::getline(maps, line)) {
-    const auto at = line.find("/dev/shm/");
-    if (at == std::string::npos) continue;
-    std::string path = line.substr(at);
-    if (const auto del = path.find(" (deleted)"); del != std::string::npos) path.resize(del);
-    out.insert(path);
-  }
-}
-
-// Removes the listed files when it goes (declared before the children: runs after their reapers,
-// so also after a failed assertion killed them).
-struct ShmSweeper {
-  std::set<std::string> files;
-  ~ShmSweeper() {
-    std::error_code ec;
-    for (const auto& f : files) std::filesystem::remove(f, ec);
-  }
-};
-
-std::string read_file(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-int count_lines(const std::string& text, const std::string& needle) {
-  int n = 0;
-  for (std::size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + 1)) ++n;
-  return n;
-}
-
 // ---- messages ----
 
 msg::TransitionBatch good_batch(std::uint64_t seq) {
@@ -353,6 +294,7 @@ TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
     head.insert(head.end(), tail.begin(), tail.end());
     return head;
   };
+  ShmSweeper own;  // this process's participants' files (Fast DDS sometimes leaves a port file)
   ShmSweeper sweep;
   std::set<std::string>& child_shm = sweep.files;
   Child replay, actor;
@@ -588,6 +530,7 @@ TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
     EXPECT_LT(static_cast<std::uint64_t>(wwarn), rejected_weights);
     add_shm_files(replay.pid, child_shm);
     add_shm_files(actor.pid, child_shm);
+    add_shm_files(::getpid(), own.files);
   }
 
   stop(actor, "skyforge_actor");

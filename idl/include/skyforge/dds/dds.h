@@ -26,6 +26,8 @@
 #include <utility>
 #include <vector>
 
+#include "skyforge/common/peer_binding.h"
+
 namespace skyforge::dds {
 
 class DdsError : public std::runtime_error {
@@ -205,11 +207,44 @@ class Writer {
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
 };
 
+// The participant (GUID prefix) of a writer's GUID, or of a sample's publication handle.
+inline PeerId peer_of(const eprosima::fastrtps::rtps::InstanceHandle_t& h) {
+  PeerId id{};
+  for (std::size_t i = 0; i < id.size(); ++i) id[i] = h.value[i];
+  return id;
+}
+
+// The writers a reader is matched with, by participant (from subscription-matched events,
+// which Fast DDS 2.9 does deliver; DataReader::get_matched_publications is unsupported there).
+class MatchTracker : public eprosima::fastdds::dds::DataReaderListener {
+ public:
+  void on_subscription_matched(eprosima::fastdds::dds::DataReader*,
+                               const eprosima::fastdds::dds::SubscriptionMatchedStatus& st) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    const PeerId p = peer_of(st.last_publication_handle);
+    if (st.current_count_change > 0) {
+      ++writers_[p];
+    } else if (st.current_count_change < 0) {
+      auto it = writers_.find(p);
+      if (it != writers_.end() && --it->second <= 0) writers_.erase(it);
+    }
+  }
+  bool has_writer_from(const PeerId& p) const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return writers_.count(p) > 0;
+  }
+
+ private:
+  mutable std::mutex mu_;
+  std::map<PeerId, int> writers_;
+};
+
 template <class T, class PubSub>
 class Reader {
  public:
   Reader(Participant& p, const std::string& topic, const std::string& profile) : p_(p) {
-    reader_ = p.subscriber()->create_datareader_with_profile(p.topic<PubSub>(topic), profile);
+    reader_ = p.subscriber()->create_datareader_with_profile(p.topic<PubSub>(topic), profile, &matches_,
+                                                             eprosima::fastdds::dds::StatusMask::subscription_matched());
     if (!reader_) throw DdsError("cannot create reader on " + topic + " with profile " + profile);
     decode_ = p.decode_counter(topic);
   }
@@ -218,18 +253,26 @@ class Reader {
   Reader& operator=(const Reader&) = delete;
 
   // Takes the next valid sample into `out`, waiting up to `timeout`; false if none arrived.
-  bool take(T& out, std::chrono::milliseconds timeout) {
+  // With `from`, also the participant that wrote it.
+  bool take(T& out, std::chrono::milliseconds timeout, PeerId* from = nullptr) {
     eprosima::fastdds::dds::SampleInfo info;
-    if (reader_->take_next_sample(&out, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK && info.valid_data)
+    auto got = [&] {
+      if (reader_->take_next_sample(&out, &info) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK ||
+          !info.valid_data)
+        return false;
+      if (from) *from = peer_of(info.publication_handle);
       return true;
+    };
+    if (got()) return true;
     eprosima::fastrtps::Duration_t d = to_dds_duration(timeout);
     while (reader_->wait_for_unread_message(d)) {
-      if (reader_->take_next_sample(&out, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK && info.valid_data)
-        return true;
+      if (got()) return true;
       d = eprosima::fastrtps::Duration_t(0, 0);
     }
     return false;
   }
+  // Whether a writer of participant `p` is matched with this reader now.
+  bool has_writer_from(const PeerId& p) const { return matches_.has_writer_from(p); }
   int matched() const {
     eprosima::fastdds::dds::SubscriptionMatchedStatus st;
     reader_->get_subscription_matched_status(st);
@@ -240,6 +283,7 @@ class Reader {
 
  private:
   Participant& p_;
+  MatchTracker matches_;  // declared before reader_'s use; the reader is deleted first (destructor body)
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
   const DecodeCounter* decode_ = nullptr;
 };

@@ -51,6 +51,12 @@ struct ProcessOptions {
   std::string profile = "skyforge_local";
   std::string log_level = "info";
   std::string security_dir = security_dir_from_env();  // empty: no DDS Security
+  // Plain mode on a profile that reaches other hosts, on purpose (--insecure; default:
+  // $SKYFORGE_INSECURE=1, for service units).
+  bool insecure = [] {
+    const char* env = std::getenv("SKYFORGE_INSECURE");
+    return env && std::string(env) == "1";
+  }();
 
   DomainOptions domain_options(const std::string& participant_name) const {
     DomainOptions o;
@@ -76,6 +82,29 @@ inline void add_process_options(CLI::App& app, ProcessOptions& o) {
   app.add_option("--security", o.security_dir,
                  "Secure mode: DDS Security files made by deploy/security.sh (default: $SKYFORGE_SECURITY_DIR; "
                  "empty = off)");
+  app.add_flag("--insecure", o.insecure,
+               "Allow plain mode (no --security) on a participant profile that reaches other hosts");
+}
+
+// The participant profiles of deploy/qos/skyforge_qos.xml whose transports stay on this host
+// (shared memory and 127.0.0.1). Any other profile (skyforge_lan, skyforge_ds_client, one of
+// the user's) is taken to reach other hosts.
+inline bool loopback_profile(const std::string& profile) {
+  return profile == "skyforge_local" || profile == "skyforge_udp_only";
+}
+
+// Plain mode lets any participant that reaches the domain publish on every topic: feed the
+// replay transitions, and be taken for the learner by an actor or the replay that has not bound
+// to one yet (or whose learner is restarting). On this host only that is the host's users; on
+// a network profile it is anyone on the network, so a process refuses to start there without
+// DDS Security unless told --insecure. Throws ConfigError (exit 2) with the reason.
+inline void check_exposure(const ProcessOptions& po) {
+  if (loopback_profile(po.profile) || !po.security_dir.empty() || po.insecure) return;
+  throw ConfigError("participant profile '" + po.profile +
+                    "' reaches other hosts, and plain mode lets any participant on the network publish weights, "
+                    "stages, transitions and sample requests into this run; start with --security DIR (files from "
+                    "deploy/security.sh; deploy/launch.sh --secure DIR), or with --insecure to accept that "
+                    "(docs/DEPLOY.md, \"What plain mode allows\")");
 }
 
 inline std::atomic<bool>& stop_flag() {
@@ -96,6 +125,7 @@ int run_process(const char* program, const ProcessOptions& po, Body&& body) {
   try {
     init_logging(po.log_level);
     const config::Experiment cfg = load_experiment(po.config_path, po.sets);
+    check_exposure(po);
     install_stop_signals();
     return body(cfg);
   } catch (const ConfigError& e) {

@@ -55,6 +55,9 @@ struct Batch {
   std::vector<float> done;      // size, 1 = terminal (no bootstrap)
   std::vector<float> weight;    // size, importance-sampling weight (1 for uniform)
   std::vector<std::uint64_t> index;  // slot of each sample, for update_priorities
+  // Insert generation of each sampled slot: the global insert number of the transition in it
+  // (prioritized replay only; 0 otherwise). (slot, generation) names one stored transition.
+  std::vector<std::uint64_t> generation;
   void resize(std::size_t n, int obs_d, int act_d);
 };
 
@@ -97,8 +100,16 @@ class ReplayBuffer {
   // Samples `n` transitions with the generator `rng` (uniform with replacement, or by priority).
   // Blocks until the minimum size and the rate limiter allow it, up to `timeout`.
   Status sample(std::size_t n, Rng& rng, Batch& out, std::chrono::milliseconds timeout);
-  // Sets new priorities (e.g. |TD error| + eps) for sampled slots; ignored when uniform.
+  // Sets new priorities (e.g. |TD error| + eps) for sampled slots; ignored when uniform. For a
+  // caller that updates before anything else is inserted (the single-process trainer): an index
+  // beyond the size throws std::out_of_range, a bad priority std::invalid_argument.
   void update_priorities(std::span<const std::uint64_t> index, std::span<const double> priority);
+  // The same for items named by (slot, generation) from a sample that may be old (a remote
+  // learner): entries whose slot is beyond the size or has since been overwritten (another
+  // generation) are ignored, as Reverb's MutateItems ignores unknown keys. Returns how many
+  // were ignored (0 when uniform). Sizes that differ or a bad priority throw std::invalid_argument.
+  std::size_t update_priorities(std::span<const std::uint64_t> index, std::span<const std::uint64_t> generation,
+                                std::span<const double> priority);
   // Wakes every waiter with kClosed; later calls return kClosed.
   void close();
 
@@ -122,6 +133,7 @@ class ReplayBuffer {
   std::condition_variable cv_;
   std::vector<float> obs_, action_, reward_, next_obs_, done_;
   SumTree tree_;
+  std::vector<std::uint64_t> generation_;  // per slot, prioritized only (see Batch::generation)
   double max_priority_;
   std::size_t next_ = 0, size_ = 0;
   ReplayStats stats_;

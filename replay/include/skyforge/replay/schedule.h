@@ -10,6 +10,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
@@ -22,7 +23,11 @@ class UpdateSchedule {
 
   // Experience of `steps` environment steps, `episodes` of them episode ends, after which the
   // replay holds `replay_size` transitions. Returns the updates it adds.
-  std::uint64_t on_experience(std::size_t steps, std::size_t episodes, std::size_t replay_size);
+  // `max_updates` caps what this call adds (the replay's per-batch bound; the surplus is dropped).
+  std::uint64_t on_experience(std::size_t steps, std::size_t episodes, std::size_t replay_size,
+                              std::uint64_t max_updates = UINT64_MAX);
+  // What on_experience would add (before any cap), without changing the schedule.
+  std::uint64_t would_add(std::size_t steps, std::size_t episodes, std::size_t replay_size) const;
   std::uint64_t scheduled() const { return scheduled_; }
 
   config::ScheduleState save_state() const;

@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# fault_launch_policy: deploy/launch.sh's restart policy, with wrapped binaries (SKYFORGE_BIN
+# pointing at a directory of links to the real ones, one of them replaced by a wrapper):
+#   1. each actor exits 1 on its first start (as a process whose worker thread failed does):
+#      both are restarted, and the run finishes by itself (the learner reaches total_steps:
+#      launcher exit 0), with no process of the domain left;
+#   2. the replay exits 2 (a configuration error, which a restart would only repeat): the run
+#      stops at once (launcher exit 1, naming it), with no restart.
+#   launch_policy_test.sh BIN_DIR SOURCE_DIR
+set -uo pipefail
+bin="$1" src="$2"
+source "$(dirname "${BASH_SOURCE[0]}")/../e2e/run_lib.sh"
+setup_run 11
+
+# fake_bin DIR: links to every real binary.
+fake_bin() {
+  local d="$1" b
+  mkdir -p "$d"/{replay,learner,actor,idl}
+  for b in replay/skyforge_replay learner/skyforge_learner learner/skyforge_train actor/skyforge_actor idl/skyforge_monitor; do
+    ln -s "$bin/$b" "$d/$b"
+  done
+}
+sets=(--set 'trainer { num_envs: 4 total_steps: 20000 eval_interval_steps: 100000000 checkpoint_interval_steps: 100000000 }'
+      --set 'distributed { stats_period_s: 0.25 }')
+
+# ---- 1: an actor that fails once is restarted; the run completes ----
+fake_bin "$tmp/bin1"
+rm "$tmp/bin1/actor/skyforge_actor"
+cat > "$tmp/bin1/actor/skyforge_actor" <<EOF
+#!/usr/bin/env bash
+id=\$(printf '%s\n' "\$@" | grep -A1 -x -- --actor-id | tail -1)
+if [[ ! -e "$tmp/failed_once_\$id" ]]; then
+  touch "$tmp/failed_once_\$id"; echo "simulated: a worker thread failed" >&2; exit 1
+fi
+exec "$bin/actor/skyforge_actor" "\$@"
+EOF
+chmod +x "$tmp/bin1/actor/skyforge_actor"
+t0=$SECONDS
+SKYFORGE_BIN="$tmp/bin1" "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" --actors 2 --domain "$domain" \
+  --run-dir "$run" "${sets[@]}" > "$tmp/launch1.log" 2>&1 &
+launcher_pid=$!
+for (( i = 0; i < 1200 && $(kill -0 "$launcher_pid" 2>/dev/null; echo $?) == 0; i++ )); do sleep 0.1; done
+kill -0 "$launcher_pid" 2>/dev/null && fail "case 1: the run did not finish within 120 s: $(tail -n 5 "$tmp/launch1.log")"
+wait "$launcher_pid"; rc=$?; launcher_pid=""
+[[ $rc -eq 0 ]] || fail "case 1: launcher exit status $rc, expected 0 (the learner finished): $(tail -n 8 "$tmp/launch1.log")"
+for a in 0 1; do
+  grep -q "actor_$a exited with status 1; restarting it" "$tmp/launch1.log" || fail "case 1: actor_$a was not restarted"
+done
+n=$(grep -c "restarting it" "$tmp/launch1.log")
+[[ $n -eq 2 ]] || fail "case 1: $n restarts, expected 2"
+left=$(left_processes); [[ -z "$left" ]] || fail "case 1: processes left: $left"
+echo "case 1: both actors failed once (exit 1) and were restarted; the run finished by itself in $(( SECONDS - t0 )) s (exit 0)"
+
+# ---- 2: a configuration error stops the run without restarts ----
+fake_bin "$tmp/bin2"
+rm "$tmp/bin2/replay/skyforge_replay"
+printf '#!/usr/bin/env bash\necho "skyforge_replay: simulated configuration error" >&2\nexit 2\n' > "$tmp/bin2/replay/skyforge_replay"
+chmod +x "$tmp/bin2/replay/skyforge_replay"
+SKYFORGE_BIN="$tmp/bin2" "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" --actors 1 --domain "$domain" \
+  --run-dir "$tmp/run2" "${sets[@]}" > "$tmp/launch2.log" 2>&1 &
+launcher_pid=$!
+for (( i = 0; i < 600 && $(kill -0 "$launcher_pid" 2>/dev/null; echo $?) == 0; i++ )); do sleep 0.1; done
+kill -0 "$launcher_pid" 2>/dev/null && fail "case 2: the launcher did not stop within 60 s"
+wait "$launcher_pid"; rc=$?; launcher_pid=""
+[[ $rc -eq 1 ]] || fail "case 2: launcher exit status $rc, expected 1"
+grep -q "replay exited with status 2 (configuration or resume error)" "$tmp/launch2.log" || fail "case 2: no reason given: $(cat "$tmp/launch2.log")"
+grep -q "restarting it" "$tmp/launch2.log" && fail "case 2: a process was restarted"
+left=$(left_processes); [[ -z "$left" ]] || fail "case 2: processes left: $left"
+remove_new_shm
+echo "case 2: replay exit 2 stopped the run (exit 1) with no restart; $shm_removed leftover shared-memory files removed"
+echo "PASS"
