@@ -183,10 +183,18 @@ int main(int argc, char** argv) {
     };
 
     // Flow control state from the replay.
-    bool accept = false;
+    const std::uint64_t instance = sd::process_instance_id();
+    bool accept = false, durable = false;
     std::uint64_t seq = 0;        // next transition batch
     std::int64_t acked_seq = -1;  // last of our batches the replay ingested
+    std::int64_t last_sent = -1;  // last of our batches written to the current replay instance
     std::uint64_t replay_instance = 0, lost_in_flight = 0;
+    // Nothing acknowledged is lost: every batch sent is kept until the replay reports it in a
+    // snapshot on disk (durable_next), within distributed.actor_retain_transitions; after a replay
+    // restart the ones it does not have are resent first (it drops any it has: same seq).
+    std::deque<msg::TransitionBatch> retained, resend;
+    std::uint64_t retained_transitions = 0, resent = 0, unprotected = 0;
+    const std::uint64_t retain_limit = dc.actor_retain_transitions();
     auto last_flow = clock_type::now();
     bool flow_seen = false, warned_replay = false;
     msg::ReplayFlow flow;
@@ -200,21 +208,42 @@ int main(int argc, char** argv) {
           continue;
         }
         accept = flow.accept();
+        durable = flow.durable();
+        // Our entry: what the replay holds of this actor process, and what is on its disk.
+        std::int64_t held = -1;
+        std::uint64_t durable_next = 0;
+        for (std::size_t i = 0; i < flow.actor_id().size(); ++i)
+          if (flow.actor_id()[i] == actor_id && flow.actor_instance()[i] == instance) {
+            held = static_cast<std::int64_t>(flow.last_seq()[i]);
+            durable_next = flow.durable_next()[i];
+          }
         if (flow.instance() != replay_instance) {
-          // A (re)started replay: what was in flight to the old one is gone; restart the window.
+          // A (re)started replay. With snapshots, it holds every batch of ours below durable_next
+          // (what its snapshot had): resend what we kept from there (any it holds already it
+          // drops). Without, what was in flight to the old one is lost.
           if (replay_instance != 0) {
-            // (acked_seq can be ahead of seq when this actor restarted and the replay remembered
-            // its id's earlier sequence numbers.)
-            const auto lost = static_cast<std::uint64_t>(std::max<std::int64_t>(0, static_cast<std::int64_t>(seq) - 1 - acked_seq));
-            lost_in_flight += lost;
-            spdlog::warn("actor {}: replay restarted; {} batches in flight to the old one are lost", actor_id, lost);
+            resend.clear();
+            for (const auto& k : retained)
+              if (k.seq() >= durable_next) resend.push_back(k);
+            if (durable) {
+              spdlog::warn("actor {}: replay restarted; its snapshot holds our batches below {}, we sent up to {}: "
+                           "resending {} kept batches", actor_id, durable_next, last_sent, resend.size());
+            } else {
+              const auto lost = static_cast<std::uint64_t>(std::max<std::int64_t>(0, last_sent - acked_seq));
+              lost_in_flight += lost;
+              spdlog::warn("actor {}: replay restarted; {} batches in flight to the old one are lost", actor_id, lost);
+            }
           }
           replay_instance = flow.instance();
-          acked_seq = static_cast<std::int64_t>(seq) - 1;
+          acked_seq = held;
+          last_sent = held;  // nothing in flight to the new instance
         }
-        for (std::size_t i = 0; i < flow.actor_id().size(); ++i)
-          if (flow.actor_id()[i] == actor_id)
-            acked_seq = std::max(acked_seq, static_cast<std::int64_t>(flow.last_seq()[i]));
+        acked_seq = std::max(acked_seq, held);
+        // Forget what its disk holds.
+        while (!retained.empty() && retained.front().seq() < durable_next) {
+          retained_transitions -= retained.front().count();
+          retained.pop_front();
+        }
         last_flow = clock_type::now();
         flow_seen = true;
         warned_replay = false;
@@ -226,7 +255,7 @@ int main(int argc, char** argv) {
     batch.actor_id(actor_id);
     batch.obs_dim(static_cast<std::uint32_t>(obs_dim));
     batch.action_dim(static_cast<std::uint32_t>(act_dim));
-    const std::uint64_t instance = sd::process_instance_id();
+    batch.instance(instance);
     msg::EpisodeBatch episodes_msg;
     episodes_msg.actor_id(actor_id);
     episodes_msg.instance(instance);
@@ -272,6 +301,9 @@ int main(int argc, char** argv) {
       s.instance(instance);
       s.foreign_writers(learner_binding.foreign_writers());
       s.foreign_messages(learner_binding.foreign_messages());
+      s.resent_batches(resent);
+      s.retained_batches(retained.size());
+      s.unprotected_batches(unprotected);
       stats_writer.write(s);
       latencies.clear();
       last_stats = now;
@@ -302,7 +334,7 @@ int main(int argc, char** argv) {
       auto can_publish = [&] {
         const bool learner = learner_ok();  // first: it also keeps the learner's liveness current
         return flow_seen && accept && tx.matched() > 0 && learner &&
-               static_cast<std::int64_t>(seq) - acked_seq <= static_cast<std::int64_t>(dc.actor_window());
+               last_sent - acked_seq < static_cast<std::int64_t>(dc.actor_window());
       };
       while (!sd::stop_requested() && !expired() && !can_publish()) {
         const auto w0 = clock_type::now();
@@ -340,6 +372,7 @@ int main(int argc, char** argv) {
         batch.seq(seq++);
         while (!sd::stop_requested() && tx.write(batch) == sd::WriteResult::kTimeout) {
         }
+        last_sent = static_cast<std::int64_t>(batch.seq());
         sent += count;
         env_steps = sent;
         maybe_stats();
@@ -398,7 +431,17 @@ int main(int argc, char** argv) {
       batch.done().assign(rows.count, 0);
       for (std::size_t i = 0; i < rows.count; ++i) batch.done()[i] = rows.done[i] > 0.5f ? 1 : 0;
 
-      wait_for_flow(true);
+      // Batches a restarted replay does not have go first, through the same gate (the gate's
+      // own flow poll may be what finds the restart, so this is checked after every opening).
+      for (;;) {
+        wait_for_flow(true);
+        if (resend.empty() || sd::stop_requested() || expired()) break;
+        const msg::TransitionBatch k = std::move(resend.front());
+        resend.pop_front();
+        while (!sd::stop_requested() && tx.write(k) == sd::WriteResult::kTimeout) poll_weights();
+        last_sent = static_cast<std::int64_t>(k.seq());
+        ++resent;
+      }
       if (sd::stop_requested() || expired()) break;
       batch.seq(seq++);
       batch.policy_version(policy_version);
@@ -406,6 +449,18 @@ int main(int argc, char** argv) {
       batch.episodes(ended);
       batch.count(static_cast<std::uint32_t>(batch.reward().size()));
       while (!sd::stop_requested() && tx.write(batch) == sd::WriteResult::kTimeout) poll_weights();
+      last_sent = static_cast<std::int64_t>(batch.seq());
+      if (durable && retain_limit > 0) {
+        retained.push_back(batch);
+        retained_transitions += batch.count();
+        while (retained_transitions > retain_limit) {
+          retained_transitions -= retained.front().count();
+          retained.pop_front();
+          if (unprotected++ == 0)
+            spdlog::warn("actor {}: more than {} transitions sent and not yet in a replay snapshot: the oldest are no "
+                         "longer kept (distributed.actor_retain_transitions)", actor_id, retain_limit);
+        }
+      }
       if (!finished.empty()) {
         sd::fill_episodes(finished, episodes_msg);
         episodes_msg.seq(ep_seq++);
@@ -416,9 +471,11 @@ int main(int argc, char** argv) {
       maybe_stats();
     }
     publish_stats(clock_type::now());
-    spdlog::info("actor {} stopping: {} env steps, {} episodes, {} batches ({} lost in flight to a replay that "
-                 "restarted), policy version {}, peak RSS {:.1f} MiB",
-                 actor_id, env_steps, episodes, seq, lost_in_flight, policy_version, sd::peak_rss_mib());
+    spdlog::info("actor {} stopping: {} env steps, {} episodes, {} batches ({} resent to a replay that restarted, {} "
+                 "lost in flight to one, {} no longer kept before a snapshot had them), policy version {}, peak RSS "
+                 "{:.1f} MiB",
+                 actor_id, env_steps, episodes, seq, resent, lost_in_flight, unprotected, policy_version,
+                 sd::peak_rss_mib());
     return 0;
   });
 }

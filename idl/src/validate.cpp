@@ -147,7 +147,9 @@ std::optional<std::string> validate(const msg::EpisodeBatch& e, std::uint32_t nu
 
 std::optional<std::string> validate(const msg::ReplayFlow& f) {
   if (auto e = check_version(f.schema_version())) return e;
-  if (f.actor_id().size() != f.last_seq().size()) return std::string("actor_id and last_seq sizes differ");
+  const std::size_t n = f.actor_id().size();
+  if (f.last_seq().size() != n || f.actor_instance().size() != n || f.durable_next().size() != n)
+    return std::string("actor_id, last_seq, actor_instance and durable_next sizes differ");
   return std::nullopt;
 }
 

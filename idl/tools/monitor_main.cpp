@@ -75,6 +75,11 @@ void fields(const msg::ActorStats& s, F&& f) {
   f("weights_latency_max_ms", s.weights_latency_max_ms());
   f("flow_wait_fraction", s.flow_wait_fraction());
   f("uptime_s", s.uptime_s());
+  f("foreign_writers", s.foreign_writers());
+  f("foreign_messages", s.foreign_messages());
+  f("resent_batches", s.resent_batches());
+  f("retained_batches", s.retained_batches());
+  f("unprotected_batches", s.unprotected_batches());
 }
 
 template <class F>
@@ -98,6 +103,13 @@ void fields(const msg::ReplayStats& s, F&& f) {
   f("policy_lag_p99", s.policy_lag_p99());
   f("policy_lag_max", s.policy_lag_max());
   f("uptime_s", s.uptime_s());
+  f("foreign_writers", s.foreign_writers());
+  f("foreign_messages", s.foreign_messages());
+  f("refused", s.refused());
+  f("stale_priorities", s.stale_priorities());
+  f("capped_batches", s.capped_batches());
+  f("duplicate_batches", s.duplicate_batches());
+  f("lost_batches", s.lost_batches());
 }
 
 template <class F>
@@ -422,6 +434,17 @@ int main(int argc, char** argv) {
         }
       };
 
+      // A process that reports messages from a participant other than the learner it bound to:
+      // warned about once per rise of its count (plain mode lets anyone on the domain write).
+      std::map<std::string, std::uint64_t> foreign_seen;
+      auto warn_foreign = [&](const std::string& who, std::uint32_t writers, std::uint64_t messages) {
+        auto& seen = foreign_seen[who];
+        if (messages <= seen) return;
+        spdlog::warn("{} ignored {} messages from {} participant(s) other than the learner it is bound to "
+                     "({} since the last warning): someone else is writing on the run's control topics",
+                     who, messages, writers, messages - seen);
+        seen = messages;
+      };
       msg::ActorStats a;
       msg::ReplayStats r;
       msg::LearnerStats l;
@@ -436,6 +459,7 @@ int main(int argc, char** argv) {
           entry.sample = a;
           entry.heard = t;
           write_row(actors_csv.get(), seconds(t - t0), a);
+          warn_foreign("actor " + std::to_string(a.actor_id()), a.foreign_writers(), a.foreign_messages());
         });
         drain(replay_reader, r, 20ms, [&](clock_type::time_point t) {
           if (r.schema_version() != msg::TYPES_VERSION) return reject("ReplayStats", r.schema_version(), t);
@@ -443,6 +467,7 @@ int main(int argc, char** argv) {
           st.replay->sample = r;
           st.replay->heard = t;
           write_row(replay_csv.get(), seconds(t - t0), r);
+          warn_foreign("replay", r.foreign_writers(), r.foreign_messages());
         });
         drain(learner_reader, l, 20ms, [&](clock_type::time_point t) {
           if (l.schema_version() != msg::TYPES_VERSION) return reject("LearnerStats", l.schema_version(), t);

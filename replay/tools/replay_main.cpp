@@ -28,6 +28,7 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <filesystem>
 #include <memory>
 #include <thread>
@@ -46,6 +47,7 @@
 #include "skyforge/nn/mlp.h"
 #include "skyforge/replay/replay.h"
 #include "skyforge/replay/schedule.h"
+#include "skyforge/replay/sequences.h"
 #include "skyforge/sim/env.h"
 
 namespace {
@@ -239,7 +241,12 @@ int main(int argc, char** argv) {
 
     sh.backlog_cap = 4 * dc.max_update_backlog();
     const bool keep_flying = dc.on_learner_loss() == skyforge::config::Distributed::KEEP_FLYING;
-    std::map<std::uint32_t, std::uint64_t> last_seq;  // per actor
+    // Per actor: the batches stored (below `next` of its instance) and those a written snapshot
+    // holds (durable; published in ReplayFlow so actors can forget them).
+    skyforge::replay::ActorSequences seqs;
+    using Positions = std::map<std::uint32_t, skyforge::replay::ActorSequences::Position>;
+    std::mutex durable_mu;
+    std::optional<Positions> newly_durable;  // set by the snapshot writer thread once a write is done
     std::uint64_t restored_rejected = 0;
     const double max_updates_per_transition = dc.max_updates_per_transition();
 
@@ -262,7 +269,7 @@ int main(int argc, char** argv) {
           sh.served = snap.served_updates();
           sh.episodes = snap.episodes();
           restored_rejected = snap.rejected();
-          for (const auto& a : snap.actors()) last_seq[a.actor_id()] = a.last_seq();
+          seqs.restore(snap.actors());
           spdlog::info("replay: reloaded {} ({} transitions, {} inserted in all, {} updates served) in {:.0f} ms",
                        it->second, buffer.size(), buffer.stats().inserted, sh.served,
                        1e3 * sd::seconds_since(t_load));
@@ -353,6 +360,7 @@ int main(int argc, char** argv) {
     // background thread so ingestion continues; a period is skipped while one is being written.
     std::thread snapshot_writer;
     std::atomic<bool> snapshot_busy{false};
+    // The snapshot and the actor positions it holds (durable once written).
     auto take_snapshot = [&] {
       auto snap = std::make_shared<skyforge::config::ReplaySnapshot>();
       snap->set_config(skyforge::to_text(cfg));
@@ -365,28 +373,31 @@ int main(int argc, char** argv) {
         snap->set_episodes(sh.episodes);
         snap->set_rejected(rejected_locked());
       }
-      for (const auto& [a, q] : last_seq) {
-        auto* e = snap->add_actors();
-        e->set_actor_id(a);
-        e->set_last_seq(q);
-      }
-      return snap;
+      auto positions = std::make_shared<Positions>(seqs.snapshot());
+      seqs.save(*snap->mutable_actors(), *positions);
+      return std::pair{snap, positions};
     };
-    auto write_snapshot = [&](std::shared_ptr<skyforge::config::ReplaySnapshot> snap) {
+    auto write_snapshot = [&](const std::pair<std::shared_ptr<skyforge::config::ReplaySnapshot>,
+                                              std::shared_ptr<Positions>>& taken) {
+      const auto& snap = taken.first;
       const auto t_w = clock_type::now();
       const std::string path = snapshots->path(snap->replay().inserted());
       skyforge::write_checkpoint(path, "replay", *snap);
       snapshots->prune();
+      {
+        std::lock_guard<std::mutex> lock(durable_mu);
+        newly_durable = *taken.second;
+      }
       spdlog::info("replay: snapshot {} ({} transitions) written in {:.0f} ms", path, snap->replay().size(),
                    1e3 * sd::seconds_since(t_w));
     };
     auto snapshot_async = [&] {
       if (!snapshots || snapshot_busy.exchange(true)) return;
       if (snapshot_writer.joinable()) snapshot_writer.join();
-      auto snap = take_snapshot();
-      snapshot_writer = std::thread([&, snap] {
+      auto taken = take_snapshot();
+      snapshot_writer = std::thread([&, taken] {
         try {
-          write_snapshot(snap);
+          write_snapshot(taken);
         } catch (const std::exception& e) {
           spdlog::error("replay: snapshot failed: {}", e.what());
         }
@@ -408,11 +419,22 @@ int main(int argc, char** argv) {
       flow.accept(ok);
       flow.backlog_updates(backlog);
       flow.inserted(buffer.stats().inserted);
+      {
+        std::lock_guard<std::mutex> lock(durable_mu);
+        if (newly_durable) seqs.mark_durable(*newly_durable);
+        newly_durable.reset();
+      }
       flow.actor_id().clear();
       flow.last_seq().clear();
-      for (const auto& [a, s] : last_seq) {
+      flow.actor_instance().clear();
+      flow.durable_next().clear();
+      flow.durable(snapshots != nullptr);
+      for (const auto& [a, pos] : seqs.positions()) {
+        if (pos.next == 0) continue;
         flow.actor_id().push_back(a);
-        flow.last_seq().push_back(s);
+        flow.last_seq().push_back(skyforge::replay::ActorSequences::highest(pos));
+        flow.actor_instance().push_back(pos.instance);
+        flow.durable_next().push_back(seqs.durable_next(a, pos.instance));
       }
       flow_writer.write(flow);
     };
@@ -452,7 +474,9 @@ int main(int argc, char** argv) {
         s.policy_lag_max(lags.back());
         lags.clear();
       }
-      s.actors(static_cast<std::uint32_t>(last_seq.size()));
+      s.actors(static_cast<std::uint32_t>(seqs.positions().size()));
+      s.duplicate_batches(seqs.duplicates());
+      s.lost_batches(seqs.lost());
       s.uptime_s(std::chrono::duration<double>(now - t0).count());
       stats_writer.write(s);
       inserted_at_stats = st.inserted;
@@ -483,6 +507,9 @@ int main(int argc, char** argv) {
         bad_batches.reject(*why + " (actor " + std::to_string(b.actor_id()) + ", seq " + std::to_string(b.seq()) + ")");
         continue;
       }
+      // A batch resent after a restart that is stored already: dropped (counted).
+      if (seqs.check(b.actor_id(), b.instance(), b.seq()) == skyforge::replay::ActorSequences::Verdict::kDuplicate)
+        continue;
       done.resize(b.count());
       for (std::size_t i = 0; i < done.size(); ++i) done[i] = static_cast<float>(b.done()[i]);
       // Inserts never wait here: actors are throttled through ReplayFlow instead (a blocked
@@ -495,7 +522,7 @@ int main(int argc, char** argv) {
           spdlog::warn("replay: a batch refused by the samples-per-insert limiter (replay.error_buffer too small?)");
         continue;
       }
-      last_seq[b.actor_id()] = b.seq();
+      seqs.stored(b.actor_id(), b.instance(), b.seq());
       ++batches_since_flow;
       last_insert = clock_type::now();
       if (first_count == ~0ull) {

@@ -7,8 +7,11 @@
 #            checkpoint (written every second here); it resumes at the checkpoint's update
 #            count, the actors take the new instance's weights and training continues.
 #   replay   kill -9 the replay server. The launcher restarts it; it reloads its newest
-#            snapshot (every second here); actors see the new instance, reset their window and
-#            publish again, the learner is served again; nothing is done by hand.
+#            snapshot (every second here); actors see the new instance, resend every batch they
+#            kept that the snapshot does not hold (they keep each until a snapshot on disk has
+#            it), and publish again; the learner is served again; nothing is done by hand.
+#            Nothing acknowledged is lost: the new replay's sequence of every actor has no
+#            hole (ReplayStats.lost_batches 0) once it is past the kill point.
 #   pause    as learner, with distributed.on_learner_loss: PAUSE: the actors stop stepping
 #            once the learner is silent for the liveness timeout, and go on when it is back.
 #   silent   SIGSTOP an actor: the learner reports it silent within the liveness timeout (3 s)
@@ -112,11 +115,20 @@ replay)
   t_recover=$(now_ms)
   wait_for 30 above "$run/monitor/learner.csv" updates "$(( upd_kill + 500 ))" ||
     fail "the learner was not served again after the replay restart"
-  in_flight=$(grep -h -o "replay restarted; [0-9]* batches" "$run"/logs/actor_*.log | awk '{s += $3} END {print s + 0}')
+  # Every actor resent what the snapshot lacked: no hole in any actor's sequence, none given up.
+  last_row() { tail -n 1 "$1" | cut -d, -f"$(col "$1" "$2")"; }
+  lost=$(last_row "$run/monitor/replay.csv" lost_batches)
+  dup=$(last_row "$run/monitor/replay.csv" duplicate_batches)
+  resent=$(grep -h -o "resending [0-9]* kept batches" "$run"/logs/actor_*.log | awk '{s += $2} END {print s + 0}')
+  unprotected=$(max_of "$run/monitor/actors.csv" unprotected_batches)
+  [[ "$lost" == 0 ]] || fail "the restarted replay misses $lost acknowledged batches (ReplayStats.lost_batches)"
+  [[ "$unprotected" == 0 ]] || fail "an actor dropped $unprotected batches before a snapshot had them"
+  grep -q "resending" "$run/logs/actor_0.log" && grep -q "resending" "$run/logs/actor_1.log" ||
+    fail "an actor did not resend after the restart"
   echo "replay kill: detection $(( t_detect - t_kill )) ms, snapshot reloaded $(( t_reloaded - t_kill )) ms," \
        "inserting past the kill point again $(( t_recover - t_kill )) ms after it;" \
-       "transitions lost: $(( ins_kill - restored )) stored after the last snapshot (${restored} restored of >= ${ins_kill})" \
-       "+ $in_flight batches in flight from the actors"
+       "${restored} transitions restored (of >= ${ins_kill} stored at the kill), $resent batches resent by the actors" \
+       "($dup already held, dropped); acknowledged batches lost: $lost"
   ;;
 pause)
   victim=$(pid_of learner)

@@ -23,6 +23,7 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "rogue_util.h"
@@ -38,6 +39,13 @@ using clock_type = std::chrono::steady_clock;
 using rogue::Child;
 
 constexpr std::uint64_t kForgedVersion = 1ull << 39;
+// Inside a predicate: a failed write fails the test and ends the wait.
+#define ASSERT_EQ_OR_FALSE(write)                                      \
+  do {                                                                 \
+    const auto rc_ = (write);                                          \
+    EXPECT_EQ(rc_, WriteResult::kOk);                                  \
+    if (rc_ != WriteResult::kOk) return false;                         \
+  } while (0)
 constexpr std::uint32_t kRogueActor = 201;
 
 msg::TransitionBatch forged_batch(std::uint32_t obs_dim, std::uint64_t seq, std::uint32_t episodes) {
@@ -70,7 +78,7 @@ TEST(RogueHijack, ARunFinishesByItselfUnderScheduleInflationWeightsHijackAndFore
       "--set", "schedule { mode: PER_EPISODE }",  // the mode whose updates ended episodes drive
       "--set", "replay { prioritized: true capacity: 200000 min_size_to_sample: 500 }",
       "--set", "curriculum { enabled: false start_stage: 0 }",
-      "--set", "trainer { total_steps: 20000 eval_interval_steps: 100000000 checkpoint_interval_steps: 100000000 }",
+      "--set", "trainer { total_steps: 60000 eval_interval_steps: 100000000 checkpoint_interval_steps: 100000000 }",
       "--log-level", "info"};
   auto with = [&](std::vector<std::string> head, const std::vector<std::string>& tail = {}) {
     head.insert(head.end(), common.begin(), common.end());
@@ -132,9 +140,15 @@ TEST(RogueHijack, ARunFinishesByItselfUnderScheduleInflationWeightsHijackAndFore
       return actors.size() == 2 && pred(actors[0]) && pred(actors[1]);
     };
 
-    // The run is up: both actors fly a learner policy, the replay stores and serves.
-    ASSERT_TRUE(wait_until([&] { return both_actors([](const auto& s) { return s.policy_version() > 0; }) && rs.updates_served() > 0; }, 90s))
-        << "the run did not come up" << logs();
+    // The run is up: both actors fly a learner policy, the replay stores and serves, and holds
+    // 100 x 128 transitions, so that an ended episode pays the full epochs x max_minibatches
+    // (300) updates: 64 claimed episodes would add 19,200, over the cap of 100 x 64 whatever
+    // the replay size, while the actors' own batches (32 transitions, at most a few ended
+    // episodes) stay under theirs.
+    ASSERT_TRUE(wait_until([&] {
+      return both_actors([](const auto& s) { return s.policy_version() > 0; }) && rs.updates_served() > 0 &&
+             rs.size() >= 12800;
+    }, 90s)) << "the run did not come up" << logs();
     msg::PolicyWeights real;
     ASSERT_TRUE(weights_in.take(real, 10s)) << "no weights from the learner on the topic";
     const std::uint32_t obs_dim = static_cast<std::uint32_t>(real.layer_sizes()[0]);
@@ -152,16 +166,17 @@ TEST(RogueHijack, ARunFinishesByItselfUnderScheduleInflationWeightsHijackAndFore
     EXPECT_TRUE(wait_until([&] { return rs.rejected() >= before.rejected() + 1 && rs.capped_batches() >= 1; }, 20s))
         << "rejected " << before.rejected() << " -> " << rs.rejected() << ", capped " << rs.capped_batches();
     EXPECT_EQ(rs.rejected(), before.rejected() + 1) << "only the batch claiming 100000 episodes is invalid";
-    EXPECT_EQ(rs.capped_batches(), 1u) << "no batch of the real actors claims more than 40 updates per transition";
     const std::uint64_t scheduled_jump = rs.updates_scheduled() - before.updates_scheduled();
+    // Uncapped, the batch of 64 claimed episodes alone would have added 19,200 (at most a few
+    // hundred come from the actors in the moment this took).
+    EXPECT_LT(scheduled_jump, 19200u) << "the forged batch's updates were not capped";
     std::printf("attack 1: episodes=100000 batch rejected (rejected %llu -> %llu); episodes=64 batch stored with its "
                 "updates capped (capped_batches %llu); scheduled %llu -> %llu (+%llu, of which the cap allows the "
-                "forged batch at most 2560); the unpatched replay would have added 30,000,000 and 19,200\n",
+                "forged batch at most 6400); the unpatched replay would have added 30,000,000 and 19,200\n",
                 static_cast<unsigned long long>(before.rejected()), static_cast<unsigned long long>(rs.rejected()),
                 static_cast<unsigned long long>(rs.capped_batches()),
                 static_cast<unsigned long long>(before.updates_scheduled()),
                 static_cast<unsigned long long>(rs.updates_scheduled()), static_cast<unsigned long long>(scheduled_jump));
-    EXPECT_LT(scheduled_jump, 100000u);
 
     // ---- 2: weights and stage hijack with the learner's own instance id ----
     TopicWriter<msg::PolicyWeights> weights_out(p);
@@ -181,7 +196,13 @@ TEST(RogueHijack, ARunFinishesByItselfUnderScheduleInflationWeightsHijackAndFore
     stage.name("C4_disturbances");
     ASSERT_TRUE(weights_out.wait_for_readers(2, 10s));
     ASSERT_TRUE(stage_out.wait_for_readers(2, 10s));
-    ASSERT_EQ(weights_out.write(forged), WriteResult::kOk);
+    // The weights topic keeps the newest sample only, and the learner publishes every few
+    // milliseconds: a single forged sample can be overwritten before an actor takes it (then
+    // it is neither applied nor counted). Sent ten times, 20 ms apart, some reach each actor.
+    for (int k = 0; k < 10; ++k) {
+      ASSERT_EQ(weights_out.write(forged), WriteResult::kOk);
+      std::this_thread::sleep_for(20ms);
+    }
     ASSERT_EQ(stage_out.write(stage), WriteResult::kOk);
     EXPECT_TRUE(wait_until([&] { return both_actors([](const auto& s) { return s.foreign_messages() >= 2 && s.foreign_writers() == 1; }); }, 20s))
         << "actor 0 foreign " << actors[0].foreign_messages() << ", actor 1 foreign " << actors[1].foreign_messages();
@@ -202,11 +223,21 @@ TEST(RogueHijack, ARunFinishesByItselfUnderScheduleInflationWeightsHijackAndFore
     pu.index({199999});  // below the capacity (valid), far beyond the size
     pu.generation({0});
     pu.priority({1e9});
-    ASSERT_EQ(requests.write(req), WriteResult::kOk);
-    ASSERT_EQ(priorities.write(pu), WriteResult::kOk);
+    // (A volatile reader drops what was written before it matched the writer, which can be after
+    // the writer matched it: both are written again every 200 ms until the replay has seen them.)
     const std::uint64_t served_then = rs.updates_served();
-    EXPECT_TRUE(wait_until([&] { return rs.foreign_messages() >= 2 && rs.foreign_writers() == 1 && rs.updates_served() > served_then + 100; }, 20s))
-        << "replay foreign " << rs.foreign_messages() << ", served " << served_then << " -> " << rs.updates_served();
+    EXPECT_TRUE(wait_until([&] {
+      ASSERT_EQ_OR_FALSE(requests.write(req));
+      ASSERT_EQ_OR_FALSE(priorities.write(pu));
+      std::this_thread::sleep_for(100ms);
+      return rs.foreign_messages() >= 2 && rs.foreign_writers() == 1 && rs.updates_served() > served_then + 100;
+    }, 20s))
+        << "replay foreign " << rs.foreign_messages() << " from " << rs.foreign_writers() << " writers, rejected "
+        << rs.rejected() << ", served " << served_then << " -> " << rs.updates_served();
+
+    // Everything above must have happened while the learner ran: once it is gone, the next
+    // participant to send is taken as its successor (a restarted learner), by design.
+    ASSERT_EQ(::waitpid(learner.pid, nullptr, WNOHANG), 0) << "the learner finished before the attacks were checked";
 
     // ---- the run finishes by itself ----
     const auto t_wait = clock_type::now();
