@@ -117,7 +117,17 @@ int main(int argc, char** argv) {
       } catch (const skyforge::CheckpointError& e) {
         throw skyforge::CheckpointError(resume_file + ": " + e.what());
       }
-      if (ckpt.norm_mean_size() == obs_dim && ckpt.norm_std_size() == obs_dim) {
+      // The last normaliser the replay sent (none in a checkpoint written before the first
+      // sample batch: then the environment's, as at a fresh start). Any other size is corrupt.
+      if (ckpt.norm_mean_size() != 0 || ckpt.norm_std_size() != 0) {
+        if (ckpt.norm_mean_size() != obs_dim || ckpt.norm_std_size() != obs_dim)
+          throw skyforge::CheckpointError(resume_file + ": normaliser of " + std::to_string(ckpt.norm_mean_size()) +
+                                          "/" + std::to_string(ckpt.norm_std_size()) + " values, expected " +
+                                          std::to_string(obs_dim));
+        for (int i = 0; i < obs_dim; ++i)
+          if (!std::isfinite(ckpt.norm_mean(i)) || !(ckpt.norm_std(i) > 0) || !std::isfinite(ckpt.norm_std(i)))
+            throw skyforge::CheckpointError(resume_file + ": normaliser entry " + std::to_string(i) + " is not finite "
+                                            "with a positive std");
         norm_mean.assign(ckpt.norm_mean().begin(), ckpt.norm_mean().end());
         norm_std.assign(ckpt.norm_std().begin(), ckpt.norm_std().end());
       }
@@ -146,11 +156,16 @@ int main(int argc, char** argv) {
     if (!resume_file.empty())
       spdlog::info("resumed from {}: {} updates, policy version {}, {} env steps, stage {}", resume_file, agent.updates(),
                    agent.actor_updates(), env_steps, cfg.curriculum().stage(curriculum.stage()).name());
+    std::uint64_t failed_weights_writes = 0;
     auto publish_weights = [&] {
       auto w = sd::to_weights(agent.actor(), norm_mean, norm_std, static_cast<std::uint64_t>(agent.actor_updates()),
                                     env_steps);
       w.instance(instance);
-      weights_writer.write(w);
+      // (Keep-last 1: a write does not wait for readers. A failure is reported once; the next
+      // publication, a few updates later, carries newer weights anyway.)
+      if (weights_writer.write(w) != sd::WriteResult::kOk && failed_weights_writes++ == 0)
+        spdlog::warn("learner: weights could not be written (version {}); actors fly the previous ones until the next",
+                     w.version());
     };
     auto publish_stage = [&] {
       msg::CurriculumStage s;
@@ -158,7 +173,12 @@ int main(int argc, char** argv) {
       s.stage(static_cast<std::uint32_t>(curriculum.stage()));
       s.name(cfg.curriculum().stage(curriculum.stage()).name());
       s.learner_updates(static_cast<std::uint64_t>(agent.updates()));
-      stage_writer.write(s);
+      // A lost stage would leave the actors in the old one until the next promotion: retried.
+      sd::WriteResult r = sd::WriteResult::kError;
+      for (int attempt = 0; attempt < 5 && (r = stage_writer.write(s)) != sd::WriteResult::kOk; ++attempt) {
+      }
+      if (r != sd::WriteResult::kOk)
+        spdlog::error("learner: curriculum stage {} could not be published after 5 attempts", s.stage());
     };
     publish_stage();
     publish_weights();
