@@ -45,6 +45,7 @@
 #include "skyforge/dds/validate.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
 #include "skyforge/nn/mlp.h"
+#include "skyforge/replay/flow_gate.h"
 #include "skyforge/replay/replay.h"
 #include "skyforge/replay/schedule.h"
 #include "skyforge/replay/sequences.h"
@@ -72,11 +73,9 @@ struct Shared {
   std::uint32_t foreign_writers = 0;
   std::atomic<bool> serve_failed{false};
   std::uint64_t learner_version = 0;        // from the latest request
-  clock_type::time_point learner_seen = clock_type::now();  // latest SampleRequest
-  std::uint64_t backlog_cap = 0;            // 4 x distributed.max_update_backlog (0 = none)
-  bool learner_was_absent = false;          // set while no learner is heard; the cap applies once
-  bool learner_heard = false;               // a SampleRequest ever arrived
-  explicit Shared(skyforge::replay::UpdateSchedule s) : schedule(std::move(s)) {}
+  skyforge::replay::FlowGate gate;          // accept, learner liveness, the outage cap
+  Shared(skyforge::replay::UpdateSchedule s, const skyforge::replay::FlowGate::Config& g)
+      : schedule(std::move(s)), gate(g) {}
 };
 
 std::chrono::milliseconds to_ms(double seconds) {
@@ -149,8 +148,7 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
       while (pending.size() > max_pending) pending.pop_front();
       std::lock_guard<std::mutex> lock(sh.mu);
       sh.learner_version = std::max(sh.learner_version, req.learner_version());
-      sh.learner_seen = clock_type::now();
-      sh.learner_heard = true;
+      sh.gate.learner_heard(clock_type::now());
     }
     {
       std::lock_guard<std::mutex> lock(sh.mu);
@@ -170,15 +168,13 @@ void serve_loop(sd::Participant& participant, skyforge::replay::ReplayBuffer& bu
     {
       std::unique_lock<std::mutex> lock(sh.mu);
       sh.cv.wait_for(lock, ms(20), [&] { return sh.schedule.scheduled() > sh.served; });
-      // Updates owed while no learner was there are capped at max_update_backlog: a returning
-      // learner resumes the data-to-update ratio instead of replaying the whole outage.
-      if (sh.learner_was_absent && sh.backlog_cap > 0 && sh.schedule.scheduled() - sh.served > sh.backlog_cap)
-        sh.served = sh.schedule.scheduled() - sh.backlog_cap;
-      sh.learner_was_absent = false;
-      const std::uint64_t owed = sh.schedule.scheduled() - sh.served;
+      // Updates owed while no learner was there are capped (FlowGate): a returning learner
+      // resumes the data-to-update ratio instead of replaying the whole outage.
+      sh.served = sh.gate.served_for_return(sh.schedule.scheduled(), sh.served);
+      const std::uint64_t owed = sh.schedule.scheduled() > sh.served ? sh.schedule.scheduled() - sh.served : 0;
       k = static_cast<std::uint32_t>(std::min<std::uint64_t>(owed, pending.front().num_batches()));
       if (k == 0) {
-        sh.learner_seen = clock_type::now();  // its request waits for data: the learner is there
+        sh.gate.learner_heard(clock_type::now());  // its request waits for data: the learner is there
         continue;
       }
       sh.served += k;
@@ -233,14 +229,17 @@ int main(int argc, char** argv) {
     const skyforge::sim::EnvModel model(cfg);
     const skyforge::replay::ReplayConfig rc = skyforge::replay::replay_config(cfg.replay(), model.obs_dim(), 3);
     skyforge::replay::ReplayBuffer buffer(rc);
-    Shared sh(skyforge::replay::UpdateSchedule(cfg.schedule(), cfg.agent().batch_size(), rc.min_size_to_sample));
+    skyforge::replay::FlowGate::Config gate;
+    gate.max_backlog = dc.max_update_backlog();
+    gate.liveness_timeout_s = dc.liveness_timeout_s();
+    gate.keep_flying = dc.on_learner_loss() == skyforge::config::Distributed::KEEP_FLYING;
+    gate.outage_cap = 4 * dc.max_update_backlog();
+    Shared sh(skyforge::replay::UpdateSchedule(cfg.schedule(), cfg.agent().batch_size(), rc.min_size_to_sample), gate);
     sh.running_norm = cfg.normalization().mode() == skyforge::config::Normalization::RUNNING;
     sh.static_mean.assign(model.norm_mean().begin(), model.norm_mean().end());
     sh.static_std.assign(model.norm_std().begin(), model.norm_std().end());
     sh.normalizer = skyforge::nn::RunningNormalizer(sh.static_mean, sh.static_std, cfg.normalization().prior_count());
 
-    sh.backlog_cap = 4 * dc.max_update_backlog();
-    const bool keep_flying = dc.on_learner_loss() == skyforge::config::Distributed::KEEP_FLYING;
     // Per actor: the batches stored (below `next` of its instance) and those a written snapshot
     // holds (durable; published in ReplayFlow so actors can forget them).
     skyforge::replay::ActorSequences seqs;
@@ -337,23 +336,15 @@ int main(int argc, char** argv) {
     msg::ReplayFlow flow;
     flow.schema_version(msg::TYPES_VERSION);
     flow.instance(instance);
-    bool learner_lost = false;
+    // With KEEP_FLYING, a silent learner does not stop the actors: their transitions are stored
+    // (the ring keeps the newest) and the owed updates are capped when it returns (FlowGate).
     auto accepting = [&] {
       std::lock_guard<std::mutex> lock(sh.mu);
-      const std::uint64_t backlog = sh.schedule.scheduled() - sh.served;
-      // With KEEP_FLYING, a silent learner does not stop the actors: their transitions are
-      // stored (the ring keeps the newest) and the owed updates are capped when it returns.
-      // (Only a learner that was there can go missing: none is expected before its first request.)
-      const bool absent = sh.learner_heard &&
-                          std::chrono::duration<double>(clock_type::now() - sh.learner_seen).count() >
-                              dc.liveness_timeout_s();
-      if (absent != learner_lost)
-        spdlog::warn("replay: {}", absent ? "no sample request from a learner for a while: learner silent"
-                                          : "learner back");
-      learner_lost = absent;
-      if (absent) sh.learner_was_absent = true;
-      const bool ok = dc.max_update_backlog() == 0 || backlog <= dc.max_update_backlog() || (absent && keep_flying);
-      return std::pair<bool, std::uint64_t>{ok, backlog};
+      const auto d = sh.gate.decide(sh.schedule.scheduled(), sh.served, clock_type::now());
+      if (d.changed)
+        spdlog::warn("replay: {}", d.learner_absent ? "no sample request from a learner for a while: learner silent"
+                                                    : "learner back");
+      return std::pair<bool, std::uint64_t>{d.accept, d.backlog};
     };
     // Snapshot: the state is copied here (the ingest thread owns the schedule, normaliser and
     // sequence numbers; the buffer copy holds its lock briefly), serialised and written by a
