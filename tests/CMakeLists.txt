@@ -33,6 +33,7 @@ skyforge_test(td3_learn_point_mass SOURCES learner/learn_point_mass_test.cpp DEP
 skyforge_test(learn_curriculum SOURCES learner/curriculum_test.cpp DEPS skyforge::learner_core)
 skyforge_test(learn_mirror SOURCES learner/augment_test.cpp DEPS skyforge::learner_core)
 skyforge_test(learn_policy SOURCES learner/policy_test.cpp DEPS skyforge::actor_core)
+skyforge_test(fault_outbox SOURCES fault/outbox_test.cpp DEPS skyforge::actor_core)
 skyforge_test(learn_c1_td3_small SOURCES learner/learn_c1_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
 skyforge_test(learn_trainer SOURCES learner/trainer_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
 skyforge_test(eval_protocol SOURCES learner/evaluation_test.cpp DEPS skyforge::learner_core TIMEOUT 120)
