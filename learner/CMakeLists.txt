@@ -5,5 +5,5 @@ skyforge_library(learner_core
   DEPS skyforge::common skyforge::replay_core skyforge::actor_core skyforge::sim)
 
 skyforge_executable(skyforge_train SOURCES tools/train_main.cpp DEPS skyforge::learner_core CLI11::CLI11)
-skyforge_executable(skyforge_learner SOURCES tools/learner_main.cpp DEPS skyforge::learner_core skyforge::dds_bridge CLI11::CLI11)
+skyforge_executable(skyforge_learner SOURCES tools/learner_main.cpp tools/learner_node.cpp DEPS skyforge::learner_core skyforge::dds_bridge CLI11::CLI11)
 skyforge_executable(skyforge_eval SOURCES tools/eval_main.cpp DEPS skyforge::learner_core CLI11::CLI11)

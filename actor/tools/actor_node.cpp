@@ -148,9 +148,10 @@ void ActorNode::poll_stage() {
 bool ActorNode::learner_alive() {
   msg::LearnerStats ls;
   PeerId from{};
+  // The heartbeat goes through the binding too: a restarted learner is bound by its first
+  // LearnerStats once the old one is gone, without waiting for its next weights.
   while (learner_stats_.take(ls, ms(0), &from))
-    if (ls.schema_version() == msg::TYPES_VERSION && (!learner_binding_.bound() || from == learner_binding_.peer()))
-      last_learner_ = clock_type::now();
+    if (ls.schema_version() == msg::TYPES_VERSION && from_learner(from, "learner stats")) last_learner_ = clock_type::now();
   const double silent = dds::seconds_since(last_learner_);
   const bool alive = silent <= dc_.liveness_timeout_s();
   if (!alive && !learner_lost_)

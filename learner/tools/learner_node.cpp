@@ -1,0 +1,490 @@
+#include "learner_node.h"
+
+#include <google/protobuf/text_format.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "skyforge/actor/policy.h"
+#include "skyforge/common/checkpoint.h"
+#include "skyforge/common/config.h"
+#include "skyforge/common/process_time.h"
+#include "skyforge/dds/bridge.h"
+#include "skyforge/dds/validate.h"
+#include "skyforge/learner/evaluation.h"
+#include "skyforge/learner/trainer.h"
+
+namespace skyforge::learner_node {
+namespace {
+
+namespace sl = skyforge::learner;
+using ms = std::chrono::milliseconds;
+
+std::string run_dir_of(const config::Experiment& cfg, const std::string& given) {
+  if (!given.empty()) return given;
+  return cfg.trainer().run_dir().empty() ? "runs/" + cfg.name() : cfg.trainer().run_dir();
+}
+
+}  // namespace
+
+LearnerNode::LearnerNode(const config::Experiment& cfg, const dds::ProcessOptions& po, const Options& opt)
+    : cfg_(cfg),
+      dc_(cfg.distributed()),
+      tc_(cfg.trainer()),
+      run_dir_(run_dir_of(cfg, opt.run_dir)),
+      model_(cfg),
+      obs_dim_(model_.obs_dim()),
+      act_dim_(sim::kActionDim),
+      agent_(cfg.agent(), obs_dim_, act_dim_, derive_seed(cfg.seed(), 200)),
+      curriculum_(cfg.curriculum()),
+      norm_mean_(model_.norm_mean().begin(), model_.norm_mean().end()),
+      norm_std_(model_.norm_std().begin(), model_.norm_std().end()),
+      prioritized_(cfg.replay().prioritized()),
+      batch_size_(cfg.agent().batch_size()),
+      resumed_(load_resume(opt.resume_path)),
+      rec_(resumed_ ? sl::RunRecorder(run_dir_, cfg, {ckpt_.env_steps()}) : sl::RunRecorder(run_dir_, cfg)),
+      instance_(dds::process_instance_id()),
+      participant_(po.domain_options("skyforge_learner")),
+      weights_writer_(participant_),
+      stage_writer_(participant_),
+      stats_writer_(participant_),
+      request_writer_(participant_),
+      priority_writer_(participant_),
+      samples_(participant_),
+      episodes_reader_(participant_),
+      actor_stats_(participant_),
+      num_stages_(static_cast<std::uint32_t>(cfg.curriculum().stage_size())),
+      env_steps_(ckpt_.env_steps()),
+      episodes_(ckpt_.episodes()),
+      wall_offset_(ckpt_.wall_s()),
+      cpu0_(process_cpu_seconds()),
+      mirror_(cfg.agent().mirror_augmentation() ? sl::Mirror(model_) : sl::Mirror()),
+      mirror_rng_(derive_seed(cfg.seed(), 410)) {
+  spdlog::info("learner on domain {}: {} {}-{}, batch {}, weights every {} updates, stage {}, run dir {}", po.domain,
+               agent_.is_td3() ? "TD3" : "DDPG", cfg.agent().actor_hidden(0),
+               cfg.agent().actor_hidden(cfg.agent().actor_hidden_size() - 1), batch_size_, dc_.weights_every_updates(),
+               cfg.curriculum().stage(curriculum_.stage()).name(), run_dir_);
+  for (const auto& a : ckpt_.actors()) actors_[a.actor_id()].env_steps = a.env_steps();
+  if (resumed_)
+    spdlog::info("resumed from {}: {} updates, policy version {}, {} env steps, stage {}", resume_file_,
+                 agent_.updates(), agent_.actor_updates(), env_steps_, cfg.curriculum().stage(curriculum_.stage()).name());
+  weights_at_ = static_cast<std::uint64_t>(agent_.updates());
+  next_metrics_ = next_after(tc_.metrics_interval_steps());
+  next_eval_ = next_after(tc_.eval_interval_steps());
+  next_ckpt_ = next_after(tc_.checkpoint_interval_steps());
+  next_snapshot_ = tc_.snapshot_interval_s() > 0
+                       ? (std::floor(wall() / tc_.snapshot_interval_s()) + 1) * tc_.snapshot_interval_s()
+                       : 0;
+  updates_at_stats_ = updates_at_print_ = static_cast<std::uint64_t>(agent_.updates());
+  steps_at_print_ = env_steps_;
+  pu_.schema_version(msg::TYPES_VERSION);
+}
+
+// --resume: agent, curriculum, counters and the last normaliser from the checkpoint.
+bool LearnerNode::load_resume(const std::string& path) {
+  if (path.empty()) return false;
+  resume_file_ = resolve_resume_path(path, "learner_");
+  read_checkpoint(resume_file_, "learner", ckpt_);
+  config::Experiment saved;
+  if (!google::protobuf::TextFormat::ParseFromString(ckpt_.config(), &saved))
+    throw CheckpointError(resume_file_ + ": its config does not parse");
+  check_resume_config(saved, cfg_);
+  try {
+    agent_.restore_state(ckpt_.agent());
+    curriculum_.restore_state(ckpt_.curriculum());
+  } catch (const CheckpointError& e) {
+    throw CheckpointError(resume_file_ + ": " + e.what());
+  }
+  // The last normaliser the replay sent (none in a checkpoint written before the first sample
+  // batch: then the environment's, as at a fresh start). Any other size is corrupt.
+  if (ckpt_.norm_mean_size() != 0 || ckpt_.norm_std_size() != 0) {
+    if (ckpt_.norm_mean_size() != obs_dim_ || ckpt_.norm_std_size() != obs_dim_)
+      throw CheckpointError(resume_file_ + ": normaliser of " + std::to_string(ckpt_.norm_mean_size()) + "/" +
+                            std::to_string(ckpt_.norm_std_size()) + " values, expected " + std::to_string(obs_dim_));
+    for (int i = 0; i < obs_dim_; ++i)
+      if (!std::isfinite(ckpt_.norm_mean(i)) || !(ckpt_.norm_std(i) > 0) || !std::isfinite(ckpt_.norm_std(i)))
+        throw CheckpointError(resume_file_ + ": normaliser entry " + std::to_string(i) +
+                              " is not finite with a positive std");
+    norm_mean_.assign(ckpt_.norm_mean().begin(), ckpt_.norm_mean().end());
+    norm_std_.assign(ckpt_.norm_std().begin(), ckpt_.norm_std().end());
+  }
+  return true;
+}
+
+std::uint64_t LearnerNode::next_after(std::uint64_t interval) const {
+  return interval == 0 ? 0 : (env_steps_ / interval + 1) * interval;
+}
+
+double LearnerNode::wall() const { return wall_offset_ + dds::seconds_since(t0_); }
+
+// ---- publishing ----
+
+void LearnerNode::publish_weights() {
+  auto w = dds::to_weights(agent_.actor(), norm_mean_, norm_std_, static_cast<std::uint64_t>(agent_.actor_updates()),
+                           env_steps_);
+  w.instance(instance_);
+  // (Keep-last 1: a write does not wait for readers. A failure is reported once; the next
+  // publication, a few updates later, carries newer weights anyway.)
+  if (weights_writer_.write(w) != dds::WriteResult::kOk && failed_weights_writes_++ == 0)
+    spdlog::warn("learner: weights could not be written (version {}); actors fly the previous ones until the next",
+                 w.version());
+}
+
+void LearnerNode::publish_stage() {
+  msg::CurriculumStage s;
+  s.schema_version(msg::TYPES_VERSION);
+  s.stage(static_cast<std::uint32_t>(curriculum_.stage()));
+  s.name(cfg_.curriculum().stage(curriculum_.stage()).name());
+  s.learner_updates(static_cast<std::uint64_t>(agent_.updates()));
+  // A lost stage would leave the actors in the old one until the next promotion: retried.
+  dds::WriteResult r = dds::WriteResult::kError;
+  for (int attempt = 0; attempt < 5 && (r = stage_writer_.write(s)) != dds::WriteResult::kOk; ++attempt) {
+  }
+  if (r != dds::WriteResult::kOk)
+    spdlog::error("learner: curriculum stage {} could not be published after 5 attempts", s.stage());
+}
+
+std::uint64_t LearnerNode::total_env_steps() const {
+  std::uint64_t s = 0;
+  for (const auto& [id, a] : actors_) s += a.total();
+  return s;
+}
+
+void LearnerNode::policy_lag(double& mean, double& max) const {
+  mean = max = 0;
+  int k = 0;
+  for (const auto& [id, a] : actors_) {
+    if (!a.has_stats) continue;
+    const double lag = static_cast<double>(agent_.actor_updates()) - static_cast<double>(a.policy_version);
+    mean += lag;
+    max = std::max(max, lag);
+    ++k;
+  }
+  if (k > 0) mean /= k;
+}
+
+void LearnerNode::publish_stats(clock_type::time_point now) {
+  const double dt = std::max(1e-6, std::chrono::duration<double>(now - last_stats_).count());
+  msg::LearnerStats s;
+  s.schema_version(msg::TYPES_VERSION);
+  s.updates(static_cast<std::uint64_t>(agent_.updates()));
+  s.updates_per_second(static_cast<double>(static_cast<std::uint64_t>(agent_.updates()) - updates_at_stats_) / dt);
+  s.critic_loss(last_update_.critic_loss);
+  s.actor_loss(last_update_.actor_loss);
+  s.mean_q(last_update_.mean_q);
+  s.policy_version(static_cast<std::uint64_t>(agent_.actor_updates()));
+  double lag_mean = 0, lag_max = 0;
+  policy_lag(lag_mean, lag_max);
+  s.mean_policy_lag(lag_mean);
+  s.max_policy_lag(lag_max);
+  s.stage(static_cast<std::uint32_t>(curriculum_.stage()));
+  s.env_steps(env_steps_);
+  s.episodes(episodes_);
+  s.recent_return(recent_return_);
+  s.recent_success(recent_success_);
+  s.samples_per_second(static_cast<double>(samples_received_ - samples_at_stats_) / dt);
+  s.wait_fraction((wait_s_ - wait_at_stats_) / dt);
+  s.uptime_s(std::chrono::duration<double>(now - t0_).count());
+  std::uint32_t alive = 0, silent = 0;
+  for (const auto& [id, a] : actors_) {
+    if (!a.has_stats) continue;
+    (a.silent ? silent : alive) += 1;
+  }
+  s.actors_alive(alive);
+  s.actors_silent(silent);
+  stats_writer_.write(s);
+  last_stats_ = now;
+  updates_at_stats_ = static_cast<std::uint64_t>(agent_.updates());
+  samples_at_stats_ = samples_received_;
+  wait_at_stats_ = wait_s_;
+}
+
+// ---- the run directory ----
+
+config::PolicySnapshot LearnerNode::snapshot() const {
+  auto s = sl::policy_snapshot(cfg_, agent_, norm_mean_, norm_std_, env_steps_, curriculum_.stage());
+  s.set_wall_s(wall());
+  s.set_cpu_s(process_cpu_seconds() - cpu0_);  // this process only: actors and replay are apart
+  return s;
+}
+
+// The learner's state (--resume): written with every policy checkpoint and every
+// distributed.learner_checkpoint_period_s, the newest trainer.keep_checkpoints kept.
+void LearnerNode::save_state() {
+  config::LearnerCheckpoint c;
+  c.set_config(to_text(cfg_));
+  *c.mutable_agent() = agent_.save_state();
+  *c.mutable_curriculum() = curriculum_.save_state();
+  c.set_updates(static_cast<std::uint64_t>(agent_.updates()));
+  c.set_env_steps(env_steps_);
+  c.set_episodes(episodes_);
+  c.set_weights_version(static_cast<std::uint64_t>(agent_.actor_updates()));
+  c.mutable_norm_mean()->Add(norm_mean_.begin(), norm_mean_.end());
+  c.mutable_norm_std()->Add(norm_std_.begin(), norm_std_.end());
+  c.set_wall_s(wall());
+  for (const auto& [id, a] : actors_) {
+    auto* e = c.add_actors();
+    e->set_actor_id(id);
+    e->set_env_steps(a.total());
+  }
+  rec_.state_checkpoint(c, "learner", "learner_", static_cast<std::uint64_t>(agent_.updates()), tc_.keep_checkpoints());
+  last_state_ = clock_type::now();
+}
+
+void LearnerNode::run_eval() {
+  const int stage = tc_.eval_stage() >= 0 ? tc_.eval_stage() : curriculum_.stage();
+  const actor::Policy policy(agent_.actor(), norm_mean_, norm_std_);
+  const std::uint64_t seed = sl::in_run_eval_seed(cfg_);
+  const auto r = sl::evaluate_stage(cfg_, policy, stage, static_cast<int>(tc_.eval_episodes()), seed);
+  rec_.eval(env_steps_, r, wall());
+  spdlog::info("eval @ {} steps, {}: success {:.0f}%, settled error {:.4f} +- {:.4f} m, peak tilt {:.0f} deg, "
+               "peak speed {:.1f} m/s, return {:.1f}, crashes {}",
+               sl::format_count(static_cast<double>(env_steps_)), cfg_.curriculum().stage(stage).name(),
+               100 * r.success_rate, r.mean_error, r.precision, r.peak_tilt_deg, r.peak_speed_mps, r.mean_return,
+               r.crashes);
+  const int last = cfg_.curriculum().stage_size() - 1;
+  if (tc_.stop_at_success() > 0 && stage == last && curriculum_.stage() == last && r.success_rate >= tc_.stop_at_success())
+    stop_success_ = true;
+  const int current = curriculum_.stage();
+  const auto gate =
+      stage == current ? r : sl::evaluate_stage(cfg_, policy, current, static_cast<int>(tc_.eval_episodes()), seed);
+  if (curriculum_.record_evaluation(current, gate.success_rate)) {
+    spdlog::info("curriculum: promoted from {} to {} after {} passing evaluations",
+                 cfg_.curriculum().stage(current).name(), cfg_.curriculum().stage(curriculum_.stage()).name(),
+                 cfg_.curriculum().promote_evals());
+    publish_stage();
+  }
+}
+
+// ---- from the actors ----
+
+// Episodes -> curriculum, run directory, env step count.
+void LearnerNode::take_episodes() {
+  msg::EpisodeBatch eb;
+  bad_episodes_.count_undecodable(episodes_reader_);
+  while (episodes_reader_.take(eb, ms(0))) {
+    if (auto why = dds::validate(eb, num_stages_)) {
+      bad_episodes_.reject(*why);
+      continue;
+    }
+    actors_[eb.actor_id()].report(eb.instance(), eb.env_steps());
+    for (std::size_t i = 0; i < eb.count(); ++i) {
+      sim::EpisodeSummary e;
+      e.stage = static_cast<int>(eb.stage()[i]);
+      e.end = static_cast<sim::EpisodeEnd>(eb.end()[i]);
+      e.episode_return = eb.episode_return()[i];
+      e.steps = static_cast<int>(eb.steps()[i]);
+      e.waypoints_reached = eb.waypoints_reached()[i];
+      e.final_distance = eb.final_distance()[i];
+      e.settled_error = e.final_distance;  // the wire carries the final distance only
+      ++episodes_;
+      rec_.episode(eb.env_steps(), e, static_cast<int>(eb.actor_id()));
+      recent_.push_back(e);
+      if (recent_.size() > 100) recent_.pop_front();
+      if (curriculum_.record(e.stage, e.end == sim::EpisodeEnd::kSuccess)) {
+        spdlog::info("curriculum: promoted to {} after {} episodes", cfg_.curriculum().stage(curriculum_.stage()).name(),
+                     episodes_);
+        publish_stage();
+      }
+    }
+  }
+}
+
+void LearnerNode::take_actor_stats() {
+  msg::ActorStats as;
+  bad_stats_.count_undecodable(actor_stats_);
+  while (actor_stats_.take(as, ms(0))) {
+    if (as.schema_version() != msg::TYPES_VERSION) {
+      bad_stats_.reject("schema_version " + std::to_string(as.schema_version()));
+      continue;
+    }
+    auto& a = actors_[as.actor_id()];
+    a.report(as.instance(), as.env_steps());
+    a.policy_version = as.policy_version();
+    a.has_stats = true;
+    const auto heard = clock_type::now();
+    if (a.silent)
+      spdlog::info("liveness: actor {} back after {:.1f} s of silence", as.actor_id(),
+                   std::chrono::duration<double>(heard - a.last_heard).count());
+    a.silent = false;
+    a.last_heard = heard;
+  }
+}
+
+// An actor whose heartbeat stopped is reported once, within the timeout.
+void LearnerNode::check_liveness() {
+  for (auto& [id, a] : actors_) {
+    if (!a.has_stats || a.silent || dds::seconds_since(a.last_heard) <= dc_.liveness_timeout_s()) continue;
+    a.silent = true;
+    spdlog::warn("liveness: actor {} silent for {:.1f} s (last policy version {})", id,
+                 dds::seconds_since(a.last_heard), a.policy_version);
+  }
+}
+
+void LearnerNode::update_recent() {
+  if (recent_.empty()) return;
+  double r = 0, s = 0, d = 0;
+  for (const auto& e : recent_) {
+    r += e.episode_return;
+    s += e.end == sim::EpisodeEnd::kSuccess;
+    d += e.settled_error;
+  }
+  const auto k = static_cast<double>(recent_.size());
+  recent_return_ = r / k;
+  recent_success_ = s / k;
+  recent_error_ = d / k;
+}
+
+// ---- from the replay ----
+
+// Keeps requests outstanding. Requests written before the replay's reader matched would be lost
+// (volatile), so none are counted as outstanding while no replay is matched, and requests not
+// answered within distributed.request_timeout_s are sent again (the replay keeps only the newest
+// requests_in_flight, so the repeats add no credit). Long silences are worth a warning.
+void LearnerNode::request_samples() {
+  if (request_writer_.matched() == 0 || samples_.matched() == 0) outstanding_ = 0;
+  if (outstanding_ > 0 && dds::seconds_since(last_sample_) > dc_.request_timeout_s()) {
+    const double silent = dds::seconds_since(last_answer_);
+    if (silent > 10.0 && dds::seconds_since(last_silence_warning_) > 10.0) {
+      spdlog::warn("no samples from the replay for {:.0f} s: re-sending requests", silent);
+      last_silence_warning_ = clock_type::now();
+    } else {
+      spdlog::debug("no samples from the replay for {:.1f} s: re-sending requests", silent);
+    }
+    outstanding_ = 0;
+    last_sample_ = clock_type::now();
+  }
+  while (outstanding_ < dc_.requests_in_flight() && request_writer_.matched() > 0 && samples_.matched() > 0) {
+    msg::SampleRequest r;
+    r.schema_version(msg::TYPES_VERSION);
+    r.request_id(next_request_id_++);
+    r.batch_size(batch_size_);
+    r.num_batches(dc_.batches_per_request());
+    r.learner_version(static_cast<std::uint64_t>(agent_.actor_updates()));
+    if (request_writer_.write(r) != dds::WriteResult::kOk) break;
+    ++outstanding_;
+  }
+}
+
+void LearnerNode::train_on(const msg::SampleBatch& sb) {
+  norm_mean_.assign(sb.norm_mean().begin(), sb.norm_mean().end());
+  norm_std_.assign(sb.norm_std().begin(), sb.norm_std().end());
+  replay_size_ = sb.replay_size();
+  for (std::size_t k = 0; k < sb.num_batches() && !dds::stop_requested(); ++k) {
+    dds::extract_minibatch(sb, k, batch_);
+    mirror_.apply(batch_, mirror_rng_);
+    sl::normalize_batch(batch_, norm_mean_, norm_std_);
+    last_update_ = agent_.update(batch_, prioritized_ ? &td_error_ : nullptr);
+    if (prioritized_) {
+      for (double& e : td_error_) e += 1e-6;
+      pu_.replay_instance(sb.replay_instance());
+      pu_.index(std::vector<std::uint64_t>(batch_.index.begin(), batch_.index.end()));
+      pu_.generation(std::vector<std::uint64_t>(batch_.generation.begin(), batch_.generation.end()));
+      pu_.priority(td_error_);
+      if (priority_writer_.write(pu_) != dds::WriteResult::kOk && failed_priority_writes_++ == 0)
+        spdlog::warn("learner: a priority update could not be written (the replay keeps the old priorities)");
+    }
+    if (static_cast<std::uint64_t>(agent_.updates()) >= weights_at_ + dc_.weights_every_updates()) {
+      weights_at_ = static_cast<std::uint64_t>(agent_.updates());
+      publish_weights();
+    }
+  }
+  samples_received_ += static_cast<std::uint64_t>(sb.num_batches()) * sb.batch_size();
+}
+
+void LearnerNode::take_samples() {
+  msg::SampleBatch sb;
+  bad_samples_.count_undecodable(samples_);
+  const auto w0 = clock_type::now();
+  const bool got = samples_.take(sb, ms(10));
+  wait_s_ += dds::seconds_since(w0);
+  if (!got) return;
+  if (outstanding_ > 0) --outstanding_;
+  last_sample_ = last_answer_ = clock_type::now();
+  if (auto why = dds::validate(sb, static_cast<std::uint32_t>(obs_dim_), static_cast<std::uint32_t>(act_dim_)))
+    bad_samples_.reject(*why);
+  else
+    train_on(sb);
+}
+
+// ---- cadence ----
+
+void LearnerNode::cadence(clock_type::time_point now) {
+  if (now >= next_stats_) {
+    publish_stats(now);
+    next_stats_ = now + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(dc_.stats_period_s()));
+  }
+  if (env_steps_ >= next_metrics_) {
+    next_metrics_ = (env_steps_ / tc_.metrics_interval_steps() + 1) * tc_.metrics_interval_steps();
+    rec_.metrics({env_steps_, episodes_, static_cast<std::uint64_t>(agent_.updates()), curriculum_.stage(),
+                  recent_return_, recent_success_, recent_error_, last_update_, replay_size_, wall()});
+  }
+  if (tc_.eval_interval_steps() > 0 && env_steps_ >= next_eval_) {
+    next_eval_ = (env_steps_ / tc_.eval_interval_steps() + 1) * tc_.eval_interval_steps();
+    run_eval();
+  }
+  if (tc_.checkpoint_interval_steps() > 0 && env_steps_ >= next_ckpt_) {
+    next_ckpt_ = (env_steps_ / tc_.checkpoint_interval_steps() + 1) * tc_.checkpoint_interval_steps();
+    rec_.checkpoint(snapshot(), std::to_string(env_steps_));
+    save_state();
+  }
+  if (tc_.snapshot_interval_s() > 0 && wall() >= next_snapshot_) {  // policies by wall time (bench_learning.sh)
+    const double t = wall();
+    next_snapshot_ = (std::floor(t / tc_.snapshot_interval_s()) + 1) * tc_.snapshot_interval_s();
+    rec_.checkpoint(snapshot(), "w" + std::to_string(std::llround(t * 1000)));
+  }
+  if (dc_.learner_checkpoint_period_s() > 0 && dds::seconds_since(last_state_) >= dc_.learner_checkpoint_period_s())
+    save_state();
+  print_progress(now);
+}
+
+void LearnerNode::print_progress(clock_type::time_point now) {
+  const double since = std::chrono::duration<double>(now - last_print_).count();
+  if (since < tc_.progress_interval_s()) return;
+  const double ups = static_cast<double>(static_cast<std::uint64_t>(agent_.updates()) - updates_at_print_) / since;
+  const double sps = static_cast<double>(env_steps_ - steps_at_print_) / since;
+  double lag_mean = 0, lag_max = 0;
+  policy_lag(lag_mean, lag_max);
+  spdlog::info("step {}/{} ep {} ret {:.1f} succ {:.0f}% err {:.3f} m stage {} | upd {} ({:.0f}/s) {} steps/s "
+               "q {:.2f} | actors {} lag {:.0f} | {}",
+               sl::format_count(static_cast<double>(env_steps_)), sl::format_count(static_cast<double>(tc_.total_steps())),
+               episodes_, recent_return_, 100 * recent_success_, recent_error_, curriculum_.stage() + 1,
+               sl::format_count(static_cast<double>(agent_.updates())), ups, sl::format_count(sps), last_update_.mean_q,
+               actors_.size(), lag_mean, sl::format_duration(wall()));
+  last_print_ = now;
+  updates_at_print_ = static_cast<std::uint64_t>(agent_.updates());
+  steps_at_print_ = env_steps_;
+}
+
+int LearnerNode::run() {
+  publish_stage();
+  publish_weights();
+  while (!dds::stop_requested() && !stop_success_ && env_steps_ < tc_.total_steps()) {
+    if (tc_.max_wall_time_s() > 0 && wall() >= tc_.max_wall_time_s()) {
+      spdlog::warn("max_wall_time_s reached");
+      break;
+    }
+    take_episodes();
+    take_actor_stats();
+    check_liveness();
+    env_steps_ = total_env_steps();
+    update_recent();
+    request_samples();
+    take_samples();
+    cadence(clock_type::now());
+  }
+  const bool interrupted = dds::stop_requested();
+  if (interrupted) spdlog::warn("interrupted: writing the final checkpoint");
+  publish_weights();
+  run_eval();
+  const std::string final_path = rec_.checkpoint(snapshot(), "final");
+  save_state();
+  publish_stats(clock_type::now());
+  spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; run dir {}; peak RSS {:.1f} MiB",
+               env_steps_, episodes_, agent_.updates(), sl::format_duration(wall()), final_path, run_dir_,
+               dds::peak_rss_mib());
+  return interrupted ? 130 : 0;
+}
+
+}  // namespace skyforge::learner_node
