@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <stdexcept>
@@ -183,6 +185,12 @@ ReplayNode::ReplayNode(const config::Experiment& cfg, const dds::ProcessOptions&
       reader_(participant_),
       stats_writer_(participant_),
       flow_writer_(participant_) {
+  // Snapshots allocate and free buffer-sized blocks (the state copy, its serialised form).
+  // glibc raises its mmap threshold to the size of a freed mmapped block, so later blocks of
+  // that size come from the heap and stay resident after free: the resident size stepped up by
+  // 3-7 MB at each of the first snapshots (20k transitions; soak_many_actors). A fixed threshold
+  // keeps blocks of 1 MiB and more in mmap, returned to the system when freed.
+  ::mallopt(M_MMAP_THRESHOLD, 1 << 20);
   limits_.obs_dim = static_cast<std::uint32_t>(rc_.obs_dim);
   limits_.action_dim = static_cast<std::uint32_t>(rc_.action_dim);
   flow_.schema_version(msg::TYPES_VERSION);
@@ -252,7 +260,12 @@ void ReplayNode::stop_threads() {
   dds::stop_flag() = true;
   buffer_.close();
   if (server_.joinable()) server_.join();
-  if (snapshot_writer_.joinable()) snapshot_writer_.join();
+  {
+    std::lock_guard<std::mutex> lock(writer_mu_);
+    writer_stop_ = true;
+  }
+  writer_cv_.notify_all();
+  if (snapshot_writer_.joinable()) snapshot_writer_.join();  // after writing what was pending
 }
 
 // Everything rejected so far, this process and the snapshot it started from (sh_.mu held).
@@ -274,7 +287,11 @@ std::pair<bool, std::uint64_t> ReplayNode::accepting() {
 // The state is copied here (the ingest thread owns the schedule, normaliser and sequence
 // numbers; the buffer copy holds its lock briefly), with the actor positions it holds.
 ReplayNode::Snapshot ReplayNode::take_snapshot() {
-  auto snap = std::make_shared<config::ReplaySnapshot>();
+  // One message, reused: Clear() keeps the capacity of its arrays, so after the first snapshot
+  // neither thread allocates two buffer copies again (steady resident size).
+  if (!snap_buf_) snap_buf_ = std::make_shared<config::ReplaySnapshot>();
+  auto snap = snap_buf_;
+  snap->Clear();
   snap->set_config(to_text(cfg_));
   *snap->mutable_replay() = buffer_.save_state();
   {
@@ -303,20 +320,38 @@ void ReplayNode::write_snapshot(const Snapshot& s) {
                1e3 * dds::seconds_since(t_w));
 }
 
-// Serialised and written by a background thread so ingestion continues; a period is skipped
-// while one is being written.
+
+// Serialised and written by the writer thread so ingestion continues; a period is skipped while
+// one is being written. One long-lived writer thread: a thread per snapshot can land in another
+// malloc arena each time, each keeping its freed buffer copies mapped (the resident size stepped
+// up by ~7-10 MB per new arena at 20k transitions; soak_many_actors).
 void ReplayNode::snapshot_async() {
   if (!snapshots_ || snapshot_busy_.exchange(true)) return;
-  if (snapshot_writer_.joinable()) snapshot_writer_.join();
   auto taken = take_snapshot();
-  snapshot_writer_ = std::thread([this, taken] {
+  {
+    std::lock_guard<std::mutex> lock(writer_mu_);
+    writer_pending_ = std::move(taken);
+  }
+  writer_cv_.notify_one();
+}
+
+void ReplayNode::writer_loop() {
+  for (;;) {
+    Snapshot s;
+    {
+      std::unique_lock<std::mutex> lock(writer_mu_);
+      writer_cv_.wait(lock, [&] { return writer_stop_ || writer_pending_.has_value(); });
+      if (!writer_pending_) return;  // stopping, nothing left to write
+      s = std::move(*writer_pending_);
+      writer_pending_.reset();
+    }
     try {
-      write_snapshot(taken);
+      write_snapshot(s);
     } catch (const std::exception& e) {
       spdlog::error("replay: snapshot failed: {}", e.what());
     }
     snapshot_busy_ = false;
-  });
+  }
 }
 
 void ReplayNode::publish_flow() {
@@ -438,6 +473,7 @@ void ReplayNode::ingest(const msg::TransitionBatch& b) {
 
 int ReplayNode::run() {
   start_server();
+  if (snapshots_) snapshot_writer_ = std::thread([this] { writer_loop(); });
   const std::uint32_t flow_every_batches = std::max<std::uint32_t>(1, dc_.actor_window() / 4);
   const auto flow_period = to_ms(dc_.flow_period_s());
   const auto stats_period = to_ms(dc_.stats_period_s());

@@ -137,6 +137,7 @@ class ReplayNode {
   Snapshot take_snapshot();
   void write_snapshot(const Snapshot& s);
   void snapshot_async();
+  void writer_loop();
   void stop_threads();
   std::uint64_t rejected_locked() const;
   void log_stop() const;
@@ -177,6 +178,11 @@ class ReplayNode {
 
   std::thread server_, snapshot_writer_;
   std::atomic<bool> snapshot_busy_{false};
+  std::shared_ptr<config::ReplaySnapshot> snap_buf_;  // reused by every snapshot
+  std::mutex writer_mu_;
+  std::condition_variable writer_cv_;
+  std::optional<Snapshot> writer_pending_;
+  bool writer_stop_ = false;
 };
 
 }  // namespace skyforge::replay_node
