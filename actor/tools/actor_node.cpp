@@ -80,21 +80,8 @@ bool ActorNode::from_learner(const PeerId& from, const char* what) {
   const auto& peer = learner_binding_.peer();
   const bool present = learner_binding_.bound() && (weights_.has_writer_from(peer) || stages_.has_writer_from(peer) ||
                                                     learner_stats_.has_writer_from(peer));
-  switch (learner_binding_.admit(from, present)) {
-    case PeerBinding::Verdict::kAccept: return true;
-    case PeerBinding::Verdict::kBound:
-      spdlog::info("actor {}: bound to learner participant {}", opt_.actor_id, to_string(from));
-      return true;
-    case PeerBinding::Verdict::kRebound:
-      spdlog::warn("actor {}: the learner it was bound to is gone; bound to participant {}", opt_.actor_id,
-                   to_string(from));
-      return true;
-    case PeerBinding::Verdict::kForeign:
-      foreign_log_.reject(std::string(what) + " from participant " + to_string(from) + ", not the bound learner " +
-                          to_string(peer));
-      return false;
-  }
-  return false;
+  return dds::admit_from_learner(learner_binding_, from, present, foreign_log_, "actor " + std::to_string(opt_.actor_id),
+                                 what);
 }
 
 void ActorNode::poll_weights() {

@@ -44,20 +44,7 @@ SampleServer::SampleServer(dds::Participant& p, replay::ReplayBuffer& buffer, Sh
 bool SampleServer::from_learner(const PeerId& from, const char* what) {
   const auto& peer = binding_.peer();
   const bool present = binding_.bound() && (requests_.has_writer_from(peer) || priorities_.has_writer_from(peer));
-  switch (binding_.admit(from, present)) {
-    case PeerBinding::Verdict::kAccept: return true;
-    case PeerBinding::Verdict::kBound:
-      spdlog::info("replay: bound to learner participant {}", to_string(from));
-      return true;
-    case PeerBinding::Verdict::kRebound:
-      spdlog::warn("replay: the learner it was bound to is gone; bound to participant {}", to_string(from));
-      return true;
-    case PeerBinding::Verdict::kForeign:
-      foreign_log_.reject(std::string(what) + " from participant " + to_string(from) + ", not the bound learner " +
-                          to_string(peer));
-      return false;
-  }
-  return false;
+  return dds::admit_from_learner(binding_, from, present, foreign_log_, "replay", what);
 }
 
 void SampleServer::apply_priorities() {

@@ -169,6 +169,29 @@ class RejectLog {
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now() - std::chrono::hours(1);
 };
 
+// A valid command-like message (weights, stage, sample request, ...) from participant `from`,
+// through `binding` (bound_present: a writer of the bound peer is still matched): true to act on
+// it. Binding and rebinding are logged as `who`; a foreign participant's message is counted and
+// logged (rate-limited) through `foreign`.
+inline bool admit_from_learner(PeerBinding& binding, const PeerId& from, bool bound_present, RejectLog& foreign,
+                               const std::string& who, const char* what) {
+  const PeerId bound = binding.peer();
+  switch (binding.admit(from, bound_present)) {
+    case PeerBinding::Verdict::kAccept: return true;
+    case PeerBinding::Verdict::kBound:
+      spdlog::info("{}: bound to learner participant {}", who, to_string(from));
+      return true;
+    case PeerBinding::Verdict::kRebound:
+      spdlog::warn("{}: the learner it was bound to is gone; bound to participant {}", who, to_string(from));
+      return true;
+    case PeerBinding::Verdict::kForeign:
+      foreign.reject(std::string(what) + " from participant " + to_string(from) + ", not the bound learner " +
+                     to_string(bound));
+      return false;
+  }
+  return false;
+}
+
 // Peak resident set size of this process (VmHWM), in MiB; 0 if unknown.
 inline double peak_rss_mib() {
   std::FILE* f = std::fopen("/proc/self/status", "r");
