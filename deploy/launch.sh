@@ -60,7 +60,7 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 
-for b in replay/skyforge_replay learner/skyforge_learner actor/skyforge_actor idl/skyforge_monitor learner/skyforge_train; do
+for b in replay/skyforge_replay learner/skyforge_learner actor/skyforge_actor learner/skyforge_monitor learner/skyforge_train; do
   [[ -x "$bin/$b" ]] || die "missing $bin/$b: build first (deploy/build.sh) or set SKYFORGE_BIN"
 done
 [[ -z "$config" || -f "$config" ]] || die "config file '$config' not found"
@@ -146,11 +146,11 @@ fi
 for (( a = 0; a < n_actors; a++ )); do
   start "actor_$a" "$bin/actor/skyforge_actor" "${common[@]}" --actor-id "$a"
 done
-start monitor "$bin/idl/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} \
+start monitor "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} \
   --csv-dir "$run_dir/monitor" --quiet
 view_pid=""
 if [[ $watch -eq 1 ]]; then
-  "$bin/idl/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} &
+  "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} &
   view_pid=$!
 else
   tail -n +1 -F "$logs/learner.log" 2>/dev/null &

@@ -120,7 +120,7 @@ write_signed() {  # write_signed BASE (BASE.xml, BASE.p7s)
   echo "signed  $p7s"
 }
 
-# Topic names: idl/include/skyforge/dds/dds.h (kTransitionsTopic, ...).
+# Topic names: common/dds/include/skyforge/dds/dds.h (kTransitionsTopic, ...).
 all_topics=(transitions episodes sample_requests sample_batches priority_updates replay_flow
             policy_weights curriculum_stage actor_stats replay_stats learner_stats)
 domains="<id_range><min>$dmin</min><max>$dmax</max></id_range>"
@@ -167,7 +167,7 @@ EOF
 } | write_signed "$out/governance"
 
 # Permissions per role: what each process publishes and subscribes (the TopicWriter and
-# TopicReader declarations in actor/, learner/, replay/ tools and idl/tools/monitor_main.cpp).
+# TopicReader declarations in actor/, learner/, replay/ tools and learner/tools/monitor_main.cpp).
 # A process that declares an endpoint not listed here fails at start ("cannot create reader on
 # skyforge/X", Fast DDS: "topic not found in allow rule"): add it here with the endpoint.
 # Actors read learner_stats as the learner's heartbeat.

@@ -5,5 +5,7 @@ skyforge_library(learner_core
   DEPS skyforge::common skyforge::replay_core skyforge::actor_core skyforge::sim)
 
 skyforge_executable(skyforge_train SOURCES tools/train_main.cpp DEPS skyforge::learner_core CLI11::CLI11)
-skyforge_executable(skyforge_learner SOURCES tools/learner_main.cpp tools/learner_node.cpp DEPS skyforge::learner_core skyforge::dds_bridge CLI11::CLI11)
+skyforge_executable(skyforge_learner SOURCES tools/learner_main.cpp tools/learner_node.cpp DEPS skyforge::learner_core skyforge::actor_wire skyforge::replay_wire skyforge::dds CLI11::CLI11)
 skyforge_executable(skyforge_eval SOURCES tools/eval_main.cpp DEPS skyforge::learner_core CLI11::CLI11)
+# The live monitor: reads the stats topics and discovery, so it needs the DDS layer and no core.
+skyforge_executable(skyforge_monitor SOURCES tools/monitor_main.cpp tools/monitor_node.cpp tools/monitor_state.cpp DEPS skyforge::dds skyforge::common CLI11::CLI11)

@@ -43,12 +43,17 @@ add_test(NAME ddpg_learn_point_mass COMMAND td3_learn_point_mass --gtest_filter=
 set_tests_properties(ddpg_learn_point_mass PROPERTIES TIMEOUT 300)
 
 skyforge_test(dds_transport SOURCES dds/dds_test.cpp DEPS skyforge::dds TIMEOUT 120)
+skyforge_test(dds_reject_log SOURCES dds/reject_log_test.cpp DEPS skyforge::dds)
 target_compile_definitions(dds_transport PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml")
-skyforge_test(dds_convert SOURCES dds/convert_test.cpp DEPS skyforge::dds_bridge)
+skyforge_test(dds_convert SOURCES dds/convert_test.cpp DEPS skyforge::actor_wire skyforge::replay_wire skyforge::dds)
 skyforge_test(dds_replay_server SOURCES dds/replay_server_test.cpp DEPS skyforge::dds TIMEOUT 120)
 add_dependencies(dds_replay_server skyforge_replay)
 target_compile_definitions(dds_replay_server PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
                            SKYFORGE_REPLAY_BIN="$<TARGET_FILE:skyforge_replay>")
+# The monitor's pure core, compiled from its tools directory (it is part of that executable).
+skyforge_test(dds_monitor_state SOURCES dds/monitor_state_test.cpp ${PROJECT_SOURCE_DIR}/learner/tools/monitor_state.cpp
+              DEPS skyforge_idl_types)
+target_include_directories(dds_monitor_state PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools)
 skyforge_test(dds_monitor SOURCES dds/monitor_test.cpp DEPS skyforge::dds TIMEOUT 60)
 add_dependencies(dds_monitor skyforge_monitor)
 target_compile_definitions(dds_monitor PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
@@ -105,7 +110,7 @@ set_tests_properties(eval_plots PROPERTIES TIMEOUT 120)
 # iterations; otherwise a deterministic driver runs the seeds and thousands of mutations of each.
 set(SKYFORGE_FUZZ_DEPS_config skyforge::common)
 set(SKYFORGE_FUZZ_DEPS_snapshot skyforge::actor_core)
-set(SKYFORGE_FUZZ_DEPS_samples skyforge::dds_bridge)
+set(SKYFORGE_FUZZ_DEPS_samples skyforge::actor_wire skyforge::replay_wire skyforge::dds)
 set(SKYFORGE_FUZZ_DEPS_checkpoint skyforge::learner_core)
 set(SKYFORGE_FUZZ_MUTATIONS_config 3000)
 set(SKYFORGE_FUZZ_MUTATIONS_snapshot 50000)

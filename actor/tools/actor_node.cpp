@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <thread>
 
-#include "skyforge/dds/bridge.h"
+#include "skyforge/actor/wire.h"
 #include "skyforge/dds/validate.h"
 
 namespace skyforge::actor_node {
@@ -38,7 +38,7 @@ ActorNode::ActorNode(const config::Experiment& cfg, const dds::ProcessOptions& p
       steps_per_batch_(dc_.steps_per_batch()),
       warmup_(cfg.schedule().warmup_steps() / dc_.num_actors()),
       num_stages_(static_cast<std::uint32_t>(cfg.curriculum().stage_size())),
-      instance_(dds::process_instance_id()),
+      instance_(process_instance_id()),
       pause_without_learner_(dc_.on_learner_loss() == config::Distributed::PAUSE),
       env_(cfg, n_, derive_seed(cfg.seed(), 1000 + opt.actor_id)),
       obs_dim_(env_.obs_dim()),
@@ -101,8 +101,8 @@ void ActorNode::poll_weights() {
                    w.version(), policy_version_);
     learner_instance_ = w.instance();
     last_learner_ = clock_type::now();
-    dds::apply_weights(w, policy_);
-    const std::uint64_t now = dds::steady_now_ns();
+    actor::apply_weights(w, policy_);
+    const std::uint64_t now = steady_now_ns();
     // The first message may be a transient-local one published long before we started.
     if (have_policy_ && now >= w.publish_time_ns())
       latencies_.push_back(static_cast<double>(now - w.publish_time_ns()) * 1e-6);
@@ -139,7 +139,7 @@ bool ActorNode::learner_alive() {
   // LearnerStats once the old one is gone, without waiting for its next weights.
   while (learner_stats_.take(ls, ms(0), &from))
     if (ls.schema_version() == msg::TYPES_VERSION && from_learner(from, "learner stats")) last_learner_ = clock_type::now();
-  const double silent = dds::seconds_since(last_learner_);
+  const double silent = seconds_since(last_learner_);
   const bool alive = silent <= dc_.liveness_timeout_s();
   if (!alive && !learner_lost_)
     spdlog::warn("actor {}: no learner heard for {:.1f} s; {}", opt_.actor_id, silent,
@@ -205,10 +205,10 @@ void ActorNode::wait_for_flow(bool need_learner) {
     const auto w0 = clock_type::now();
     poll_flow(ms(2));
     poll_weights();
-    waited_s_ += dds::seconds_since(w0);
-    if (!warned_replay_ && dds::seconds_since(last_flow_) > dc_.replay_timeout_s()) {
+    waited_s_ += seconds_since(w0);
+    if (!warned_replay_ && seconds_since(last_flow_) > dc_.replay_timeout_s()) {
       spdlog::warn("actor {}: no flow from the replay server for {:.0f} s; holding transitions", opt_.actor_id,
-                   dds::seconds_since(last_flow_));
+                   seconds_since(last_flow_));
       warned_replay_ = true;
     }
     maybe_stats();
@@ -216,7 +216,7 @@ void ActorNode::wait_for_flow(bool need_learner) {
 }
 
 void ActorNode::write(const msg::TransitionBatch& b) {
-  while (!dds::stop_requested() && tx_.write(b) == dds::WriteResult::kTimeout) poll_weights();
+  while (!stop_requested() && tx_.write(b) == dds::WriteResult::kTimeout) poll_weights();
 }
 
 // ---- stats ----
@@ -274,7 +274,7 @@ void ActorNode::wait_for_policy() {
     const auto w0 = clock_type::now();
     poll_weights();
     if (!have_policy_) std::this_thread::sleep_for(ms(5));
-    waited_s_ += dds::seconds_since(w0);
+    waited_s_ += seconds_since(w0);
     maybe_stats();
   }
 }
@@ -303,7 +303,7 @@ void ActorNode::step_once() {
 bool ActorNode::collect() {
   rows_.clear();
   finished_.clear();
-  for (std::size_t s = 0; s < steps_per_batch_ && !dds::stop_requested(); ++s) {
+  for (std::size_t s = 0; s < steps_per_batch_ && !stop_requested(); ++s) {
     poll_weights();
     wait_for_policy();
     if (!have_policy_ && env_steps_ >= warmup_) break;
@@ -339,10 +339,10 @@ void ActorNode::publish(std::uint32_t ended) {
     spdlog::warn("actor {}: more than {} transitions sent and not yet in a replay snapshot: the oldest are no longer "
                  "kept (distributed.actor_retain_transitions)", opt_.actor_id, dc_.actor_retain_transitions());
   if (!finished_.empty()) {
-    dds::fill_episodes(finished_, episodes_msg_);
+    actor::fill_episodes(finished_, episodes_msg_);
     episodes_msg_.seq(ep_seq_++);
     episodes_msg_.env_steps(env_steps_);
-    while (!dds::stop_requested() && ep_writer_.write(episodes_msg_) == dds::WriteResult::kTimeout) {
+    while (!stop_requested() && ep_writer_.write(episodes_msg_) == dds::WriteResult::kTimeout) {
     }
   }
 }
@@ -360,7 +360,7 @@ int ActorNode::run() {
                "lost in flight to one, {} no longer kept before a snapshot had them), policy version {}, peak RSS "
                "{:.1f} MiB",
                opt_.actor_id, env_steps_, episodes_, seq_, outbox_.resent_count(), outbox_.lost_in_flight(),
-               outbox_.unprotected(), policy_version_, dds::peak_rss_mib());
+               outbox_.unprotected(), policy_version_, peak_rss_mib());
   return 0;
 }
 
@@ -385,14 +385,14 @@ int ActorNode::run_transport_bench() {
     wait_for_flow(false);
     if (done()) break;
     batch_.seq(seq_++);
-    while (!dds::stop_requested() && tx_.write(batch_) == dds::WriteResult::kTimeout) {
+    while (!stop_requested() && tx_.write(batch_) == dds::WriteResult::kTimeout) {
     }
     outbox_.sent(batch_);
     sent += count;
     env_steps_ = sent;
     maybe_stats();
   }
-  const double secs = dds::seconds_since(b0);
+  const double secs = seconds_since(b0);
   std::printf("actor %u transport bench: %llu transitions in %llu batches of %zu, %.2f s: %.0f transitions/s, "
               "%.0f batches/s, %.1f MB/s, waiting for flow %.0f%%\n",
               opt_.actor_id, static_cast<unsigned long long>(sent), static_cast<unsigned long long>(seq_), count, secs,

@@ -66,7 +66,7 @@ class ActorNode {
   void publish_stats(clock_type::time_point now);
   void maybe_stats();
   bool expired() const;
-  bool done() const { return dds::stop_requested() || expired(); }
+  bool done() const { return stop_requested() || expired(); }
 
   const config::Experiment cfg_;
   const config::Distributed dc_;

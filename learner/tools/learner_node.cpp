@@ -10,7 +10,8 @@
 #include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/process_time.h"
-#include "skyforge/dds/bridge.h"
+#include "skyforge/actor/wire.h"
+#include "skyforge/replay/wire.h"
 #include "skyforge/dds/validate.h"
 #include "skyforge/learner/evaluation.h"
 #include "skyforge/learner/trainer.h"
@@ -44,7 +45,7 @@ LearnerNode::LearnerNode(const config::Experiment& cfg, const dds::ProcessOption
       batch_size_(cfg.agent().batch_size()),
       resumed_(load_resume(opt.resume_path)),
       rec_(resumed_ ? sl::RunRecorder(run_dir_, cfg, {ckpt_.env_steps()}) : sl::RunRecorder(run_dir_, cfg)),
-      instance_(dds::process_instance_id()),
+      instance_(process_instance_id()),
       participant_(po.domain_options("skyforge_learner")),
       weights_writer_(participant_),
       stage_writer_(participant_),
@@ -116,12 +117,12 @@ std::uint64_t LearnerNode::next_after(std::uint64_t interval) const {
   return interval == 0 ? 0 : (env_steps_ / interval + 1) * interval;
 }
 
-double LearnerNode::wall() const { return wall_offset_ + dds::seconds_since(t0_); }
+double LearnerNode::wall() const { return wall_offset_ + seconds_since(t0_); }
 
 // ---- publishing ----
 
 void LearnerNode::publish_weights() {
-  auto w = dds::to_weights(agent_.actor(), norm_mean_, norm_std_, static_cast<std::uint64_t>(agent_.actor_updates()),
+  auto w = actor::to_weights(agent_.actor(), norm_mean_, norm_std_, static_cast<std::uint64_t>(agent_.actor_updates()),
                            env_steps_);
   w.instance(instance_);
   // (Keep-last 1: a write does not wait for readers. A failure is reported once; the next
@@ -315,10 +316,10 @@ void LearnerNode::take_actor_stats() {
 // An actor whose heartbeat stopped is reported once, within the timeout.
 void LearnerNode::check_liveness() {
   for (auto& [id, a] : actors_) {
-    if (!a.has_stats || a.silent || dds::seconds_since(a.last_heard) <= dc_.liveness_timeout_s()) continue;
+    if (!a.has_stats || a.silent || seconds_since(a.last_heard) <= dc_.liveness_timeout_s()) continue;
     a.silent = true;
     spdlog::warn("liveness: actor {} silent for {:.1f} s (last policy version {})", id,
-                 dds::seconds_since(a.last_heard), a.policy_version);
+                 seconds_since(a.last_heard), a.policy_version);
   }
 }
 
@@ -344,9 +345,9 @@ void LearnerNode::update_recent() {
 // requests_in_flight, so the repeats add no credit). Long silences are worth a warning.
 void LearnerNode::request_samples() {
   if (request_writer_.matched() == 0 || samples_.matched() == 0) outstanding_ = 0;
-  if (outstanding_ > 0 && dds::seconds_since(last_sample_) > dc_.request_timeout_s()) {
-    const double silent = dds::seconds_since(last_answer_);
-    if (silent > 10.0 && dds::seconds_since(last_silence_warning_) > 10.0) {
+  if (outstanding_ > 0 && seconds_since(last_sample_) > dc_.request_timeout_s()) {
+    const double silent = seconds_since(last_answer_);
+    if (silent > 10.0 && seconds_since(last_silence_warning_) > 10.0) {
       spdlog::warn("no samples from the replay for {:.0f} s: re-sending requests", silent);
       last_silence_warning_ = clock_type::now();
     } else {
@@ -371,8 +372,8 @@ void LearnerNode::train_on(const msg::SampleBatch& sb) {
   norm_mean_.assign(sb.norm_mean().begin(), sb.norm_mean().end());
   norm_std_.assign(sb.norm_std().begin(), sb.norm_std().end());
   replay_size_ = sb.replay_size();
-  for (std::size_t k = 0; k < sb.num_batches() && !dds::stop_requested(); ++k) {
-    dds::extract_minibatch(sb, k, batch_);
+  for (std::size_t k = 0; k < sb.num_batches() && !stop_requested(); ++k) {
+    replay::extract_minibatch(sb, k, batch_);
     mirror_.apply(batch_, mirror_rng_);
     sl::normalize_batch(batch_, norm_mean_, norm_std_);
     last_update_ = agent_.update(batch_, prioritized_ ? &td_error_ : nullptr);
@@ -398,7 +399,7 @@ void LearnerNode::take_samples() {
   bad_samples_.count_undecodable(samples_);
   const auto w0 = clock_type::now();
   const bool got = samples_.take(sb, ms(10));
-  wait_s_ += dds::seconds_since(w0);
+  wait_s_ += seconds_since(w0);
   if (!got) return;
   if (outstanding_ > 0) --outstanding_;
   last_sample_ = last_answer_ = clock_type::now();
@@ -434,7 +435,7 @@ void LearnerNode::cadence(clock_type::time_point now) {
     next_snapshot_ = (std::floor(t / tc_.snapshot_interval_s()) + 1) * tc_.snapshot_interval_s();
     rec_.checkpoint(snapshot(), "w" + std::to_string(std::llround(t * 1000)));
   }
-  if (dc_.learner_checkpoint_period_s() > 0 && dds::seconds_since(last_state_) >= dc_.learner_checkpoint_period_s())
+  if (dc_.learner_checkpoint_period_s() > 0 && seconds_since(last_state_) >= dc_.learner_checkpoint_period_s())
     save_state();
   print_progress(now);
 }
@@ -460,7 +461,7 @@ void LearnerNode::print_progress(clock_type::time_point now) {
 int LearnerNode::run() {
   publish_stage();
   publish_weights();
-  while (!dds::stop_requested() && !stop_success_ && env_steps_ < tc_.total_steps()) {
+  while (!stop_requested() && !stop_success_ && env_steps_ < tc_.total_steps()) {
     if (tc_.max_wall_time_s() > 0 && wall() >= tc_.max_wall_time_s()) {
       spdlog::warn("max_wall_time_s reached");
       break;
@@ -474,7 +475,7 @@ int LearnerNode::run() {
     take_samples();
     cadence(clock_type::now());
   }
-  const bool interrupted = dds::stop_requested();
+  const bool interrupted = stop_requested();
   if (interrupted) spdlog::warn("interrupted: writing the final checkpoint");
   publish_weights();
   run_eval();
@@ -483,7 +484,7 @@ int LearnerNode::run() {
   publish_stats(clock_type::now());
   spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; run dir {}; peak RSS {:.1f} MiB",
                env_steps_, episodes_, agent_.updates(), sl::format_duration(wall()), final_path, run_dir_,
-               dds::peak_rss_mib());
+               peak_rss_mib());
   return interrupted ? 130 : 0;
 }
 

@@ -9,7 +9,7 @@
 #include <stdexcept>
 
 #include "skyforge/common/config.h"
-#include "skyforge/dds/bridge.h"
+#include "skyforge/replay/wire.h"
 #include "skyforge/sim/env.h"
 
 namespace skyforge::replay_node {
@@ -132,18 +132,18 @@ void SampleServer::serve_oldest() {
     pending_.push_front(r);
     return;
   }
-  dds::fill_sample_batch(batch_, k, r.batch_size(), out_);
+  replay::fill_sample_batch(batch_, k, r.batch_size(), out_);
   out_.request_id(r.request_id());
   out_.replay_instance(instance_);
   const auto st = buffer_.stats();
   out_.replay_size(st.size);
   out_.inserted(st.inserted);
-  while (!dds::stop_requested() && batches_.write(out_) == dds::WriteResult::kTimeout) {
+  while (!stop_requested() && batches_.write(out_) == dds::WriteResult::kTimeout) {
   }
 }
 
 void SampleServer::run() {
-  while (!dds::stop_requested()) {
+  while (!stop_requested()) {
     apply_priorities();
     take_requests();
     publish_counters();
@@ -164,7 +164,7 @@ ReplayNode::ReplayNode(const config::Experiment& cfg, const dds::ProcessOptions&
       po_(po),
       opt_(opt),
       rc_(replay_config_of(cfg)),
-      instance_(dds::process_instance_id()),
+      instance_(process_instance_id()),
       buffer_(rc_),
       sh_(replay::UpdateSchedule(cfg.schedule(), cfg.agent().batch_size(), rc_.min_size_to_sample), gate_config(dc_)),
       snapshots_(open_snapshots()),
@@ -219,7 +219,7 @@ std::unique_ptr<CheckpointRotation> ReplayNode::open_snapshots() {
       restored_rejected_ = snap.rejected();
       seqs_.restore(snap.actors());
       spdlog::info("replay: reloaded {} ({} transitions, {} inserted in all, {} updates served) in {:.0f} ms",
-                   it->second, buffer_.size(), buffer_.stats().inserted, sh_.served, 1e3 * dds::seconds_since(t_load));
+                   it->second, buffer_.size(), buffer_.stats().inserted, sh_.served, 1e3 * seconds_since(t_load));
       break;
     } catch (const CheckpointError& e) {
       spdlog::error("replay: cannot reload {}: {}", it->second, e.what());
@@ -238,13 +238,13 @@ void ReplayNode::start_server() {
     } catch (const std::exception& e) {
       spdlog::error("replay serve thread failed: {}; stopping (exit status 1)", e.what());
       sh_.serve_failed = true;
-      dds::stop_flag() = true;
+      stop_flag() = true;
     }
   });
 }
 
 void ReplayNode::stop_threads() {
-  dds::stop_flag() = true;
+  stop_flag() = true;
   buffer_.close();
   if (server_.joinable()) server_.join();
   {
@@ -304,7 +304,7 @@ void ReplayNode::write_snapshot(const Snapshot& s) {
     newly_durable_ = *s.second;
   }
   spdlog::info("replay: snapshot {} ({} transitions) written in {:.0f} ms", path, s.first->replay().size(),
-               1e3 * dds::seconds_since(t_w));
+               1e3 * seconds_since(t_w));
 }
 
 
@@ -467,7 +467,7 @@ int ReplayNode::run() {
   const double snapshot_period = dc_.replay_snapshot_period_s();
   auto next_stats = t0_, next_flow = t0_, next_snapshot = t0_ + to_ms(snapshot_period);
   msg::TransitionBatch b;
-  while (!dds::stop_requested()) {
+  while (!stop_requested()) {
     const auto now = clock_type::now();
     if (opt_.duration_s > 0 && std::chrono::duration<double>(now - t0_).count() >= opt_.duration_s) break;
     if (now >= next_stats) {
@@ -506,7 +506,7 @@ void ReplayNode::log_stop() const {
                st.inserted, st.sampled, bad_batches_.total(), refused_, capped_,
                ingest_s > 0 ? static_cast<double>(st.inserted - first_count_) / ingest_s : 0.0, ingest_s,
                row_bytes * static_cast<double>(rc_.capacity) / (1 << 20), rc_.capacity, row_bytes,
-               dds::peak_rss_mib());
+               peak_rss_mib());
 }
 
 }  // namespace skyforge::replay_node

@@ -3,10 +3,16 @@
 // batch splits into its mini-batches, and every malformed control message is rejected.
 #include <gtest/gtest.h>
 
-#include "skyforge/dds/bridge.h"
+#include "skyforge/actor/wire.h"
+#include "skyforge/replay/wire.h"
 #include "skyforge/dds/validate.h"
 
 namespace skyforge::dds {
+using actor::apply_weights;
+using actor::fill_episodes;
+using actor::to_weights;
+using replay::extract_minibatch;
+using replay::fill_sample_batch;
 namespace {
 
 nn::Mlp actor_net(std::uint64_t seed) {

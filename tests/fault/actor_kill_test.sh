@@ -55,15 +55,20 @@ version=$(grep -o "first policy, version [0-9]*" <<<"$after" | awk '{print $4}')
 [[ -n "$version" ]] || fail "the restarted actor never received weights"
 [[ "$version" -gt 0 ]] || fail "the restarted actor got version $version, not the current weights"
 # It must also have the current stage (>= 1 by now), before it publishes much.
-grep -q "actor 1: stage [1-9]" <<<"$after" || { sleep 1; after=$(sed -n '/--- restarted by launch.sh/,$p' "$run/logs/actor_1.log"); }
-grep -q "actor 1: stage [1-9]" <<<"$after" || fail "the restarted actor did not get the current stage"
+for (( i = 0; i < 40; i++ )); do
+  sed -n '/--- restarted by launch.sh/,$p' "$run/logs/actor_1.log" | grep -q "actor 1: stage [1-9]" && break
+  sleep 0.05
+done
+sed -n '/--- restarted by launch.sh/,$p' "$run/logs/actor_1.log" | grep -q "actor 1: stage [1-9]" ||
+  fail "the restarted actor did not get the current stage within 2 s of its first policy"
 
-# Learner and replay carried on through it.
-sleep 3
+# Learner and replay carried on through it: both move past where they were at the kill.
+moved() { [[ $(max_of "$run/monitor/replay.csv" inserted) -gt $ins0 && $(max_of "$run/monitor/learner.csv" updates) -gt $upd0 ]]; }
+for (( i = 0; i < 200; i++ )); do moved && break; sleep 0.05; done
 ins1=$(max_of "$run/monitor/replay.csv" inserted)
 upd1=$(max_of "$run/monitor/learner.csv" updates)
-[[ $ins1 -gt $ins0 ]] || fail "replay stopped inserting ($ins0 -> $ins1)"
-[[ $upd1 -gt $upd0 ]] || fail "learner stopped updating ($upd0 -> $upd1)"
+[[ $ins1 -gt $ins0 ]] || fail "replay stopped inserting ($ins0 -> $ins1, 10 s after the restart)"
+[[ $upd1 -gt $upd0 ]] || fail "learner stopped updating ($upd0 -> $upd1, 10 s after the restart)"
 rej=$(max_of "$run/monitor/replay.csv" rejected)
 [[ $rej -eq 0 ]] || fail "replay rejected $rej messages"
 

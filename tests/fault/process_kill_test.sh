@@ -136,8 +136,14 @@ pause)
   wait_for 10 grep -q "actor 0: no learner heard for .*pausing until it is back" "$run/logs/actor_0.log" ||
     fail "actor 0 did not pause without the learner"
   t_paused=$(now_ms)
-  sleep 0.5  # a batch in progress is finished and the stats catch up
+  # A batch in progress is finished and the stats catch up: wait until two stats rows (0.25 s
+  # apart) agree, then watch for 1.5 s that nothing moves (a window: absence can only be watched).
   steps_paused=$(actor_steps)
+  for (( i = 0; i < 40; i++ )); do
+    sleep 0.3
+    [[ $(actor_steps) -eq $steps_paused ]] && break
+    steps_paused=$(actor_steps)
+  done
   sleep 1.5
   steps_later=$(actor_steps)
   [[ $steps_later -eq $steps_paused ]] || fail "actors kept stepping while paused ($steps_paused -> $steps_later)"

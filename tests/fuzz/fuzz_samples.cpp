@@ -9,7 +9,8 @@
 
 #include "../dds/batch_util.h"
 #include "fuzz.h"
-#include "skyforge/dds/bridge.h"
+#include "skyforge/actor/wire.h"
+#include "skyforge/replay/wire.h"
 #include "skyforge/dds/dds.h"
 #include "skyforge/dds/validate.h"
 #include "skyforge/idl/skyforgePubSubTypes.h"
@@ -82,7 +83,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (!decode<msg::PolicyWeightsPubSubType>(data, size, w)) return 0;
       if (sd::validate(w, 13, 3)) return 0;
       skyforge::actor::Policy p;
-      sd::apply_weights(w, p);
+      skyforge::actor::apply_weights(w, p);
       std::vector<float> obs(13, 0.25f), act(3);
       p.act(obs, 1, act);
       break;
@@ -92,7 +93,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (!decode<msg::SampleBatchPubSubType>(data, size, sb)) return 0;
       if (sd::validate(sb, 13, 3)) return 0;
       skyforge::replay::Batch b;
-      for (std::size_t k = 0; k < sb.num_batches(); ++k) sd::extract_minibatch(sb, k, b);
+      for (std::size_t k = 0; k < sb.num_batches(); ++k) skyforge::replay::extract_minibatch(sb, k, b);
       break;
     }
     case 3: {
@@ -128,12 +129,12 @@ std::vector<std::string> skyforge_fuzz_seeds() {
   auto batch = sd::testing::make_batch(1, 7, 4);
   seeds.push_back(encode<msg::TransitionBatchPubSubType>(0, batch));
   const std::vector<double> mean(13, 0.0), std(13, 1.0);
-  auto w = sd::to_weights(small_actor(), mean, std, 3, 100);
+  auto w = skyforge::actor::to_weights(small_actor(), mean, std, 3, 100);
   seeds.push_back(encode<msg::PolicyWeightsPubSubType>(1, w));
   skyforge::replay::Batch b;
   b.resize(4, 13, 3);
   msg::SampleBatch sb;
-  sd::fill_sample_batch(b, 2, 2, sb);
+  skyforge::replay::fill_sample_batch(b, 2, 2, sb);
   sb.norm_mean(mean);
   sb.norm_std(std);
   seeds.push_back(encode<msg::SampleBatchPubSubType>(2, sb));
@@ -141,7 +142,7 @@ std::vector<std::string> skyforge_fuzz_seeds() {
   eps[0].end = skyforge::sim::EpisodeEnd::kSuccess;
   eps[1].end = skyforge::sim::EpisodeEnd::kCrash;
   msg::EpisodeBatch e;
-  sd::fill_episodes(eps, e);
+  skyforge::actor::fill_episodes(eps, e);
   seeds.push_back(encode<msg::EpisodeBatchPubSubType>(3, e));
   msg::SampleRequest r;
   r.schema_version(msg::TYPES_VERSION);

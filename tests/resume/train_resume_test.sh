@@ -62,7 +62,12 @@ for (( i = 0; i < 600; i++ )); do
   compgen -G "$tmp/C/checkpoints/state_*.ckpt" >/dev/null && break
   sleep 0.02
 done
-sleep 0.3
+# Past the checkpoint (a metrics row beyond 3000 steps), so the kill lands between checkpoints.
+for (( i = 0; i < 600; i++ )); do
+  [[ $(awk -F, 'NR > 1 && $1 >= 3000' "$tmp/C/metrics.csv" 2>/dev/null | wc -l) -gt 0 ]] && break
+  kill -0 "$victim" 2>/dev/null || break
+  sleep 0.02
+done
 kill -KILL "$victim" 2>/dev/null; wait "$victim" 2>/dev/null; rc=$?; victim=""
 [[ $rc -eq 137 ]] || fail "run C ended before it could be killed (status $rc): make it longer"
 pgrep -f -- "--run-dir $tmp/C" >/dev/null && fail "a trainer of run C still runs after the SIGKILL"

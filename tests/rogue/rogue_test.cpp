@@ -431,14 +431,15 @@ TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
     EXPECT_EQ(foreign, 0u) << "of " << n << " sampled transitions, " << foreign << " are not from a good batch";
     std::printf("sampled %zu stored transitions: %zu not from a good batch\n", n, foreign);
 
-    // The replay's warnings are rate-limited: at most one a second (plus one) for all of these.
+    // The replay's warnings are rate-limited (the rate itself is tested on given times in
+    // dds_reject_log; here only that the limit is in force: warned, but far fewer warnings than
+    // rejections, however the replay's threads were scheduled).
     const std::string rlog = read_file(replay.log);
     const int warnings = count_lines(rlog, "rejected transition batch");
     std::printf("replay log: %d 'rejected transition batch' warnings for %llu rejections over %.2f s\n", warnings,
                 static_cast<unsigned long long>(expect_rejected), bad_seconds);
-    EXPECT_GE(warnings, 2) << "one warning a second expected while rejections go on";
-    EXPECT_LE(warnings, static_cast<int>(std::ceil(bad_seconds + 2.0)));
-    EXPECT_LT(static_cast<std::uint64_t>(warnings), expect_rejected);
+    EXPECT_GE(warnings, 1) << "the rejections were not reported at all";
+    EXPECT_LT(static_cast<std::uint64_t>(warnings) * 4, expect_rejected) << "the warnings are not rate-limited";
     // Nothing else floods the log either (Fast DDS's own messages on undecodable samples included).
     const int log_lines = count_lines(rlog, "\n");
     std::printf("replay log: %d lines in all after %llu bad and %llu garbage samples\n", log_lines,

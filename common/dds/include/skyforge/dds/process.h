@@ -1,18 +1,13 @@
 // What every Skyforge DDS process shares: the command-line options that place it in a run
-// (config, domain, QoS, secure mode), stop signals, and a rate-limited counter for rejected
-// messages.
+// (config, domain, QoS, secure mode), the exposure check, the learner binding verdicts, and a
+// rate-limited counter for rejected messages. Signals and exit codes: common/process.h.
 #pragma once
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
-#include <atomic>
 #include <chrono>
-#include <csignal>
-#include <cstdio>
 #include <cstdint>
-#include <random>
-#include <unistd.h>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -20,6 +15,7 @@
 #include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
+#include "skyforge/common/process.h"
 #include "skyforge/dds/dds.h"
 
 namespace skyforge::dds {
@@ -107,54 +103,40 @@ inline void check_exposure(const ProcessOptions& po) {
                     "(docs/DEPLOY.md, \"What plain mode allows\")");
 }
 
-inline std::atomic<bool>& stop_flag() {
-  static std::atomic<bool> stop{false};
-  return stop;
-}
-inline void install_stop_signals() {
-  std::signal(SIGINT, [](int) { stop_flag() = true; });
-  std::signal(SIGTERM, [](int) { stop_flag() = true; });
-}
-inline bool stop_requested() { return stop_flag().load(std::memory_order_relaxed); }
-
 // The body of a process's main(): sets up logging, loads and validates the experiment config,
 // installs the stop signals and runs body(cfg); a config error exits 2 and any other error 1,
 // each with one clear line on stderr naming the program.
 template <class Body>
 int run_process(const char* program, const ProcessOptions& po, Body&& body) {
-  try {
+  return run_main(program, [&] {
     init_logging(po.log_level);
     const config::Experiment cfg = load_experiment(po.config_path, po.sets);
     check_exposure(po);
     install_stop_signals();
     return body(cfg);
-  } catch (const ConfigError& e) {
-    std::fprintf(stderr, "%s: %s\n", program, e.what());
-    return 2;
-  } catch (const CheckpointError& e) {
-    std::fprintf(stderr, "%s: cannot resume: %s\n", program, e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s: error: %s\n", program, e.what());
-    return 1;
-  }
+  });
 }
 
-// Counts rejected messages of one kind and logs at most one warning a second.
+// Counts rejected messages of one kind and logs at most one warning a second. The clock is a
+// parameter (now() by default), so the rate limit is tested on given times (dds_reject_log).
 class RejectLog {
  public:
+  using Clock = std::chrono::steady_clock;
   explicit RejectLog(std::string what) : what_(std::move(what)) {}
-  void reject(const std::string& why) {
+  // Counts one rejection; true if this one was logged.
+  bool reject(const std::string& why, Clock::time_point now = Clock::now()) {
     ++total_;
     ++since_;
-    const auto now = std::chrono::steady_clock::now();
-    if (now - last_ >= std::chrono::seconds(1)) {
-      spdlog::warn("rejected {}: {} ({} rejected since the last report, {} in all)", what_, why, since_, total_);
-      last_ = now;
-      since_ = 0;
-    }
+    if (logged_once_ && now - last_ < std::chrono::seconds(1)) return false;
+    spdlog::warn("rejected {}: {} ({} rejected since the last report, {} in all)", what_, why, since_, total_);
+    last_ = now;
+    logged_once_ = true;
+    since_ = 0;
+    ++warnings_;
+    return true;
   }
   std::uint64_t total() const { return total_; }
+  std::uint64_t warnings() const { return warnings_; }
   // Counts what `reader` received but could not decode (Fast DDS drops those samples inside
   // take(), so they never reach validation) as rejected, once each.
   template <class R>
@@ -165,8 +147,9 @@ class RejectLog {
 
  private:
   std::string what_;
-  std::uint64_t total_ = 0, since_ = 0, undecodable_seen_ = 0;
-  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now() - std::chrono::hours(1);
+  std::uint64_t total_ = 0, since_ = 0, undecodable_seen_ = 0, warnings_ = 0;
+  bool logged_once_ = false;
+  Clock::time_point last_{};
 };
 
 // A valid command-like message (weights, stage, sample request, ...) from participant `from`,
@@ -190,32 +173,6 @@ inline bool admit_from_learner(PeerBinding& binding, const PeerId& from, bool bo
       return false;
   }
   return false;
-}
-
-// Peak resident set size of this process (VmHWM), in MiB; 0 if unknown.
-inline double peak_rss_mib() {
-  std::FILE* f = std::fopen("/proc/self/status", "r");
-  if (!f) return 0.0;
-  char line[256];
-  double kib = 0.0;
-  while (std::fgets(line, sizeof line, f))
-    if (std::sscanf(line, "VmHWM: %lf kB", &kib) == 1) break;
-  std::fclose(f);
-  return kib / 1024.0;
-}
-
-// A random id for this process start (ReplayFlow.instance, PolicyWeights.instance): peers
-// tell a restarted process from the one they knew. Never 0.
-inline std::uint64_t process_instance_id() {
-  std::random_device rd;
-  const std::uint64_t r = (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^
-                          static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
-                          (static_cast<std::uint64_t>(::getpid()) << 16);
-  return r == 0 ? 1 : r;
-}
-
-inline double seconds_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
 }  // namespace skyforge::dds

@@ -1,0 +1,34 @@
+// skyforge_monitor: the live monitor of a run (learner/tools/monitor_node.h). Prints a one-line
+// summary on exit, which scripts grep:
+//   monitor: participants=<distinct names> actors=<n> replay=<yes|no> learner=<yes|no> rejected=<n>
+#include <cstdio>
+
+#include "monitor_node.h"
+#include "skyforge/common/log.h"
+#include "skyforge/common/process.h"
+
+int main(int argc, char** argv) {
+  namespace sm = skyforge::monitor;
+  CLI::App app{"skyforge_monitor: live view of a Skyforge training run (DDS stats topics and participants)"};
+  sm::Options opt;
+  sm::add_options(app, opt);
+  CLI11_PARSE(app, argc, argv);
+  return skyforge::run_main<sm::UsageError>("skyforge_monitor", [&] {
+    try {
+      skyforge::init_logging(opt.log_level);
+    } catch (const std::invalid_argument& e) {
+      throw sm::UsageError(e.what());
+    }
+    skyforge::install_stop_signals();
+    std::string summary;
+    int rc = 0;
+    {
+      sm::MonitorNode node(opt);  // the readers and the participant are deleted before the summary
+      rc = node.run();
+      summary = node.state().summary();
+    }
+    std::printf("%s\n", summary.c_str());
+    std::fflush(stdout);
+    return rc;
+  });
+}

@@ -1,0 +1,150 @@
+#include "monitor_node.h"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include "skyforge/common/process.h"
+
+namespace skyforge::monitor {
+namespace {
+
+using namespace std::chrono_literals;
+
+dds::DomainOptions domain_options(const Options& o, DiscoveryListener& listener) {
+  dds::DomainOptions opt;
+  opt.domain_id = o.domain;
+  opt.profiles_file = o.qos_file;
+  opt.participant_profile = o.profile;
+  opt.name = "skyforge_monitor";
+  opt.listener = &listener;
+  if (!o.security_dir.empty()) {
+    opt.security_dir = o.security_dir;
+    opt.role = "monitor";
+  }
+  return opt;
+}
+
+// Takes every waiting sample of one reader (the first wait up to `timeout`, at most 1024).
+template <class Reader, class Sample, class Handle>
+void drain(Reader& reader, Sample& sample, std::chrono::milliseconds timeout, Handle&& handle) {
+  for (int n = 0; n < 1024 && reader.take(sample, n == 0 ? timeout : 0ms); ++n) handle(Clock::now());
+}
+
+}  // namespace
+
+void add_options(CLI::App& app, Options& o) {
+  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  app.add_option("--qos", o.qos_file, "QoS profile file (default: $SKYFORGE_QOS_FILE or deploy/qos/skyforge_qos.xml)");
+  app.add_option("--profile", o.profile, "Participant QoS profile (skyforge_local, skyforge_udp_only)");
+  app.add_option("--csv-dir", o.csv_dir, "Write actors.csv, replay.csv, learner.csv, participants.csv here");
+  app.add_option("--refresh", o.refresh_s, "Seconds between terminal refreshes")->check(CLI::Range(0.05, 3600.0));
+  app.add_option("--duration", o.duration_s, "Stop after this many seconds (0 = until SIGINT/SIGTERM)")
+      ->check(CLI::Range(0.0, 1e9));
+  app.add_flag("--quiet", o.quiet, "No terminal view (CSV and the exit summary only)");
+  app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off");
+  app.add_option("--security", o.security_dir,
+                 "Secure mode: DDS Security files made by deploy/security.sh, used with the monitor role "
+                 "(default: $SKYFORGE_SECURITY_DIR; empty = off)");
+}
+
+CsvFile::CsvFile(const std::filesystem::path& path, const std::vector<std::string>& columns) : path_(path.string()) {
+  f_ = std::fopen(path_.c_str(), "w");
+  if (!f_) throw UsageError("cannot write " + path_);
+  std::string line = "t_s";
+  for (const auto& c : columns) line += "," + c;
+  write_line(line);
+}
+
+CsvFile::~CsvFile() {
+  if (f_) std::fclose(f_);
+}
+
+void CsvFile::write_line(const std::string& line) {
+  if (std::fputs(line.c_str(), f_) < 0 || std::fputc('\n', f_) == EOF || std::fflush(f_) != 0) {
+    if (!write_failed_) spdlog::error("writing {} failed; its later rows are lost", path_);
+    write_failed_ = true;
+  }
+}
+
+MonitorNode::MonitorNode(const Options& o)
+    : opt_(o),
+      participant_(domain_options(o, listener_)),
+      actor_reader_(participant_),
+      replay_reader_(participant_),
+      learner_reader_(participant_),
+      next_view_(t0_) {
+  if (!opt_.csv_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(opt_.csv_dir, ec);
+    if (ec) throw UsageError("cannot create --csv-dir " + opt_.csv_dir + ": " + ec.message());
+    const std::filesystem::path dir(opt_.csv_dir);
+    actors_csv_ = std::make_unique<CsvFile>(dir / "actors.csv", columns_of<msg::ActorStats>());
+    replay_csv_ = std::make_unique<CsvFile>(dir / "replay.csv", columns_of<msg::ReplayStats>());
+    learner_csv_ = std::make_unique<CsvFile>(dir / "learner.csv", columns_of<msg::LearnerStats>());
+    participants_csv_ =
+        std::make_unique<CsvFile>(dir / "participants.csv", std::vector<std::string>{"guid", "name", "status"});
+  }
+  spdlog::info("monitor on domain {} (participant profile {}, QoS {}){}", o.domain, o.profile, o.qos_file,
+               o.csv_dir.empty() ? std::string() : ", CSV in " + o.csv_dir);
+}
+
+int MonitorNode::run() {
+  while (!stop_requested()) {
+    if (opt_.duration_s > 0 && since_start(Clock::now()) >= opt_.duration_s) break;
+    take_discovery();
+    take_stats();
+    show_view(Clock::now());
+  }
+  take_discovery();
+  spdlog::info("monitor stopping after {:.1f} s", since_start(Clock::now()));
+  return kExitOk;
+}
+
+void MonitorNode::take_discovery() {
+  for (auto& e : listener_.drain()) {
+    state_.on_participant(e);
+    spdlog::info("participant {} ({}) {}", e.name, e.guid, e.status);
+    if (participants_csv_)
+      participants_csv_->write_line(csv_value(since_start(e.when)) + "," + csv_value(e.guid) + "," +
+                                    csv_value(e.name) + "," + e.status);
+  }
+}
+
+void MonitorNode::reject_logged(const char* what, std::uint32_t version) {
+  rejects_.reject(std::string(what) + " with schema_version " + std::to_string(version) + " (expected " +
+                  std::to_string(msg::TYPES_VERSION) + ")");
+}
+
+void MonitorNode::take_stats() {
+  auto warn = [](const std::optional<std::string>& w) {
+    if (w) spdlog::warn("{}", *w);
+  };
+  drain(actor_reader_, actor_sample_, 20ms, [&](Clock::time_point t) {
+    const auto& a = actor_sample_;
+    if (!state_.on_actor(a, t)) return reject_logged("ActorStats", a.schema_version());
+    if (actors_csv_) actors_csv_->write_line(csv_row(since_start(t), a));
+    warn(state_.foreign_warning("actor " + std::to_string(a.actor_id()), a.foreign_writers(), a.foreign_messages()));
+  });
+  drain(replay_reader_, replay_sample_, 20ms, [&](Clock::time_point t) {
+    const auto& r = replay_sample_;
+    if (!state_.on_replay(r, t)) return reject_logged("ReplayStats", r.schema_version());
+    if (replay_csv_) replay_csv_->write_line(csv_row(since_start(t), r));
+    warn(state_.foreign_warning("replay", r.foreign_writers(), r.foreign_messages()));
+  });
+  drain(learner_reader_, learner_sample_, 20ms, [&](Clock::time_point t) {
+    if (!state_.on_learner(learner_sample_, t)) return reject_logged("LearnerStats", learner_sample_.schema_version());
+    if (learner_csv_) learner_csv_->write_line(csv_row(since_start(t), learner_sample_));
+  });
+}
+
+void MonitorNode::show_view(Clock::time_point now) {
+  if (opt_.quiet || now < next_view_) return;
+  static const bool tty = ::isatty(STDOUT_FILENO) == 1;
+  const std::string view = state_.render(now, since_start(now), opt_.domain);
+  std::fputs(tty ? "\033[H\033[2J" : "----\n", stdout);
+  std::fputs(view.c_str(), stdout);
+  std::fflush(stdout);
+  next_view_ = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt_.refresh_s));
+}
+
+}  // namespace skyforge::monitor

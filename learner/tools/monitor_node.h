@@ -1,0 +1,141 @@
+// skyforge_monitor as a module: joins a Skyforge domain as participant `skyforge_monitor`,
+// subscribes to the stats topics (ActorStats, latest per actor; ReplayStats; LearnerStats),
+// rejects and counts samples of another schema version (rate-limited log), and records which
+// participants come and go (discovery listener). Shows a terminal view every --refresh seconds
+// (unless --quiet) and, with --csv-dir, appends every accepted sample and every discovery event
+// to actors.csv, replay.csv, learner.csv and participants.csv (column t_s: seconds since the
+// monitor started, then every field). In secure mode (--security DIR, role monitor: it may only
+// subscribe to the stats topics) a participant that fails authentication is logged and recorded
+// with status "unauthorized". What it knows and shows is the pure MonitorState.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "monitor_state.h"
+#include "skyforge/dds/process.h"
+#include "skyforge/dds/topics.h"
+
+namespace skyforge::monitor {
+
+// A bad command-line value found after parsing (exit code 2).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Options {
+  std::string qos_file = dds::qos_file_from_env("deploy/qos/skyforge_qos.xml");
+  std::string profile = "skyforge_local";
+  std::string csv_dir;
+  std::string log_level = "info";
+  std::string security_dir = dds::security_dir_from_env();
+  int domain = 0;
+  double refresh_s = 1.0;
+  double duration_s = 0.0;  // 0: until SIGINT/SIGTERM
+  bool quiet = false;
+};
+void add_options(CLI::App& app, Options& o);
+
+// Participant discovery and authentication events, queued from Fast DDS threads.
+class DiscoveryListener : public eprosima::fastdds::dds::DomainParticipantListener {
+ public:
+  void on_participant_discovery(eprosima::fastdds::dds::DomainParticipant* self, eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    if (self && info.info.m_guid.guidPrefix == self->guid().guidPrefix) return;  // ourselves
+    const char* status = nullptr;
+    switch (info.status) {
+      case eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT: status = "discovered"; break;
+      case eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::REMOVED_PARTICIPANT: status = "removed"; break;
+      case eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DROPPED_PARTICIPANT: status = "dropped"; break;
+      default: return;  // CHANGED_QOS_PARTICIPANT: nothing the monitor shows
+    }
+    std::ostringstream guid;
+    guid << info.info.m_guid.guidPrefix;
+    ParticipantEvent e{Clock::now(), guid.str(), info.info.m_participantName.to_string(), status};
+    std::lock_guard<std::mutex> lock(mu_);
+    pending_.push_back(std::move(e));
+  }
+
+#if HAVE_SECURITY
+  // Secure mode: a participant that failed authentication (foreign CA, bad or expired
+  // certificate) never gets a discovery event; record it here so the monitor shows it. Only
+  // the GUID is known. Authorized ones are reported again by on_participant_discovery.
+  void onParticipantAuthentication(eprosima::fastdds::dds::DomainParticipant*, eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) override {
+    if (info.status != eprosima::fastrtps::rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT) return;
+    std::ostringstream guid;
+    guid << info.guid.guidPrefix;
+    ParticipantEvent e{Clock::now(), guid.str(), "", "unauthorized"};
+    std::lock_guard<std::mutex> lock(mu_);
+    pending_.push_back(std::move(e));
+  }
+#endif
+
+  // Events since the last call, oldest first.
+  std::vector<ParticipantEvent> drain() {
+    std::lock_guard<std::mutex> lock(mu_);
+    std::vector<ParticipantEvent> out;
+    out.swap(pending_);
+    return out;
+  }
+
+ private:
+  std::mutex mu_;
+  std::vector<ParticipantEvent> pending_;
+};
+
+
+// One CSV file: header at open, one flushed row per call; a failed write is logged once.
+class CsvFile {
+ public:
+  CsvFile(const std::filesystem::path& path, const std::vector<std::string>& columns);
+  ~CsvFile();
+  CsvFile(const CsvFile&) = delete;
+  CsvFile& operator=(const CsvFile&) = delete;
+  void write_line(const std::string& line);
+
+ private:
+  std::string path_;
+  std::FILE* f_ = nullptr;
+  bool write_failed_ = false;
+};
+
+class MonitorNode {
+ public:
+  explicit MonitorNode(const Options& o);
+  // Until a stop signal or the duration; returns the exit code.
+  int run();
+  const MonitorState& state() const { return state_; }
+
+ private:
+  void take_discovery();
+  void take_stats();
+  void reject_logged(const char* what, std::uint32_t version);
+  void show_view(Clock::time_point now);
+  double since_start(Clock::time_point t) const { return std::chrono::duration<double>(t - t0_).count(); }
+
+  Options opt_;
+  Clock::time_point t0_ = Clock::now();
+  MonitorState state_;
+  dds::RejectLog rejects_{"stats samples"};
+  std::unique_ptr<CsvFile> actors_csv_, replay_csv_, learner_csv_, participants_csv_;
+  // Declared before the participant, so it outlives it (callbacks until deletion); the readers
+  // after it, so they are deleted first.
+  DiscoveryListener listener_;
+  dds::Participant participant_;
+  dds::TopicReader<msg::ActorStats> actor_reader_;
+  dds::TopicReader<msg::ReplayStats> replay_reader_;
+  dds::TopicReader<msg::LearnerStats> learner_reader_;
+  msg::ActorStats actor_sample_;
+  msg::ReplayStats replay_sample_;
+  msg::LearnerStats learner_sample_;
+  Clock::time_point next_view_;
+};
+
+}  // namespace skyforge::monitor

@@ -1,0 +1,97 @@
+// The monitor's pure core (learner/tools/monitor_state.h), driven with explicit times: samples
+// of another schema version are rejected and counted without replacing what is known, the
+// latest sample per actor is kept, a foreign-writer warning fires once per rise of the count,
+// the view marks a process silent for more than 3 s as STALE, CSV rows follow the header.
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "monitor_state.h"
+
+namespace skyforge::monitor {
+namespace {
+
+using namespace std::chrono_literals;
+
+msg::ActorStats actor(std::uint32_t id, std::uint64_t steps) {
+  msg::ActorStats a;
+  a.schema_version(msg::TYPES_VERSION);
+  a.actor_id(id);
+  a.env_steps(steps);
+  return a;
+}
+
+TEST(MonitorState, RejectsOtherSchemaVersionsAndKeepsTheLatestPerActor) {
+  MonitorState st;
+  const Clock::time_point t0{};
+  EXPECT_TRUE(st.on_actor(actor(0, 10), t0));
+  EXPECT_TRUE(st.on_actor(actor(1, 20), t0));
+  EXPECT_TRUE(st.on_actor(actor(0, 30), t0 + 1s));
+  msg::ActorStats bad = actor(2, 99);
+  bad.schema_version(msg::TYPES_VERSION + 1);
+  EXPECT_FALSE(st.on_actor(bad, t0 + 1s));
+  msg::LearnerStats l;
+  l.schema_version(msg::TYPES_VERSION - 1);
+  EXPECT_FALSE(st.on_learner(l, t0));
+  EXPECT_EQ(st.rejected(), 2u);
+  EXPECT_EQ(st.actors_heard(), 2u);
+  const std::string view = st.render(t0 + 2s, 2.0, 7);
+  EXPECT_NE(view.find("env steps 30"), std::string::npos) << view;
+  EXPECT_EQ(view.find("env steps 10 "), std::string::npos) << view;
+  EXPECT_NE(view.find("learner  not heard"), std::string::npos);
+  EXPECT_EQ(st.summary(), "monitor: participants=0 actors=2 replay=no learner=no rejected=2");
+}
+
+TEST(MonitorState, StaleAfterThreeSecondsOfSilence) {
+  MonitorState st;
+  const Clock::time_point t0{};
+  msg::ReplayStats r;
+  r.schema_version(msg::TYPES_VERSION);
+  ASSERT_TRUE(st.on_replay(r, t0));
+  EXPECT_EQ(st.render(t0 + 2900ms, 3, 0).find("STALE"), std::string::npos);
+  EXPECT_NE(st.render(t0 + 3100ms, 3, 0).find("STALE"), std::string::npos);
+}
+
+TEST(MonitorState, ForeignWarningOncePerRise) {
+  MonitorState st;
+  EXPECT_FALSE(st.foreign_warning("replay", 0, 0));
+  const auto w = st.foreign_warning("replay", 1, 5);
+  ASSERT_TRUE(w);
+  EXPECT_NE(w->find("ignored 5 messages from 1 participant(s)"), std::string::npos) << *w;
+  EXPECT_FALSE(st.foreign_warning("replay", 1, 5));
+  EXPECT_FALSE(st.foreign_warning("actor 0", 0, 0));
+  const auto w2 = st.foreign_warning("replay", 2, 8);
+  ASSERT_TRUE(w2);
+  EXPECT_NE(w2->find("(3 since the last warning)"), std::string::npos) << *w2;
+}
+
+TEST(MonitorState, ParticipantsCountDistinctNames) {
+  MonitorState st;
+  const Clock::time_point t0{};
+  st.on_participant({t0, "01.02", "skyforge_replay", "discovered"});
+  st.on_participant({t0, "01.02", "skyforge_replay", "removed"});
+  st.on_participant({t0, "03.04", "skyforge_replay", "discovered"});  // a restart: new GUID
+  st.on_participant({t0, "05.06", "", "unauthorized"});
+  EXPECT_EQ(st.summary(), "monitor: participants=1 actors=0 replay=no learner=no rejected=0");
+  const std::string view = st.render(t0, 0, 0);
+  EXPECT_NE(view.find("participants (1 alive)"), std::string::npos) << view;
+  EXPECT_NE(view.find("(unnamed) (unauthorized)"), std::string::npos) << view;
+}
+
+TEST(MonitorState, CsvRowMatchesHeaderAndQuotes) {
+  const auto cols = columns_of<msg::ReplayStats>();
+  msg::ReplayStats r;
+  r.schema_version(msg::TYPES_VERSION);
+  r.size(12);
+  r.insert_rate(0.5);
+  const std::string row = csv_row(1.25, r);
+  std::size_t commas = 0;
+  for (char c : row) commas += c == ',';
+  EXPECT_EQ(commas, cols.size());  // t_s plus one value per column
+  EXPECT_EQ(row.rfind("1.25,", 0), 0u) << row;
+  EXPECT_EQ(csv_value(std::string("a,\"b\"")), "\"a,\"\"b\"\"\"");
+  EXPECT_EQ(csv_value(true), "1");
+}
+
+}  // namespace
+}  // namespace skyforge::monitor
