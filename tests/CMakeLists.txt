@@ -31,6 +31,7 @@ skyforge_test(td3_update SOURCES learner/td3_test.cpp DEPS skyforge::learner_cor
 skyforge_test(td3_learn_point_mass SOURCES learner/learn_point_mass_test.cpp DEPS skyforge::learner_core TIMEOUT 300
               ARGS --gtest_filter=*TD3)
 skyforge_test(learn_curriculum SOURCES learner/curriculum_test.cpp DEPS skyforge::learner_core)
+skyforge_test(learn_cadence SOURCES learner/cadence_test.cpp DEPS skyforge::learner_core)
 skyforge_test(learn_mirror SOURCES learner/augment_test.cpp DEPS skyforge::learner_core)
 skyforge_test(learn_policy SOURCES learner/policy_test.cpp DEPS skyforge::actor_core)
 skyforge_test(fault_outbox SOURCES fault/outbox_test.cpp DEPS skyforge::actor_core)

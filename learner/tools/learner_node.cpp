@@ -61,7 +61,8 @@ LearnerNode::LearnerNode(const config::Experiment& cfg, const dds::ProcessOption
       wall_offset_(ckpt_.wall_s()),
       cpu0_(process_cpu_seconds()),
       mirror_(cfg.agent().mirror_augmentation() ? sl::Mirror(model_) : sl::Mirror()),
-      mirror_rng_(derive_seed(cfg.seed(), 410)) {
+      mirror_rng_(derive_seed(cfg.seed(), 410)),
+      cadence_(tc_, ckpt_.env_steps(), static_cast<std::uint64_t>(agent_.updates()), ckpt_.wall_s()) {
   spdlog::info("learner on domain {}: {} {}-{}, batch {}, weights every {} updates, stage {}, run dir {}", po.domain,
                agent_.is_td3() ? "TD3" : "DDPG", cfg.agent().actor_hidden(0),
                cfg.agent().actor_hidden(cfg.agent().actor_hidden_size() - 1), batch_size_, dc_.weights_every_updates(),
@@ -71,14 +72,7 @@ LearnerNode::LearnerNode(const config::Experiment& cfg, const dds::ProcessOption
     spdlog::info("resumed from {}: {} updates, policy version {}, {} env steps, stage {}", resume_file_,
                  agent_.updates(), agent_.actor_updates(), env_steps_, cfg.curriculum().stage(curriculum_.stage()).name());
   weights_at_ = static_cast<std::uint64_t>(agent_.updates());
-  next_metrics_ = next_after(tc_.metrics_interval_steps());
-  next_eval_ = next_after(tc_.eval_interval_steps());
-  next_ckpt_ = next_after(tc_.checkpoint_interval_steps());
-  next_snapshot_ = tc_.snapshot_interval_s() > 0
-                       ? (std::floor(wall() / tc_.snapshot_interval_s()) + 1) * tc_.snapshot_interval_s()
-                       : 0;
-  updates_at_stats_ = updates_at_print_ = static_cast<std::uint64_t>(agent_.updates());
-  steps_at_print_ = env_steps_;
+  updates_at_stats_ = static_cast<std::uint64_t>(agent_.updates());
   pu_.schema_version(msg::TYPES_VERSION);
 }
 
@@ -111,10 +105,6 @@ bool LearnerNode::load_resume(const std::string& path) {
     norm_std_.assign(ckpt_.norm_std().begin(), ckpt_.norm_std().end());
   }
   return true;
-}
-
-std::uint64_t LearnerNode::next_after(std::uint64_t interval) const {
-  return interval == 0 ? 0 : (env_steps_ / interval + 1) * interval;
 }
 
 double LearnerNode::wall() const { return wall_offset_ + seconds_since(t0_); }
@@ -416,53 +406,41 @@ void LearnerNode::cadence(clock_type::time_point now) {
     publish_stats(now);
     next_stats_ = now + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(dc_.stats_period_s()));
   }
-  if (env_steps_ >= next_metrics_) {
-    next_metrics_ = (env_steps_ / tc_.metrics_interval_steps() + 1) * tc_.metrics_interval_steps();
+  const auto due = cadence_.poll(env_steps_, wall());
+  if (due.metrics) {
     rec_.metrics({env_steps_, episodes_, static_cast<std::uint64_t>(agent_.updates()), curriculum_.stage(),
                   recent_return_, recent_success_, recent_error_, last_update_, replay_size_, wall()});
   }
-  if (tc_.eval_interval_steps() > 0 && env_steps_ >= next_eval_) {
-    next_eval_ = (env_steps_ / tc_.eval_interval_steps() + 1) * tc_.eval_interval_steps();
-    run_eval();
-  }
-  if (tc_.checkpoint_interval_steps() > 0 && env_steps_ >= next_ckpt_) {
-    next_ckpt_ = (env_steps_ / tc_.checkpoint_interval_steps() + 1) * tc_.checkpoint_interval_steps();
+  if (due.eval) run_eval();
+  if (due.checkpoint) {
     rec_.checkpoint(snapshot(), std::to_string(env_steps_));
     save_state();
   }
-  if (tc_.snapshot_interval_s() > 0 && wall() >= next_snapshot_) {  // policies by wall time (bench_learning.sh)
-    const double t = wall();
-    next_snapshot_ = (std::floor(t / tc_.snapshot_interval_s()) + 1) * tc_.snapshot_interval_s();
-    rec_.checkpoint(snapshot(), "w" + std::to_string(std::llround(t * 1000)));
-  }
+  if (due.snapshot) rec_.checkpoint(snapshot(), sl::Cadence::snapshot_tag(wall()));  // learning curves
   if (dc_.learner_checkpoint_period_s() > 0 && seconds_since(last_state_) >= dc_.learner_checkpoint_period_s())
     save_state();
-  print_progress(now);
+  if (due.progress) print_progress();
 }
 
-void LearnerNode::print_progress(clock_type::time_point now) {
-  const double since = std::chrono::duration<double>(now - last_print_).count();
-  if (since < tc_.progress_interval_s()) return;
-  const double ups = static_cast<double>(static_cast<std::uint64_t>(agent_.updates()) - updates_at_print_) / since;
-  const double sps = static_cast<double>(env_steps_ - steps_at_print_) / since;
+void LearnerNode::print_progress() {
+  const double t = wall();
+  const auto p = cadence_.progress(env_steps_, static_cast<std::uint64_t>(agent_.updates()), t);
   double lag_mean = 0, lag_max = 0;
   policy_lag(lag_mean, lag_max);
-  spdlog::info("step {}/{} ep {} ret {:.1f} succ {:.0f}% err {:.3f} m stage {} | upd {} ({:.0f}/s) {} steps/s "
-               "q {:.2f} | actors {} lag {:.0f} | {}",
+  // lag: how many policy versions behind the learner the actors' transitions were (mean).
+  spdlog::info("step {}/{} ({:.0f}%) ep {} ret {:.1f} succ {:.0f}% err {:.3f} m stage {} | upd {} ({:.0f}/s) "
+               "{} steps/s q {:.2f} | actors {} lag {:.0f} | {} ETA {}",
                sl::format_count(static_cast<double>(env_steps_)), sl::format_count(static_cast<double>(tc_.total_steps())),
-               episodes_, recent_return_, 100 * recent_success_, recent_error_, curriculum_.stage() + 1,
-               sl::format_count(static_cast<double>(agent_.updates())), ups, sl::format_count(sps), last_update_.mean_q,
-               actors_.size(), lag_mean, sl::format_duration(wall()));
-  last_print_ = now;
-  updates_at_print_ = static_cast<std::uint64_t>(agent_.updates());
-  steps_at_print_ = env_steps_;
+               p.percent, episodes_, recent_return_, 100 * recent_success_, recent_error_, curriculum_.stage() + 1,
+               sl::format_count(static_cast<double>(agent_.updates())), p.updates_per_s, sl::format_count(p.steps_per_s),
+               last_update_.mean_q, actors_.size(), lag_mean, sl::format_duration(t), sl::format_duration(p.eta_s));
 }
 
 int LearnerNode::run() {
   publish_stage();
   publish_weights();
-  while (!stop_requested() && !stop_success_ && env_steps_ < tc_.total_steps()) {
-    if (tc_.max_wall_time_s() > 0 && wall() >= tc_.max_wall_time_s()) {
+  while (!stop_requested() && !stop_success_ && !cadence_.steps_done(env_steps_)) {
+    if (cadence_.out_of_time(wall())) {
       spdlog::warn("max_wall_time_s reached");
       break;
     }

@@ -27,6 +27,7 @@
 #include "skyforge/dds/process.h"
 #include "skyforge/dds/topics.h"
 #include "skyforge/learner/augment.h"
+#include "skyforge/learner/cadence.h"
 #include "skyforge/learner/curriculum.h"
 #include "skyforge/learner/run_recorder.h"
 #include "skyforge/learner/td3.h"
@@ -95,11 +96,10 @@ class LearnerNode {
   void take_samples();
   void train_on(const msg::SampleBatch& sb);
   void cadence(clock_type::time_point now);
-  void print_progress(clock_type::time_point now);
+  void print_progress();
   void publish_stats(clock_type::time_point now);
   std::uint64_t total_env_steps() const;
   void policy_lag(double& mean, double& max) const;
-  std::uint64_t next_after(std::uint64_t interval) const;
 
   const config::Experiment cfg_;
   const config::Distributed dc_;
@@ -147,15 +147,14 @@ class LearnerNode {
   std::uint64_t next_request_id_ = 0, outstanding_ = 0, weights_at_ = 0;
   clock_type::time_point last_sample_ = t0_, last_answer_ = t0_, last_silence_warning_ = t0_;
   double wait_s_ = 0.0, wait_at_stats_ = 0.0;
-  std::uint64_t next_metrics_ = 0, next_eval_ = 0, next_ckpt_ = 0;
-  clock_type::time_point next_stats_ = t0_, last_stats_ = t0_, last_print_ = t0_;
-  double next_snapshot_ = 0;
-  std::uint64_t updates_at_stats_ = 0, samples_at_stats_ = 0, updates_at_print_ = 0, steps_at_print_ = 0;
+  clock_type::time_point next_stats_ = t0_, last_stats_ = t0_;
+  std::uint64_t updates_at_stats_ = 0, samples_at_stats_ = 0;
   msg::PriorityUpdate pu_;
   replay::Batch batch_;
   std::vector<double> td_error_;
   const learner::Mirror mirror_;
   Rng mirror_rng_;
+  learner::Cadence cadence_;  // metrics, evaluation, checkpoints, snapshots, progress: as skyforge_train
 };
 
 }  // namespace skyforge::learner_node
