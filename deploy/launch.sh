@@ -19,7 +19,8 @@
 #                    [--resume]
 #
 # --secure DIR: DDS Security for every process (authentication, access control, encryption)
-# with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode"). A profile that
+# with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode"); actor <id> uses
+# DIR/actor_<id>/ when there is one (deploy/security.sh --actors N), else DIR/actor/. A profile that
 # reaches other hosts (skyforge_lan, skyforge_ds_client) needs --secure, or --insecure to run
 # plain mode there anyway (docs/DEPLOY.md "What plain mode allows").
 #
@@ -36,7 +37,7 @@ secure="" resume=0 restart_delay=0 insecure=0
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
-usage() { sed -n '2,30p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { awk 'NR > 1 && !/^#/ { exit } NR > 1 { sub(/^# ?/, ""); print }' "${BASH_SOURCE[0]}"; }
 die() { echo "launch.sh: $*" >&2; exit 2; }
 
 while [[ $# -gt 0 ]]; do
@@ -65,12 +66,9 @@ for b in replay/skyforge_replay learner/skyforge_learner actor/skyforge_actor id
 done
 [[ -z "$config" || -f "$config" ]] || die "config file '$config' not found"
 [[ -f "$qos" ]] || die "QoS file '$qos' not found"
-if [[ -n "$secure" ]]; then  # every process's files, checked before anything starts
+if [[ -n "$secure" ]]; then
   [[ -d "$secure" ]] || die "--secure: '$secure' is not a directory (create it with deploy/security.sh $secure)"
   secure="$(cd "$secure" && pwd)"
-  for f in identity_ca.pem permissions_ca.pem governance.p7s {replay,learner,actor,monitor}/{cert.pem,key.pem,permissions.p7s}; do
-    [[ -s "$secure/$f" ]] || die "--secure: $secure/$f missing (run deploy/security.sh $secure)"
-  done
 fi
 if [[ -n "$actors" ]]; then
   [[ "$actors" =~ ^[0-9]+$ && "$actors" -ge 1 && "$actors" -le 256 ]] || die "--actors must be 1..256, got '$actors'"
@@ -91,6 +89,29 @@ resolved="$("$bin/learner/skyforge_train" "${common[@]:6}" --print-config 2>&1)"
 n_actors=$(awk '/^distributed \{/{d=1} d && /num_actors:/{print $2; exit}' <<<"$resolved")
 n_actors="${n_actors:-2}"
 name=$(awk -F'"' '/^name:/{print $2; exit}' <<<"$resolved")
+# Every process's files, checked before anything starts: actor <id> uses actor_<id>/ when the
+# directory has it, else the shared actor/ (as the processes pick, idl/src/dds.cpp). With a
+# revocation list, a revoked or expired identity (or an expired list) is named here rather
+# than left to fail at start with Fast DDS's reasonless error.
+secure_check() {
+  local ids=(replay learner monitor) a id f
+  for (( a = 0; a < n_actors; a++ )); do
+    if [[ -d "$secure/actor_$a" ]]; then ids+=("actor_$a"); else ids+=(actor); fi
+  done
+  for f in identity_ca.pem permissions_ca.pem governance.p7s; do
+    [[ -s "$secure/$f" ]] || die "--secure: $secure/$f missing (run deploy/security.sh $secure)"
+  done
+  local crl="$secure/identity_crl.pem" why
+  for id in $(printf '%s\n' "${ids[@]}" | sort -u); do
+    for f in cert.pem key.pem permissions.p7s; do
+      [[ -s "$secure/$id/$f" ]] || die "--secure: $secure/$id/$f missing (run deploy/security.sh $secure; --actors $n_actors for one identity per actor)"
+    done
+    [[ -s "$crl" ]] && command -v openssl >/dev/null || continue
+    why="$(openssl verify -CAfile "$secure/identity_ca.pem" -CRLfile "$crl" -crl_check "$secure/$id/cert.pem" 2>&1)" ||
+      die "--secure: $secure/$id/cert.pem is refused with identity_crl.pem ($(grep -m1 '^error' <<<"$why")): re-issue it (deploy/security.sh $secure --actors $n_actors) or rerun deploy/security.sh $secure if the list expired"
+  done
+}
+[[ -n "$secure" ]] && secure_check
 if [[ -z "$run_dir" ]]; then
   run_dir=$(awk -F'"' '/^trainer \{/{t=1} t && /run_dir:/{print $2; exit}' <<<"$resolved")
   [[ -n "$run_dir" ]] || run_dir="runs/${name:-skyforge}"

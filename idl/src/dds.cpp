@@ -1,6 +1,7 @@
 #include "skyforge/dds/dds.h"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <spdlog/spdlog.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -44,7 +45,15 @@ std::string security_file(const std::filesystem::path& dir, const std::string& n
 
 }  // namespace
 
-std::vector<std::pair<std::string, std::string>> security_properties(const std::string& dir, const std::string& role) {
+std::string security_identity(const std::string& dir, const std::string& role, const std::string& identity) {
+  // Only a missing directory falls back to the shared identity: an own directory with a
+  // missing file is an error (security_file), never a silent switch to another identity.
+  if (!identity.empty() && std::filesystem::is_directory(std::filesystem::path(dir) / identity)) return identity;
+  return role;
+}
+
+std::vector<std::pair<std::string, std::string>> security_properties(const std::string& dir, const std::string& role,
+                                                                     const std::string& identity) {
   bool known = false;
   for (const char* r : kSecurityRoles) known = known || role == r;
   if (!known)
@@ -53,18 +62,27 @@ std::vector<std::pair<std::string, std::string>> security_properties(const std::
     throw DdsError("secure mode: security directory '" + dir + "' does not exist (create it with deploy/security.sh " +
                    dir + ")");
   const std::filesystem::path d(dir);
+  const std::string id = security_identity(dir, role, identity);
   const std::string auth = "dds.sec.auth.builtin.PKI-DH.", access = "dds.sec.access.builtin.Access-Permissions.";
-  return {
+  std::vector<std::pair<std::string, std::string>> props = {
       {"dds.sec.auth.plugin", "builtin.PKI-DH"},
       {auth + "identity_ca", security_file(d, "identity_ca.pem", role)},
-      {auth + "identity_certificate", security_file(d, role + "/cert.pem", role)},
-      {auth + "private_key", security_file(d, role + "/key.pem", role)},
+      {auth + "identity_certificate", security_file(d, id + "/cert.pem", role)},
+      {auth + "private_key", security_file(d, id + "/key.pem", role)},
+  };
+  // The revocation list is read once, when the participant is created (Fast DDS 2.9 PKI-DH:
+  // validate_local_identity); from then on every remote certificate is checked against it in
+  // the handshake, and so is this process's own certificate right here.
+  if (std::filesystem::exists(d / "identity_crl.pem"))
+    props.emplace_back(auth + "identity_crl", security_file(d, "identity_crl.pem", role));
+  props.insert(props.end(), {
       {"dds.sec.access.plugin", "builtin.Access-Permissions"},
       {access + "permissions_ca", security_file(d, "permissions_ca.pem", role)},
       {access + "governance", security_file(d, "governance.p7s", role)},
-      {access + "permissions", security_file(d, role + "/permissions.p7s", role)},
+      {access + "permissions", security_file(d, id + "/permissions.p7s", role)},
       {"dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC"},
-  };
+  });
+  return props;
 }
 
 Participant::Participant(const DomainOptions& opt) {
@@ -78,15 +96,23 @@ Participant::Participant(const DomainOptions& opt) {
     throw DdsError("no participant profile '" + opt.participant_profile + "' in " + opt.profiles_file);
   qos.name(opt.name);
   const bool secure = !opt.security_dir.empty();
-  if (secure)
-    for (auto& [k, v] : security_properties(opt.security_dir, opt.role)) qos.properties().properties().emplace_back(k, v);
+  std::string identity;  // the identity directory in use (secure mode)
+  if (secure) {
+    for (auto& [k, v] : security_properties(opt.security_dir, opt.role, opt.identity))
+      qos.properties().properties().emplace_back(k, v);
+    identity = security_identity(opt.security_dir, opt.role, opt.identity);
+    const bool crl = std::filesystem::exists(std::filesystem::path(opt.security_dir) / "identity_crl.pem");
+    spdlog::info("secure mode: identity {}/{}{}", opt.security_dir, identity,
+                 crl ? ", revocation list identity_crl.pem" : "");
+  }
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(opt.domain_id), qos, opt.listener,
                                              fdds::StatusMask::none());
   if (!participant_ && secure)
     // Fast DDS logs at most the failing function here (validate_local_identity), never the reason.
-    throw DdsError("cannot create a secure DDS participant on domain " + std::to_string(opt.domain_id) + " as role " +
-                   opt.role + " from " + opt.security_dir +
-                   ": the DDS Security plugins rejected the files (identity not signed by identity_ca.pem, key not "
+    throw DdsError("cannot create a secure DDS participant on domain " + std::to_string(opt.domain_id) + " as " +
+                   identity + " (role " + opt.role + ") from " + opt.security_dir +
+                   ": the DDS Security plugins rejected the files (identity not signed by identity_ca.pem or revoked "
+                   "in identity_crl.pem, an expired identity_crl.pem, key not "
                    "matching the certificate, an expired certificate or grant, permissions whose subject is not the "
                    "certificate's, a domain outside the governance/permissions range, or a bad signature); rerun "
                    "deploy/security.sh on that directory");

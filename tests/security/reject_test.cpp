@@ -10,7 +10,9 @@
 //   - a legitimate actor identity that tries to publish weights or the curriculum stage, and a
 //     monitor identity that tries to publish anything: Fast DDS refuses to create the writer;
 //     the actor process's stats and log show it only ever applied the learner's weights.
-// Plus the clear errors of a missing file and of files that do not belong together.
+// Plus the clear errors of a missing file and of files that do not belong together, and which
+// files a process picks: its own actor_<id>/ when there is one, else actor/, and the
+// revocation list once deploy/security.sh has revoked an identity.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -346,6 +348,57 @@ TEST_F(SecurityReject, ClearErrorsForMissingAndMismatchedFiles) {
   } catch (const DdsError& e) {
     EXPECT_NE(std::string(e.what()).find("rejected the files"), std::string::npos) << e.what();
   }
+}
+
+// The value of property `key` in `props` ("" if absent).
+std::string property(const std::vector<std::pair<std::string, std::string>>& props, const std::string& key) {
+  for (const auto& [k, v] : props)
+    if (k == key) return v;
+  return "";
+}
+
+TEST_F(SecurityReject, PerActorIdentityFallbackAndRevocationList) {
+  const std::string good = (tmp_ / "good").string(), cert = "dds.sec.auth.builtin.PKI-DH.identity_certificate",
+                    perm = "dds.sec.access.builtin.Access-Permissions.permissions",
+                    crl = "dds.sec.auth.builtin.PKI-DH.identity_crl";
+  const auto security_sh = [&](const std::string& args) {
+    const std::string cmd = std::string(SKYFORGE_SECURITY_SH) + " " + good + " --days 2 " + args + " > " +
+                            (tmp_ / "per_actor.log").string() + " 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd << ":\n" << read_file(tmp_ / "per_actor.log");
+  };
+  security_sh("--actors 1");
+  // Actor 0 has its own directory; actor 5 has none and falls back to the shared actor/.
+  auto props = security_properties(good, "actor", "actor_0");
+  EXPECT_EQ(property(props, cert), "file://" + good + "/actor_0/cert.pem");
+  EXPECT_EQ(property(props, perm), "file://" + good + "/actor_0/permissions.p7s");
+  EXPECT_EQ(security_identity(good, "actor", "actor_5"), "actor");
+  EXPECT_EQ(property(security_properties(good, "actor", "actor_5"), cert), "file://" + good + "/actor/cert.pem");
+  EXPECT_EQ(property(props, crl), "") << "a revocation list before anything was revoked";
+  // An own directory that lacks a file is an error, never a silent switch to actor/.
+  fs::copy(tmp_ / "good" / "actor_0", tmp_ / "actor_0_copy");
+  fs::remove(tmp_ / "good" / "actor_0" / "key.pem");
+  try {
+    security_properties(good, "actor", "actor_0");
+    ADD_FAILURE() << "actor_0/ without its key fell back to another identity";
+  } catch (const DdsError& e) {
+    EXPECT_NE(std::string(e.what()).find("actor_0/key.pem"), std::string::npos) << e.what();
+  }
+  fs::copy_file(tmp_ / "actor_0_copy" / "key.pem", tmp_ / "good" / "actor_0" / "key.pem");
+  // Revoked: every process loads the list, and the revoked identity itself cannot start.
+  security_sh("--revoke-actor 0");
+  props = security_properties(good, "replay");
+  EXPECT_EQ(property(props, crl), "file://" + good + "/identity_crl.pem");
+  fs::copy(tmp_ / "actor_0_copy", tmp_ / "good" / "actor_0");
+  auto opt = options("skyforge_actor_0", "good", "actor");
+  opt.identity = "actor_0";
+  try {
+    Participant p(opt);
+    ADD_FAILURE() << "a participant was created with a revoked identity";
+  } catch (const DdsError& e) {
+    EXPECT_NE(std::string(e.what()).find("rejected the files"), std::string::npos) << e.what();
+  }
+  opt.identity = "actor_5";  // the shared actor/ is not revoked
+  EXPECT_NO_THROW(Participant p(opt));
 }
 
 }  // namespace

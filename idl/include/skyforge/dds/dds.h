@@ -58,18 +58,28 @@ struct DomainOptions {
   eprosima::fastdds::dds::DomainParticipantListener* listener = nullptr;
   // Secure mode (DDS Security with the builtin plugins; docs/DEPLOY.md "Secure mode"): the
   // directory made by deploy/security.sh, and this process's role in it (replay, learner,
-  // actor, monitor: its identity and permissions). Empty = no security.
+  // actor, monitor: its identity and permissions). Empty = no security. `identity` names
+  // this process's own identity directory (actor_<id>, deploy/security.sh --actors): used when
+  // it exists under security_dir, else the role's shared one.
   std::string security_dir;
   std::string role;
+  std::string identity;
 };
 
 // The roles deploy/security.sh makes identities and permissions for.
 inline constexpr const char* kSecurityRoles[] = {"replay", "learner", "actor", "monitor"};
 
+// The identity directory (relative to `dir`) a process of `role` uses: `identity` when it is
+// non-empty and DIR/identity is a directory, else `role`.
+std::string security_identity(const std::string& dir, const std::string& role, const std::string& identity = "");
+
 // The dds.sec.* participant properties for `role` under `dir` (file:// URIs of absolute
-// paths), in the order Fast DDS documents them. Throws DdsError naming the first missing or
-// unreadable file, or an unknown role.
-std::vector<std::pair<std::string, std::string>> security_properties(const std::string& dir, const std::string& role);
+// paths), in the order Fast DDS documents them: the certificate, key and permissions in the
+// directory security_identity() picks, and DIR/identity_crl.pem (deploy/security.sh
+// --revoke) when it exists. Throws DdsError naming the first missing or unreadable file, or
+// an unknown role.
+std::vector<std::pair<std::string, std::string>> security_properties(const std::string& dir, const std::string& role,
+                                                                     const std::string& identity = "");
 
 // Path of the QoS file: $SKYFORGE_QOS_FILE if set, else `fallback`.
 std::string qos_file_from_env(const std::string& fallback);

@@ -43,6 +43,17 @@ inline std::string role_of_participant(const std::string& name) {
   throw DdsError("no security role for participant '" + name + "'");
 }
 
+// The process's own identity directory, also from its participant name: skyforge_actor_<id> ->
+// actor_<id> (deploy/security.sh --actors N), the role for every other process. A process uses
+// it when the security directory has it, else its role's shared identity (security_identity).
+inline std::string identity_of_participant(const std::string& name) {
+  const std::string role = role_of_participant(name), prefix = "skyforge_actor_";
+  if (role == "actor" && name.size() > prefix.size() && name.rfind(prefix, 0) == 0 &&
+      name.find_first_not_of("0123456789", prefix.size()) == std::string::npos)
+    return "actor_" + name.substr(prefix.size());
+  return role;
+}
+
 struct ProcessOptions {
   std::string config_path;
   std::vector<std::string> sets;
@@ -67,6 +78,7 @@ struct ProcessOptions {
     if (!security_dir.empty()) {
       o.security_dir = security_dir;
       o.role = role_of_participant(participant_name);
+      o.identity = identity_of_participant(participant_name);
     }
     return o;
   }
