@@ -156,60 +156,30 @@ void parse_text_config(std::string_view text, std::string_view origin, pb::Messa
     throw ConfigError(errors.text().empty() ? std::string(origin) + ": cannot parse config" : errors.text());
 }
 
-void overlay_message(pb::Message& base, const pb::Message& overlay) {
-  if (base.GetDescriptor() != overlay.GetDescriptor())
-    throw ConfigError("overlay of " + overlay.GetTypeName() + " onto " + base.GetTypeName());
+namespace {
+
+// Clears in `base` every repeated field that `overlay` sets, here and in every sub-message both
+// set, so that MergeFrom (which appends to repeated fields) replaces those lists instead.
+void clear_replaced_lists(pb::Message& base, const pb::Message& overlay) {
   const pb::Reflection* r = overlay.GetReflection();
+  const pb::Reflection* br = base.GetReflection();
   std::vector<const pb::FieldDescriptor*> fields;
   r->ListFields(overlay, &fields);
   for (const pb::FieldDescriptor* f : fields) {
-    if (f->is_repeated()) {
-      base.GetReflection()->ClearField(&base, f);
-      for (int k = 0; k < r->FieldSize(overlay, f); ++k) {
-        // Copy one element through a temporary single-field message merge.
-        switch (f->cpp_type()) {
-#define SKYFORGE_COPY(CPPTYPE, Get, Add) \
-  case pb::FieldDescriptor::CPPTYPE:     \
-    base.GetReflection()->Add(&base, f, r->Get(overlay, f, k)); \
-    break;
-          SKYFORGE_COPY(CPPTYPE_DOUBLE, GetRepeatedDouble, AddDouble)
-          SKYFORGE_COPY(CPPTYPE_FLOAT, GetRepeatedFloat, AddFloat)
-          SKYFORGE_COPY(CPPTYPE_INT32, GetRepeatedInt32, AddInt32)
-          SKYFORGE_COPY(CPPTYPE_UINT32, GetRepeatedUInt32, AddUInt32)
-          SKYFORGE_COPY(CPPTYPE_INT64, GetRepeatedInt64, AddInt64)
-          SKYFORGE_COPY(CPPTYPE_UINT64, GetRepeatedUInt64, AddUInt64)
-          SKYFORGE_COPY(CPPTYPE_BOOL, GetRepeatedBool, AddBool)
-          SKYFORGE_COPY(CPPTYPE_STRING, GetRepeatedString, AddString)
-          SKYFORGE_COPY(CPPTYPE_ENUM, GetRepeatedEnum, AddEnum)
-#undef SKYFORGE_COPY
-          case pb::FieldDescriptor::CPPTYPE_MESSAGE:
-            base.GetReflection()->AddMessage(&base, f)->CopyFrom(r->GetRepeatedMessage(overlay, f, k));
-            break;
-        }
-      }
-    } else if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
-      overlay_message(*base.GetReflection()->MutableMessage(&base, f), r->GetMessage(overlay, f));
-    } else {
-      switch (f->cpp_type()) {
-#define SKYFORGE_SET(CPPTYPE, Get, Set) \
-  case pb::FieldDescriptor::CPPTYPE:    \
-    base.GetReflection()->Set(&base, f, r->Get(overlay, f)); \
-    break;
-        SKYFORGE_SET(CPPTYPE_DOUBLE, GetDouble, SetDouble)
-        SKYFORGE_SET(CPPTYPE_FLOAT, GetFloat, SetFloat)
-        SKYFORGE_SET(CPPTYPE_INT32, GetInt32, SetInt32)
-        SKYFORGE_SET(CPPTYPE_UINT32, GetUInt32, SetUInt32)
-        SKYFORGE_SET(CPPTYPE_INT64, GetInt64, SetInt64)
-        SKYFORGE_SET(CPPTYPE_UINT64, GetUInt64, SetUInt64)
-        SKYFORGE_SET(CPPTYPE_BOOL, GetBool, SetBool)
-        SKYFORGE_SET(CPPTYPE_STRING, GetString, SetString)
-        SKYFORGE_SET(CPPTYPE_ENUM, GetEnum, SetEnum)
-#undef SKYFORGE_SET
-        case pb::FieldDescriptor::CPPTYPE_MESSAGE:
-          break;  // handled above
-      }
-    }
+    if (f->is_repeated())
+      br->ClearField(&base, f);
+    else if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE && br->HasField(base, f))
+      clear_replaced_lists(*br->MutableMessage(&base, f), r->GetMessage(overlay, f));
   }
+}
+
+}  // namespace
+
+void overlay_message(pb::Message& base, const pb::Message& overlay) {
+  if (base.GetDescriptor() != overlay.GetDescriptor())
+    throw ConfigError("overlay of " + overlay.GetTypeName() + " onto " + base.GetTypeName());
+  clear_replaced_lists(base, overlay);
+  base.MergeFrom(overlay);
 }
 
 config::Airframe airframe_preset(const std::string& name) {

@@ -141,6 +141,37 @@ TEST(Config, UserFieldsOverrideAndListsReplace) {
   EXPECT_EQ(e.curriculum().stage(0).name(), "only");
 }
 
+TEST(Config, OverlayReplacesListsMergesMessagesAndSetsScalars) {
+  config::Experiment base, overlay;
+  parse_text_config(
+      "seed: 1 name: \"base\" agent { actor_hidden: [400, 300] critic_hidden: [64] gamma: 0.9 } "
+      "env { normalizer { mean: [1, 2] std: [3] } } "
+      "curriculum { stage { name: \"a\" } stage { name: \"b\" } }",
+      "base", base);
+  parse_text_config(
+      "seed: 2 agent { actor_hidden: [32] } env { normalizer { std: [5, 6] } } "
+      "curriculum { stage { name: \"c\" } }",
+      "overlay", overlay);
+  overlay_message(base, overlay);
+  EXPECT_EQ(base.seed(), 2u);  // scalar set
+  EXPECT_EQ(base.name(), "base");  // unset: kept
+  EXPECT_EQ(std::vector<int>(base.agent().actor_hidden().begin(), base.agent().actor_hidden().end()),
+            std::vector<int>{32});  // list replaced, not appended
+  EXPECT_EQ(base.agent().critic_hidden_size(), 1);  // list not in the overlay: kept
+  EXPECT_DOUBLE_EQ(base.agent().gamma(), 0.9);  // sub-message merged
+  ASSERT_EQ(base.env().normalizer().std_size(), 2);  // nested list replaced
+  EXPECT_EQ(base.env().normalizer().std(1), 6.0);
+  EXPECT_EQ(base.env().normalizer().mean_size(), 2);  // its sibling kept
+  ASSERT_EQ(base.curriculum().stage_size(), 1);  // repeated messages replaced
+  EXPECT_EQ(base.curriculum().stage(0).name(), "c");
+  // Onto an empty base, the overlay comes over whole.
+  config::Experiment empty;
+  overlay_message(empty, overlay);
+  EXPECT_EQ(empty.SerializeAsString(), overlay.SerializeAsString());
+  config::Airframe other;
+  EXPECT_THROW(overlay_message(base, other), ConfigError);
+}
+
 TEST(Config, SetSnippetsApplyInOrder) {
   const auto e = resolve_experiment("seed: 3", "t", {"seed: 4", "seed: 5 sim { model: ROTOR }"});
   EXPECT_EQ(e.seed(), 5u);

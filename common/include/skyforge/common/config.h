@@ -32,6 +32,7 @@ void parse_text_config(std::string_view text, std::string_view origin, google::p
 
 // Copies every field that is set in `overlay` into `base`: singular messages recursively,
 // repeated fields replace the base's list, scalars overwrite. Both must be the same type.
+// (Protobuf's MergeFrom, after clearing in `base` each repeated field the overlay sets.)
 void overlay_message(google::protobuf::Message& base, const google::protobuf::Message& overlay);
 
 // The built-in default experiment (the Skyforge arm), preset applied.
