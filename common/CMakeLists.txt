@@ -2,7 +2,8 @@
 # forward pass every process shares). Depends on nothing of ours.
 set(PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
 set(PROTOS ${PROTO_DIR}/skyforge/config/options.proto ${PROTO_DIR}/skyforge/config/config.proto
-           ${PROTO_DIR}/skyforge/config/policy.proto ${PROTO_DIR}/skyforge/config/checkpoint.proto)
+           ${PROTO_DIR}/skyforge/config/policy.proto ${PROTO_DIR}/skyforge/config/checkpoint.proto
+           ${PROTO_DIR}/skyforge/config/eval.proto)
 
 skyforge_embed_text(EMBED_DEFAULTS ${CMAKE_CURRENT_SOURCE_DIR}/config/defaults.pbtxt default_experiment_pbtxt)
 skyforge_embed_text(EMBED_PAPER ${CMAKE_CURRENT_SOURCE_DIR}/config/airframes/paper_100g.pbtxt airframe_paper_100g_pbtxt)

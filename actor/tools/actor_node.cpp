@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <thread>
 
+#include "skyforge/common/stats.h"
 #include "skyforge/dds/bridge.h"
 #include "skyforge/dds/validate.h"
 
@@ -14,13 +15,7 @@ namespace {
 
 using ms = std::chrono::milliseconds;
 
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(
-      std::min<double>(static_cast<double>(v.size() - 1), q * static_cast<double>(v.size())));
-  return v[i];
-}
+using stats::percentile;  // linear interpolation between closest ranks (skyforge/common/stats.h)
 
 std::size_t envs_of(const config::Experiment& cfg) {
   const auto& dc = cfg.distributed();

@@ -1,14 +1,18 @@
 #include "skyforge/learner/evaluation.h"
 
+#include <google/protobuf/util/json_util.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
 
+#include "skyforge/common/csv.h"
 #include "skyforge/common/rng.h"
+#include "skyforge/common/stats.h"
+#include "skyforge/config/eval.pb.h"
 
 namespace skyforge::learner {
 
@@ -43,20 +47,6 @@ const config::Stage* first_stage(const config::Curriculum& c, Pred&& p) {
   for (const auto& s : c.stage())
     if (p(s)) return &s;
   return nullptr;
-}
-
-double mean_of(const std::vector<double>& v) {
-  if (v.empty()) return 0.0;
-  double s = 0;
-  for (double x : v) s += x;
-  return s / static_cast<double>(v.size());
-}
-
-double median_of(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
@@ -127,16 +117,15 @@ EvalSummary summarize(std::span<const TrialResult> trials) {
   EvalSummary s;
   s.trials = static_cast<int>(trials.size());
   if (trials.empty()) return s;
-  const double k = static_cast<double>(trials.size());
-  std::vector<double> wp_times, first_times, wp_errors, tilts, speeds;
+  std::vector<double> returns, errors, crossings, times, efforts, wp_times, first_times, wp_errors, tilts, speeds;
   std::size_t reached = 0, total = 0;
   long steps = 0, sat = 0;
   for (const auto& t : trials) {
-    s.mean_return += t.episode_return;
-    s.mean_error += t.final_error;
-    s.crossing_error += t.crossing_error;
-    s.mean_time += t.time;
-    s.mean_effort += t.effort;
+    returns.push_back(t.episode_return);
+    errors.push_back(t.final_error);
+    crossings.push_back(t.crossing_error);
+    times.push_back(t.time);
+    efforts.push_back(t.effort);
     s.successes += t.end == sim::EpisodeEnd::kSuccess;
     s.crashes += t.end == sim::EpisodeEnd::kCrash;
     s.out_of_range += t.end == sim::EpisodeEnd::kOutOfRange;
@@ -155,121 +144,143 @@ EvalSummary summarize(std::span<const TrialResult> trials) {
       if (i == 0) first_times.push_back(t.waypoint_times[0]);
     }
   }
-  s.mean_return /= k;
-  s.mean_error /= k;
-  s.crossing_error /= k;
-  s.mean_time /= k;
-  s.mean_effort /= k;
-  s.success_rate = s.successes / k;
-  for (const auto& t : trials) {
-    s.std_return += (t.episode_return - s.mean_return) * (t.episode_return - s.mean_return);
-    s.precision += (t.final_error - s.mean_error) * (t.final_error - s.mean_error);
-  }
-  s.std_return = std::sqrt(s.std_return / k);
-  s.precision = std::sqrt(s.precision / k);
-  s.mean_waypoint_time = mean_of(wp_times);
-  s.mean_first_waypoint_time = mean_of(first_times);
-  s.mean_waypoint_error = mean_of(wp_errors);
+  s.mean_return = stats::mean(returns);
+  s.std_return = stats::stddev(returns);
+  s.mean_error = stats::mean(errors);
+  s.precision = stats::stddev(errors);
+  s.crossing_error = stats::mean(crossings);
+  s.mean_time = stats::mean(times);
+  s.mean_effort = stats::mean(efforts);
+  s.success_rate = s.successes / static_cast<double>(trials.size());
+  s.mean_waypoint_time = stats::mean(wp_times);
+  s.mean_first_waypoint_time = stats::mean(first_times);
+  s.mean_waypoint_error = stats::mean(wp_errors);
   s.waypoint_completion = total > 0 ? static_cast<double>(reached) / static_cast<double>(total) : 0.0;
   s.peak_tilt_deg = *std::max_element(tilts.begin(), tilts.end());
-  s.median_peak_tilt_deg = median_of(tilts);
+  s.median_peak_tilt_deg = stats::median(tilts);
   s.peak_speed_mps = *std::max_element(speeds.begin(), speeds.end());
-  s.median_peak_speed_mps = median_of(speeds);
+  s.median_peak_speed_mps = stats::median(speeds);
   s.saturated_fraction = steps > 0 ? static_cast<double>(sat) / static_cast<double>(steps) : 0.0;
   return s;
 }
 
-EvalReport run_evaluation(const config::Experiment& cfg, Controller& controller, const EvalSpec& spec) {
-  int stage = 0;
-  const config::Experiment ecfg = evaluation_config(cfg, spec, stage);
-  const sim::EnvModel model(ecfg);
-  const auto n = static_cast<std::size_t>(spec.trials);
-  const auto od = static_cast<std::size_t>(model.obs_dim());
-  std::vector<sim::EnvState> states(n);
-  std::vector<Rng> rngs;
-  rngs.reserve(n);
-  sim::ResetOptions opt;
-  opt.test_mode = true;
-  EvalReport r;
-  r.controller = controller.name();
-  r.stage_name = ecfg.curriculum().stage(stage).name();
-  r.spec = spec;
-  r.trials.resize(n);
-  const auto keep = static_cast<std::size_t>(std::clamp(spec.keep_trajectories, 0, spec.trials));
-  r.trajectories.resize(keep);
-  std::vector<std::size_t> active;
-  for (std::size_t i = 0; i < n; ++i) {
-    rngs.emplace_back(derive_seed(spec.seed, i));
-    model.reset(stage, opt, states[i], rngs[i]);
-    controller.reset(i);
-    r.trials[i].trial = static_cast<int>(i);
-    r.trials[i].waypoints = states[i].cond.waypoints.size();
-    r.trials[i].mass_start = states[i].mass;
-    active.push_back(i);
-  }
-  std::vector<float> obs, act;
-  const double dt = model.dt();
-  const bool disc = ecfg.env().tilt_limit() == config::Env::DISC;
-  while (!active.empty()) {
-    obs.resize(active.size() * od);
-    act.resize(active.size() * sim::kActionDim);
-    for (std::size_t j = 0; j < active.size(); ++j)
-      model.observe(states[active[j]], rngs[active[j]], std::span<float>(obs).subspan(j * od, od));
-    controller.act(obs, active.size(), active, act);
-    std::vector<std::size_t> still;
-    still.reserve(active.size());
-    for (std::size_t j = 0; j < active.size(); ++j) {
-      const std::size_t i = active[j];
-      auto& s = states[i];
-      auto& t = r.trials[i];
-      const std::span<const float> a(act.data() + j * sim::kActionDim, sim::kActionDim);
-      const sim::StepResult res = model.step(a, s, rngs[i]);
-      const auto c = model.clamp_action(a);
-      for (double x : c) t.effort += x * x * dt;
-      ++t.steps;
-      t.saturated_steps += saturated(c, disc);
-      const sim::Quat& q = s.vehicle.attitude;
-      const double cos_tilt = std::clamp(1.0 - 2.0 * (q.x() * q.x() + q.y() * q.y()), -1.0, 1.0);
-      t.peak_tilt = std::max(t.peak_tilt, std::acos(cos_tilt));
-      t.peak_speed = std::max(t.peak_speed, s.vehicle.velocity.norm());
-      if (res.waypoint_reached) {
-        t.waypoint_times.push_back(s.time);
-        t.settled_errors.push_back(res.settled_error);
-      }
-      if (i < keep) {
-        TrajectoryPoint p;
-        p.t = s.time;
-        p.position = s.vehicle.position;
-        p.velocity = s.vehicle.velocity;
-        p.euler = s.vehicle.euler;
-        p.mass = s.mass;
-        const std::size_t wi = std::min(s.waypoint_index, s.cond.waypoints.size() - 1);
-        p.target = s.cond.waypoints[wi];
-        p.waypoint_index = s.waypoint_index;
-        std::copy(a.begin(), a.end(), p.action.begin());
-        p.reward = res.reward;
-        r.trajectories[i].push_back(p);
-      }
-      if (res.done()) {
-        t.end = res.end;
-        t.episode_return = s.episode_return;
-        const bool ok = res.end == sim::EpisodeEnd::kSuccess;
-        t.final_error = ok ? res.settled_error : res.distance;
-        t.crossing_error = ok ? res.crossing_error : res.distance;
-        t.final_position = s.vehicle.position;
-        t.target = s.cond.waypoints[std::min(s.waypoint_index, s.cond.waypoints.size() - 1)];
-        t.waypoints_reached = t.waypoint_times.size();
-        t.time = s.time;
-        t.mass_end = s.mass;
-      } else {
-        still.push_back(i);
-      }
+namespace {
+
+// One evaluation in flight: the trials' states and RNGs, the report being filled, and which
+// trials are still flying.
+struct Rollout {
+  Rollout(const config::Experiment& cfg, Controller& controller, const EvalSpec& spec)
+      : ecfg(evaluation_config(cfg, spec, stage)),
+        model(ecfg),
+        disc(ecfg.env().tilt_limit() == config::Env::DISC),
+        keep(static_cast<std::size_t>(std::clamp(spec.keep_trajectories, 0, spec.trials))) {
+    const auto n = static_cast<std::size_t>(spec.trials);
+    report.controller = controller.name();
+    report.stage_name = ecfg.curriculum().stage(stage).name();
+    report.spec = spec;
+    report.trials.resize(n);
+    report.trajectories.resize(keep);
+    states.resize(n);
+    rngs.reserve(n);
+    sim::ResetOptions opt;
+    opt.test_mode = true;
+    for (std::size_t i = 0; i < n; ++i) {
+      rngs.emplace_back(derive_seed(spec.seed, i));
+      model.reset(stage, opt, states[i], rngs[i]);
+      controller.reset(i);
+      report.trials[i].trial = static_cast<int>(i);
+      report.trials[i].waypoints = states[i].cond.waypoints.size();
+      report.trials[i].mass_start = states[i].mass;
+      active.push_back(i);
     }
-    active.swap(still);
   }
-  r.summary = summarize(r.trials);
-  r.summary.stage = stage;
-  return r;
+
+  // Steps trial i with action a; returns whether its episode ended.
+  bool step(std::size_t i, std::span<const float> a) {
+    auto& s = states[i];
+    auto& t = report.trials[i];
+    const sim::StepResult res = model.step(a, s, rngs[i]);
+    const auto c = model.clamp_action(a);
+    for (double x : c) t.effort += x * x * model.dt();
+    ++t.steps;
+    t.saturated_steps += saturated(c, disc);
+    const sim::Quat& q = s.vehicle.attitude;
+    const double cos_tilt = std::clamp(1.0 - 2.0 * (q.x() * q.x() + q.y() * q.y()), -1.0, 1.0);
+    t.peak_tilt = std::max(t.peak_tilt, std::acos(cos_tilt));
+    t.peak_speed = std::max(t.peak_speed, s.vehicle.velocity.norm());
+    if (res.waypoint_reached) {
+      t.waypoint_times.push_back(s.time);
+      t.settled_errors.push_back(res.settled_error);
+    }
+    if (i < keep) report.trajectories[i].push_back(point(s, a, res.reward));
+    if (res.done()) finish(t, s, res);
+    return res.done();
+  }
+
+  static sim::Vec3 target(const sim::EnvState& s) {
+    return s.cond.waypoints[std::min(s.waypoint_index, s.cond.waypoints.size() - 1)];
+  }
+
+  static TrajectoryPoint point(const sim::EnvState& s, std::span<const float> a, double reward) {
+    TrajectoryPoint p;
+    p.t = s.time;
+    p.position = s.vehicle.position;
+    p.velocity = s.vehicle.velocity;
+    p.euler = s.vehicle.euler;
+    p.mass = s.mass;
+    p.target = target(s);
+    p.waypoint_index = s.waypoint_index;
+    std::copy(a.begin(), a.end(), p.action.begin());
+    p.reward = reward;
+    return p;
+  }
+
+  static void finish(TrialResult& t, const sim::EnvState& s, const sim::StepResult& res) {
+    t.end = res.end;
+    t.episode_return = s.episode_return;
+    const bool ok = res.end == sim::EpisodeEnd::kSuccess;
+    t.final_error = ok ? res.settled_error : res.distance;
+    t.crossing_error = ok ? res.crossing_error : res.distance;
+    t.final_position = s.vehicle.position;
+    t.target = target(s);
+    t.waypoints_reached = t.waypoint_times.size();
+    t.time = s.time;
+    t.mass_end = s.mass;
+  }
+
+  int stage = 0;
+  const config::Experiment ecfg;
+  const sim::EnvModel model;
+  const bool disc;
+  const std::size_t keep;
+  EvalReport report;
+  std::vector<sim::EnvState> states;
+  std::vector<Rng> rngs;
+  std::vector<std::size_t> active;
+};
+
+}  // namespace
+
+EvalReport run_evaluation(const config::Experiment& cfg, Controller& controller, const EvalSpec& spec) {
+  Rollout r(cfg, controller, spec);
+  const auto od = static_cast<std::size_t>(r.model.obs_dim());
+  std::vector<float> obs, act;
+  while (!r.active.empty()) {
+    obs.resize(r.active.size() * od);
+    act.resize(r.active.size() * sim::kActionDim);
+    for (std::size_t j = 0; j < r.active.size(); ++j)
+      r.model.observe(r.states[r.active[j]], r.rngs[r.active[j]], std::span<float>(obs).subspan(j * od, od));
+    controller.act(obs, r.active.size(), r.active, act);
+    std::vector<std::size_t> still;
+    still.reserve(r.active.size());
+    for (std::size_t j = 0; j < r.active.size(); ++j)
+      if (!r.step(r.active[j], std::span<const float>(act).subspan(j * sim::kActionDim, sim::kActionDim)))
+        still.push_back(r.active[j]);
+    r.active.swap(still);
+  }
+  r.report.summary = summarize(r.report.trials);
+  r.report.summary.stage = r.stage;
+  return std::move(r.report);
 }
 
 std::uint64_t in_run_eval_seed(const config::Experiment& cfg) {
@@ -289,37 +300,101 @@ EvalSummary evaluate_stage(const config::Experiment& cfg, const actor::Policy& p
 
 namespace {
 
-// JSON string literal: quotes, backslashes and control characters escaped.
-std::string json_string(const std::string& in) {
-  std::string o = "\"";
-  for (unsigned char c : in) {
-    if (c == '"' || c == '\\') {
-      o += '\\';
-      o += static_cast<char>(c);
-    } else if (c < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      o += buf;
-    } else {
-      o += static_cast<char>(c);
-    }
-  }
-  return o + "\"";
-}
-
-// JSON number; NaN and infinities (not JSON) become null.
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
-
 constexpr const char* kMarkdownHeader =
     "| controller | condition | trials | avg return | std return | avg error (m) | precision (m) | success | "
     "crashes | crossing error (m) | peak tilt (deg) | peak speed (m/s) | saturated | first waypoint (s) | "
     "per waypoint (s) | effort |\n"
     "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+
+// A JSON number, or null when v is not finite (JSON has neither NaN nor infinities).
+google::protobuf::Value json_number(double v) {
+  google::protobuf::Value out;
+  if (std::isfinite(v)) out.set_number_value(v);
+  else out.set_null_value(google::protobuf::NULL_VALUE);
+  return out;
+}
+
+// The seed as a JSON number while a double holds it exactly, else as its decimal digits.
+google::protobuf::Value json_seed(std::uint64_t seed) {
+  google::protobuf::Value out;
+  if (seed <= (std::uint64_t{1} << 53)) out.set_number_value(static_cast<double>(seed));
+  else out.set_string_value(std::to_string(seed));
+  return out;
+}
+
+config::EvalSummaryJson summary_message(const EvalReport& r) {
+  const auto& s = r.summary;
+  config::EvalSummaryJson j;
+  j.set_controller(r.controller);
+  j.set_stage(r.stage_name);
+  j.set_mode(r.spec.waypoints == 1 ? "single" : "multi");
+  j.set_waypoints(r.spec.waypoints);
+  j.set_noise(r.spec.conditions.noise);
+  j.set_variable_mass(r.spec.conditions.variable_mass);
+  j.set_wind(r.spec.conditions.wind);
+  j.set_trials(s.trials);
+  *j.mutable_seed() = json_seed(r.spec.seed);
+  *j.mutable_success_rate() = json_number(s.success_rate);
+  *j.mutable_mean_error() = json_number(s.mean_error);
+  *j.mutable_precision() = json_number(s.precision);
+  *j.mutable_crossing_error() = json_number(s.crossing_error);
+  *j.mutable_mean_waypoint_error() = json_number(s.mean_waypoint_error);
+  *j.mutable_peak_tilt_deg() = json_number(s.peak_tilt_deg);
+  *j.mutable_median_peak_tilt_deg() = json_number(s.median_peak_tilt_deg);
+  *j.mutable_peak_speed_mps() = json_number(s.peak_speed_mps);
+  *j.mutable_median_peak_speed_mps() = json_number(s.median_peak_speed_mps);
+  *j.mutable_saturated_fraction() = json_number(s.saturated_fraction);
+  j.set_crashes(s.crashes);
+  *j.mutable_mean_return() = json_number(s.mean_return);
+  *j.mutable_std_return() = json_number(s.std_return);
+  j.set_successes(s.successes);
+  j.set_out_of_range(s.out_of_range);
+  j.set_time_limits(s.time_limits);
+  *j.mutable_mean_time_s() = json_number(s.mean_time);
+  *j.mutable_mean_first_waypoint_time_s() = json_number(s.mean_first_waypoint_time);
+  *j.mutable_mean_waypoint_time_s() = json_number(s.mean_waypoint_time);
+  *j.mutable_waypoint_completion() = json_number(s.waypoint_completion);
+  *j.mutable_mean_effort() = json_number(s.mean_effort);
+  return j;
+}
+
+// One file in `dir`, written whole; throws naming it when it cannot be written.
+void write_text(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream f(path);
+  f << text;
+  f.close();
+  if (!f) throw std::runtime_error("cannot write " + path.string());
+}
+
+void write_trials_csv(const EvalReport& r, const std::filesystem::path& path) {
+  CsvWriter t(path.string(),
+              {"trial", "end", "success", "return", "final_error", "crossing_error", "final_x", "final_y", "final_z",
+               "target_x", "target_y", "target_z", "waypoints_reached", "waypoints", "time_s", "effort", "mass_start",
+               "mass_end", "first_waypoint_time_s", "mean_waypoint_time_s", "mean_waypoint_error", "peak_tilt_deg",
+               "peak_speed_mps", "saturated_fraction"});
+  for (const auto& x : r.trials) {
+    const bool none = x.waypoint_times.empty();
+    const double first = none ? std::nan("") : x.waypoint_times.front();
+    const double per = none ? std::nan("") : x.waypoint_times.back() / static_cast<double>(x.waypoint_times.size());
+    const double wp_err = x.settled_errors.empty() ? std::nan("") : stats::mean(x.settled_errors);
+    t.row(x.trial, sim::to_string(x.end), x.end == sim::EpisodeEnd::kSuccess, x.episode_return, x.final_error,
+          x.crossing_error, x.final_position.x(), x.final_position.y(), x.final_position.z(), x.target.x(),
+          x.target.y(), x.target.z(), x.waypoints_reached, x.waypoints, x.time, x.effort, x.mass_start, x.mass_end,
+          first, per, wp_err, x.peak_tilt * kRadToDeg, x.peak_speed,
+          x.steps > 0 ? static_cast<double>(x.saturated_steps) / x.steps : 0.0);
+  }
+  t.close();
+}
+
+void write_trajectory_csv(const std::vector<TrajectoryPoint>& points, const std::filesystem::path& path) {
+  CsvWriter t(path.string(), {"t", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "mass", "target_x",
+                              "target_y", "target_z", "waypoint_index", "a0", "a1", "a2", "reward"});
+  for (const auto& p : points)
+    t.row(p.t, p.position.x(), p.position.y(), p.position.z(), p.velocity.x(), p.velocity.y(), p.velocity.z(),
+          p.euler.x(), p.euler.y(), p.euler.z(), p.mass, p.target.x(), p.target.y(), p.target.z(), p.waypoint_index,
+          p.action[0], p.action[1], p.action[2], p.reward);
+  t.close();
+}
 
 }  // namespace
 
@@ -336,49 +411,17 @@ std::string format_summary_markdown(const EvalReport& r) {
   return buf;
 }
 
-std::string summary_json(const EvalReport& r, int indent) {
-  const auto& s = r.summary;
-  const auto& c = r.spec.conditions;
-  const std::string pad(static_cast<std::size_t>(indent), ' ');
-  std::string o = "{\n";
-  bool first = true;
-  auto field = [&](const char* key, const std::string& value) {
-    if (!first) o += ",\n";
-    first = false;
-    o += pad + "  " + json_string(key) + ": " + value;
-  };
-  auto boolean = [](bool b) { return std::string(b ? "true" : "false"); };
-  field("controller", json_string(r.controller));
-  field("stage", json_string(r.stage_name));
-  field("mode", json_string(r.spec.waypoints == 1 ? "single" : "multi"));
-  field("waypoints", std::to_string(r.spec.waypoints));
-  field("noise", boolean(c.noise));
-  field("variable_mass", boolean(c.variable_mass));
-  field("wind", boolean(c.wind));
-  field("trials", std::to_string(s.trials));
-  field("seed", std::to_string(r.spec.seed));
-  field("success_rate", json_number(s.success_rate));
-  field("mean_error", json_number(s.mean_error));
-  field("precision", json_number(s.precision));
-  field("crossing_error", json_number(s.crossing_error));
-  field("mean_waypoint_error", json_number(s.mean_waypoint_error));
-  field("peak_tilt_deg", json_number(s.peak_tilt_deg));
-  field("median_peak_tilt_deg", json_number(s.median_peak_tilt_deg));
-  field("peak_speed_mps", json_number(s.peak_speed_mps));
-  field("median_peak_speed_mps", json_number(s.median_peak_speed_mps));
-  field("saturated_fraction", json_number(s.saturated_fraction));
-  field("crashes", std::to_string(s.crashes));
-  field("mean_return", json_number(s.mean_return));
-  field("std_return", json_number(s.std_return));
-  field("successes", std::to_string(s.successes));
-  field("out_of_range", std::to_string(s.out_of_range));
-  field("time_limits", std::to_string(s.time_limits));
-  field("mean_time_s", json_number(s.mean_time));
-  field("mean_first_waypoint_time_s", json_number(s.mean_first_waypoint_time));
-  field("mean_waypoint_time_s", json_number(s.mean_waypoint_time));
-  field("waypoint_completion", json_number(s.waypoint_completion));
-  field("mean_effort", json_number(s.mean_effort));
-  return o + "\n" + pad + "}";
+std::string summary_json(const EvalReport& r, std::span<const EvalReport> baselines) {
+  config::EvalSummaryJson j = summary_message(r);
+  for (const auto& b : baselines) *j.add_baselines() = summary_message(b);
+  google::protobuf::util::JsonPrintOptions opt;
+  opt.add_whitespace = true;
+  opt.preserve_proto_field_names = true;
+  std::string out;
+  const auto status = google::protobuf::util::MessageToJsonString(j, &out, opt);
+  if (!status.ok()) throw std::runtime_error("summary.json: " + status.ToString());
+  if (out.empty() || out.back() != '\n') out += '\n';
+  return out;
 }
 
 void write_report(const EvalReport& r, const std::string& dir, std::span<const EvalReport> baselines) {
@@ -386,66 +429,13 @@ void write_report(const EvalReport& r, const std::string& dir, std::span<const E
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error("cannot create " + dir + ": " + ec.message());
-  auto check = [&](const std::ofstream& f, const char* name) {
-    if (!f) throw std::runtime_error(std::string("cannot write ") + name + " in " + dir);
-  };
-  {
-    std::ofstream j(fs::path(dir) / "summary.json");
-    std::string body = summary_json(r, 0);
-    body.pop_back();  // the closing brace: baselines go inside the same object
-    while (!body.empty() && (body.back() == '\n' || body.back() == ' ')) body.pop_back();
-    j << body;
-    if (!baselines.empty()) {
-      j << ",\n  \"baselines\": [\n";
-      for (std::size_t k = 0; k < baselines.size(); ++k)
-        j << "    " << summary_json(baselines[k], 4) << (k + 1 < baselines.size() ? ",\n" : "\n");
-      j << "  ]";
-    }
-    j << "\n}\n";
-    j.flush();
-    check(j, "summary.json");
-  }
-  {
-    std::ofstream m(fs::path(dir) / "summary.md");
-    m << kMarkdownHeader << format_summary_markdown(r) << "\n";
-    for (const auto& b : baselines) m << format_summary_markdown(b) << "\n";
-    m.flush();
-    check(m, "summary.md");
-  }
-  {
-    std::ofstream t(fs::path(dir) / "trials.csv");
-    t.precision(9);
-    t << "trial,end,success,return,final_error,crossing_error,final_x,final_y,final_z,target_x,target_y,target_z,"
-         "waypoints_reached,waypoints,time_s,effort,mass_start,mass_end,first_waypoint_time_s,mean_waypoint_time_s,"
-         "mean_waypoint_error,peak_tilt_deg,peak_speed_mps,saturated_fraction\n";
-    for (const auto& x : r.trials) {
-      const double first = x.waypoint_times.empty() ? std::nan("") : x.waypoint_times.front();
-      const double per = x.waypoint_times.empty() ? std::nan("") : x.waypoint_times.back() / static_cast<double>(x.waypoint_times.size());
-      const double wp_err = x.settled_errors.empty() ? std::nan("") : mean_of(x.settled_errors);
-      t << x.trial << ',' << sim::to_string(x.end) << ',' << (x.end == sim::EpisodeEnd::kSuccess) << ','
-        << x.episode_return << ',' << x.final_error << ',' << x.crossing_error << ',' << x.final_position.x() << ','
-        << x.final_position.y() << ',' << x.final_position.z() << ',' << x.target.x() << ',' << x.target.y() << ','
-        << x.target.z() << ',' << x.waypoints_reached << ',' << x.waypoints << ',' << x.time << ',' << x.effort << ','
-        << x.mass_start << ',' << x.mass_end << ',' << first << ',' << per << ',' << wp_err << ','
-        << x.peak_tilt * kRadToDeg << ',' << x.peak_speed << ','
-        << (x.steps > 0 ? static_cast<double>(x.saturated_steps) / x.steps : 0.0) << '\n';
-    }
-    t.flush();
-    check(t, "trials.csv");
-  }
-  for (std::size_t k = 0; k < r.trajectories.size(); ++k) {
-    std::ofstream t(fs::path(dir) / ("trajectory_" + std::to_string(k) + ".csv"));
-    t.precision(7);
-    t << "t,x,y,z,vx,vy,vz,roll,pitch,yaw,mass,target_x,target_y,target_z,waypoint_index,a0,a1,a2,reward\n";
-    for (const auto& p : r.trajectories[k])
-      t << p.t << ',' << p.position.x() << ',' << p.position.y() << ',' << p.position.z() << ',' << p.velocity.x() << ','
-        << p.velocity.y() << ',' << p.velocity.z() << ',' << p.euler.x() << ',' << p.euler.y() << ',' << p.euler.z()
-        << ',' << p.mass << ',' << p.target.x() << ',' << p.target.y() << ',' << p.target.z() << ','
-        << p.waypoint_index << ',' << p.action[0] << ',' << p.action[1] << ',' << p.action[2] << ',' << p.reward
-        << '\n';
-    t.flush();
-    check(t, "a trajectory file");
-  }
+  write_text(fs::path(dir) / "summary.json", summary_json(r, baselines));
+  std::string md = kMarkdownHeader + format_summary_markdown(r) + "\n";
+  for (const auto& b : baselines) md += format_summary_markdown(b) + "\n";
+  write_text(fs::path(dir) / "summary.md", md);
+  write_trials_csv(r, fs::path(dir) / "trials.csv");
+  for (std::size_t k = 0; k < r.trajectories.size(); ++k)
+    write_trajectory_csv(r.trajectories[k], fs::path(dir) / ("trajectory_" + std::to_string(k) + ".csv"));
 }
 
 std::vector<std::array<double, 3>> reward_surface(const config::Experiment& cfg, int stage, double half_width,

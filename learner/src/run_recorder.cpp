@@ -4,11 +4,13 @@
 #include <cstdlib>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 #include "skyforge/actor/snapshot.h"
 #include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
+#include "skyforge/common/csv.h"
 
 namespace skyforge::learner {
 
@@ -16,21 +18,22 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr const char* kMetricsHeader =
-    "env_steps,episodes,updates,stage,recent_return,recent_success,recent_error,critic_loss,actor_loss,"
-    "mean_q,replay_size,wall_s\n";
-constexpr const char* kEvalHeader =
-    "env_steps,stage,episodes,success_rate,mean_return,std_return,mean_error,std_error,crashes,mean_time,"
-    "crossing_error,peak_tilt_deg,peak_speed_mps,saturated_fraction,wall_s\n";
-constexpr const char* kEpisodesHeader =
-    "episode,env_steps,env,stage,return,steps,end,waypoints_reached,waypoints,final_distance,mass_start,"
-    "mass_end,actor,settled_error\n";
+const std::vector<std::string> kMetricsColumns = {
+    "env_steps", "episodes", "updates", "stage", "recent_return", "recent_success", "recent_error", "critic_loss",
+    "actor_loss", "mean_q", "replay_size", "wall_s"};
+const std::vector<std::string> kEvalColumns = {
+    "env_steps", "stage", "episodes", "success_rate", "mean_return", "std_return", "mean_error", "std_error",
+    "crashes", "mean_time", "crossing_error", "peak_tilt_deg", "peak_speed_mps", "saturated_fraction", "wall_s"};
+const std::vector<std::string> kEpisodesColumns = {
+    "episode", "env_steps", "env", "stage", "return", "steps", "end", "waypoints_reached", "waypoints",
+    "final_distance", "mass_start", "mass_end", "actor", "settled_error"};
 
 // Keeps the header and the rows whose column `col` (env_steps) is <= max_steps; returns the
 // rows kept. A missing file gets just the header.
-std::uint64_t trim_csv(const fs::path& path, const char* header, int col, std::uint64_t max_steps) {
+std::uint64_t trim_csv(const fs::path& path, const std::vector<std::string>& columns, int col,
+                       std::uint64_t max_steps) {
   std::ifstream in(path);
-  std::string out = header, line;
+  std::string out = csv_line(columns) + "\n", line;
   std::uint64_t kept = 0;
   if (in && std::getline(in, line)) {
     while (std::getline(in, line)) {
@@ -66,48 +69,47 @@ void write_config(const fs::path& dir, const config::Experiment& cfg) {
 
 RunRecorder::RunRecorder(const std::string& dir, const config::Experiment& cfg) : dir_(dir) {
   write_config(dir, cfg);
-  metrics_.open(fs::path(dir) / "metrics.csv");
-  episodes_.open(fs::path(dir) / "episodes.csv");
-  evals_.open(fs::path(dir) / "eval.csv");
-  if (!metrics_ || !episodes_ || !evals_) throw std::runtime_error("cannot write the CSV files in " + dir);
-  metrics_ << kMetricsHeader;
-  evals_ << kEvalHeader;
-  episodes_ << kEpisodesHeader;
+  const fs::path d(dir);
+  metrics_.emplace((d / "metrics.csv").string(), kMetricsColumns);
+  episodes_.emplace((d / "episodes.csv").string(), kEpisodesColumns);
+  evals_.emplace((d / "eval.csv").string(), kEvalColumns);
 }
 
 RunRecorder::RunRecorder(const std::string& dir, const config::Experiment& cfg, Resume from) : dir_(dir) {
   write_config(dir, cfg);
   const fs::path d(dir);
-  trim_csv(d / "metrics.csv", kMetricsHeader, 0, from.env_steps);
-  trim_csv(d / "eval.csv", kEvalHeader, 0, from.env_steps);
-  episode_no_ = trim_csv(d / "episodes.csv", kEpisodesHeader, 1, from.env_steps);
-  metrics_.open(d / "metrics.csv", std::ios::app);
-  episodes_.open(d / "episodes.csv", std::ios::app);
-  evals_.open(d / "eval.csv", std::ios::app);
-  if (!metrics_ || !episodes_ || !evals_) throw std::runtime_error("cannot append to the CSV files in " + dir);
+  trim_csv(d / "metrics.csv", kMetricsColumns, 0, from.env_steps);
+  trim_csv(d / "eval.csv", kEvalColumns, 0, from.env_steps);
+  episode_no_ = trim_csv(d / "episodes.csv", kEpisodesColumns, 1, from.env_steps);
+  constexpr auto kAppend = CsvWriter::Mode::kAppend;
+  metrics_.emplace((d / "metrics.csv").string(), kMetricsColumns, kAppend);
+  episodes_.emplace((d / "episodes.csv").string(), kEpisodesColumns, kAppend);
+  evals_.emplace((d / "eval.csv").string(), kEvalColumns, kAppend);
 }
 
 void RunRecorder::episode(std::uint64_t env_steps, const sim::EpisodeSummary& e, int actor) {
-  episodes_ << episode_no_++ << ',' << env_steps << ',' << e.env << ',' << e.stage << ',' << e.episode_return << ','
-            << e.steps << ',' << sim::to_string(e.end) << ',' << e.waypoints_reached << ',' << e.waypoints << ','
-            << e.final_distance << ',' << e.mass_start << ',' << e.mass_end << ',' << actor << ',' << e.settled_error
-            << '\n';
+  episodes_->row(episode_no_++, env_steps, e.env, e.stage, e.episode_return, e.steps, sim::to_string(e.end),
+                 e.waypoints_reached, e.waypoints, e.final_distance, e.mass_start, e.mass_end, actor, e.settled_error);
 }
 
 void RunRecorder::metrics(const MetricsRow& m) {
-  metrics_ << m.env_steps << ',' << m.episodes << ',' << m.updates << ',' << m.stage << ',' << m.recent_return << ','
-           << m.recent_success << ',' << m.recent_error << ',' << m.update.critic_loss << ',' << m.update.actor_loss
-           << ',' << m.update.mean_q << ',' << m.replay_size << ',' << m.wall_s << '\n';
-  metrics_.flush();
-  episodes_.flush();
+  metrics_->row(m.env_steps, m.episodes, m.updates, m.stage, m.recent_return, m.recent_success, m.recent_error,
+                m.update.critic_loss, m.update.actor_loss, m.update.mean_q, m.replay_size, m.wall_s);
+  metrics_->flush();
+  episodes_->flush();
 }
 
 void RunRecorder::eval(std::uint64_t env_steps, const EvalSummary& r, double wall_s) {
-  evals_ << env_steps << ',' << r.stage << ',' << r.trials << ',' << r.success_rate << ',' << r.mean_return << ','
-         << r.std_return << ',' << r.mean_error << ',' << r.precision << ',' << r.crashes << ',' << r.mean_time << ','
-         << r.crossing_error << ',' << r.peak_tilt_deg << ',' << r.peak_speed_mps << ',' << r.saturated_fraction << ','
-         << wall_s << '\n';
-  evals_.flush();
+  evals_->row(env_steps, r.stage, r.trials, r.success_rate, r.mean_return, r.std_return, r.mean_error, r.precision,
+              r.crashes, r.mean_time, r.crossing_error, r.peak_tilt_deg, r.peak_speed_mps, r.saturated_fraction,
+              wall_s);
+  evals_->flush();
+}
+
+void RunRecorder::close() {
+  metrics_->close();
+  episodes_->close();
+  evals_->close();
 }
 
 std::string RunRecorder::checkpoint(const config::PolicySnapshot& s, const std::string& tag) {

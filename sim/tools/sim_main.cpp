@@ -9,10 +9,11 @@
 #include <sstream>
 
 #include "skyforge/common/config.h"
+#include "skyforge/common/csv.h"
 #include "skyforge/common/log.h"
+#include "skyforge/common/stats.h"
 #include "skyforge/sim/env.h"
 #include "skyforge/sim/pid.h"
-#include "skyforge/sim/trajectory.h"
 
 namespace {
 
@@ -86,10 +87,7 @@ int stage_index(const std::string& s, const skyforge::sim::EnvModel& model) {
                    " or a stage name)");
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"skyforge_sim: fly a controller through a scenario and write the trajectory as CSV"};
+struct Options {
   std::string config_path, controller = "pid", actions_path, stage = "C1", waypoints, start, out_path = "-";
   std::string log_level = "info", model;
   std::vector<std::string> sets;
@@ -97,95 +95,162 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 0;
   bool seed_given = false, test_mode = false, print_config = false;
   double payload = -1;
-  app.add_option("-c,--config", config_path, "Experiment config (protobuf text format)");
-  app.add_option("--set", sets, "Config snippet laid over the file, e.g. 'sim { model: ROTOR }' (repeatable)");
-  app.add_option("--controller", controller, "pid | hover | actions")->check(CLI::IsMember({"pid", "hover", "actions"}));
-  app.add_option("--actions", actions_path, "CSV of normalised actions roll,pitch,thrust (with --controller actions)");
-  app.add_option("--model", model, "Vehicle model override")->check(CLI::IsMember({"guidance", "rotor"}));
-  app.add_option("--stage", stage, "Curriculum stage: C1..C4, 1..4 or a stage name");
-  app.add_option("--waypoints", waypoints, "Waypoints 'x,y,z;x,y,z;...' (default: sampled from the stage)");
-  app.add_option("--start", start, "Start position 'x,y,z' (default: the stage's)");
-  app.add_option("--payload", payload, "Payload of material at start, kg (default: sampled from the stage)")
+};
+
+void add_options(CLI::App& app, Options& o) {
+  app.add_option("-c,--config", o.config_path, "Experiment config (protobuf text format)");
+  app.add_option("--set", o.sets, "Config snippet laid over the file, e.g. 'sim { model: ROTOR }' (repeatable)");
+  app.add_option("--controller", o.controller, "pid | hover | actions")->check(CLI::IsMember({"pid", "hover", "actions"}));
+  app.add_option("--actions", o.actions_path, "CSV of normalised actions roll,pitch,thrust (with --controller actions)");
+  app.add_option("--model", o.model, "Vehicle model override")->check(CLI::IsMember({"guidance", "rotor"}));
+  app.add_option("--stage", o.stage, "Curriculum stage: C1..C4, 1..4 or a stage name");
+  app.add_option("--waypoints", o.waypoints, "Waypoints 'x,y,z;x,y,z;...' (default: sampled from the stage)");
+  app.add_option("--start", o.start, "Start position 'x,y,z' (default: the stage's)");
+  app.add_option("--payload", o.payload, "Payload of material at start, kg (default: sampled from the stage)")
       ->check(CLI::Range(0.0, 100.0));
-  app.add_flag("--test-mode", test_mode, "Fixed start (the paper's test protocol)");
-  app.add_option("-n,--episodes", episodes, "Episodes to fly")->check(CLI::Range(1, 1000000));
-  app.add_option("--seed", seed, "Seed (default: the config's)")->each([&](const std::string&) { seed_given = true; });
-  app.add_option("-o,--out", out_path, "Trajectory CSV path, '-' for stdout");
-  app.add_flag("--print-config", print_config, "Print the resolved config and exit");
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
-  CLI11_PARSE(app, argc, argv);
+  app.add_flag("--test-mode", o.test_mode, "Fixed start (the paper's test protocol)");
+  app.add_option("-n,--episodes", o.episodes, "Episodes to fly")->check(CLI::Range(1, 1000000));
+  app.add_option("--seed", o.seed, "Seed (default: the config's)")->each([&o](const std::string&) { o.seed_given = true; });
+  app.add_option("-o,--out", o.out_path, "Trajectory CSV path, '-' for stdout");
+  app.add_flag("--print-config", o.print_config, "Print the resolved config and exit");
+  app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off");
+}
 
+// The trajectory CSV: one row per sample time with the full physical state.
+const std::vector<std::string> kTrajectoryColumns = {
+    "episode", "t", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "ax", "ay", "az", "mass", "payload",
+    "extruding", "target_x", "target_y", "target_z", "waypoint", "thrust", "act_roll", "act_pitch", "act_thrust",
+    "wind_x", "wind_y", "wind_z", "reward", "end"};
+
+// One row for the current state of episode `episode`; `reward` is the last step's (0 at reset).
+void write_state(skyforge::CsvWriter& out, int episode, const skyforge::sim::EnvState& s, double reward) {
+  const auto& v = s.vehicle;
+  const Vec3& t = s.cond.waypoints[s.waypoint_index];
+  const Vec3 wind = s.cond.steady_wind + s.gust;
+  out.row(episode, s.time, v.position.x(), v.position.y(), v.position.z(), v.velocity.x(), v.velocity.y(),
+          v.velocity.z(), v.euler[0], v.euler[1], v.euler[2], v.acceleration.x(), v.acceleration.y(),
+          v.acceleration.z(), s.mass, s.payload, s.extruding, t.x(), t.y(), t.z(), s.waypoint_index, v.thrust,
+          s.last_action[0], s.last_action[1], s.last_action[2], wind.x(), wind.y(), wind.z(), reward,
+          skyforge::sim::to_string(s.end));
+}
+
+// What flies the episodes: the PID, a hover command, or the actions file (then the episode
+// stops when the file runs out).
+class Pilot {
+ public:
+  Pilot(const Options& o, const skyforge::config::Experiment& cfg, const skyforge::sim::EnvModel& m)
+      : kind_(o.controller), cfg_(cfg), model_(m), pid_(cfg.pid(), m),
+        actions_(o.controller == "actions" ? read_actions(o.actions_path) : std::vector<std::array<float, 3>>{}) {}
+  void reset() {
+    pid_.reset();
+    k_ = 0;
+  }
+  // The next action, or false when the actions file is used up.
+  bool act(const skyforge::sim::Environment& env, std::array<float, 3>& a) {
+    if (kind_ == "pid") {
+      a = pid_.act(env.observation());
+    } else if (kind_ == "hover") {
+      skyforge::sim::AttitudeCommand hover;
+      hover.thrust = env.state().mass * cfg_.sim().gravity();
+      a = model_.unscale_action(hover);
+    } else {
+      if (k_ >= actions_.size()) return false;
+      a = actions_[k_++];
+    }
+    return true;
+  }
+
+ private:
+  std::string kind_;
+  const skyforge::config::Experiment& cfg_;
+  const skyforge::sim::EnvModel& model_;
+  skyforge::sim::PidController pid_;
+  std::vector<std::array<float, 3>> actions_;
+  std::size_t k_ = 0;
+};
+
+// Flies one episode, writing every state; returns the last step's result.
+skyforge::sim::StepResult fly(skyforge::sim::Environment& env, Pilot& pilot, skyforge::CsvWriter& out, int ep) {
+  pilot.reset();
+  write_state(out, ep, env.state(), 0.0);
+  skyforge::sim::StepResult r;
+  std::array<float, 3> a{};
+  while (!r.done() && pilot.act(env, a)) {
+    r = env.step(a);
+    write_state(out, ep, env.state(), r.reward);
+  }
+  return r;
+}
+
+skyforge::CsvWriter open_output(const std::string& path) {
+  if (path == "-") return skyforge::CsvWriter(std::cout, "stdout", kTrajectoryColumns);
   try {
-    skyforge::init_logging(log_level);
-    if (!model.empty()) sets.push_back(std::string("sim { model: ") + (model == "rotor" ? "ROTOR" : "GUIDANCE") + " }");
-    const skyforge::config::Experiment cfg = skyforge::load_experiment(config_path, sets);
-    if (print_config) {
-      std::cout << skyforge::to_text(cfg);
-      return 0;
-    }
-    if (controller == "actions" && actions_path.empty()) throw UsageError("--controller actions needs --actions FILE");
-    if (controller != "actions" && !actions_path.empty()) throw UsageError("--actions is only used with --controller actions");
+    return skyforge::CsvWriter(path, kTrajectoryColumns);
+  } catch (const skyforge::CsvError& e) {
+    throw UsageError(std::string("--out: ") + e.what());
+  }
+}
 
-    skyforge::sim::Environment env(cfg, seed_given ? seed : cfg.seed());
-    const auto& m = env.model();
-    const int st = stage_index(stage, m);
-    skyforge::sim::ResetOptions opt;
-    opt.test_mode = test_mode;
-    if (!waypoints.empty()) opt.waypoints = parse_waypoints(waypoints);
-    if (!start.empty()) opt.start = parse_point(start, "--start");
-    if (payload >= 0) opt.payload = payload;
-    const auto actions = controller == "actions" ? read_actions(actions_path) : std::vector<std::array<float, 3>>{};
+skyforge::sim::ResetOptions reset_options(const Options& o) {
+  skyforge::sim::ResetOptions opt;
+  opt.test_mode = o.test_mode;
+  if (!o.waypoints.empty()) opt.waypoints = parse_waypoints(o.waypoints);
+  if (!o.start.empty()) opt.start = parse_point(o.start, "--start");
+  if (o.payload >= 0) opt.payload = o.payload;
+  return opt;
+}
 
-    std::ofstream file;
-    if (out_path != "-") {
-      file.open(out_path);
-      if (!file) throw UsageError("--out: cannot write '" + out_path + "'");
-    }
-    std::ostream& out = out_path == "-" ? std::cout : file;
-    skyforge::sim::TrajectoryWriter writer(out);
-    skyforge::sim::PidController pid(cfg.pid(), m);
-
-    spdlog::info("model={} stage={} controller={} episodes={} seed={}", m.vehicle().name(), m.stage(st).name(),
-                 controller, episodes, seed_given ? seed : cfg.seed());
-    int successes = 0, crashes = 0;
-    double sum_distance = 0, sum_time = 0;
-    for (int ep = 0; ep < episodes; ++ep) {
-      env.reset(st, opt);
-      pid.reset();
-      writer.write(ep, env.state(), 0.0);
-      skyforge::sim::StepResult r;
-      std::size_t k = 0;
-      while (!r.done()) {
-        std::array<float, 3> a{};
-        if (controller == "pid") {
-          a = pid.act(env.observation());
-        } else if (controller == "hover") {
-          skyforge::sim::AttitudeCommand hover;
-          hover.thrust = env.state().mass * cfg.sim().gravity();
-          a = m.unscale_action(hover);
-        } else {
-          if (k >= actions.size()) break;
-          a = actions[k];
-        }
-        ++k;
-        r = env.step(a);
-        writer.write(ep, env.state(), r.reward);
-      }
-      const auto& s = env.state();
-      successes += r.end == skyforge::sim::EpisodeEnd::kSuccess;
-      crashes += r.end == skyforge::sim::EpisodeEnd::kCrash;
-      sum_distance += r.distance;
-      sum_time += s.time;
-      if (episodes <= 20 || spdlog::should_log(spdlog::level::debug))
-        spdlog::info("episode {}: {} after {:.2f} s, return {:.2f}, waypoints {}/{}, final distance {:.4f} m, mass {:.4f} -> {:.4f} kg",
+int run(Options o) {
+  skyforge::init_logging(o.log_level);
+  if (!o.model.empty()) o.sets.push_back(std::string("sim { model: ") + (o.model == "rotor" ? "ROTOR" : "GUIDANCE") + " }");
+  const skyforge::config::Experiment cfg = skyforge::load_experiment(o.config_path, o.sets);
+  if (o.print_config) {
+    std::cout << skyforge::to_text(cfg);
+    return 0;
+  }
+  if (o.controller == "actions" && o.actions_path.empty()) throw UsageError("--controller actions needs --actions FILE");
+  if (o.controller != "actions" && !o.actions_path.empty()) throw UsageError("--actions is only used with --controller actions");
+  const std::uint64_t seed = o.seed_given ? o.seed : cfg.seed();
+  skyforge::sim::Environment env(cfg, seed);
+  const auto& m = env.model();
+  const int st = stage_index(o.stage, m);
+  const skyforge::sim::ResetOptions opt = reset_options(o);
+  Pilot pilot(o, cfg, m);
+  skyforge::CsvWriter out = open_output(o.out_path);
+  spdlog::info("model={} stage={} controller={} episodes={} seed={}", m.vehicle().name(), m.stage(st).name(),
+               o.controller, o.episodes, seed);
+  int successes = 0, crashes = 0;
+  std::vector<double> distances, times;
+  for (int ep = 0; ep < o.episodes; ++ep) {
+    env.reset(st, opt);
+    const skyforge::sim::StepResult r = fly(env, pilot, out, ep);
+    const auto& s = env.state();
+    successes += r.end == skyforge::sim::EpisodeEnd::kSuccess;
+    crashes += r.end == skyforge::sim::EpisodeEnd::kCrash;
+    distances.push_back(r.distance);
+    times.push_back(s.time);
+    if (o.episodes <= 20 || spdlog::should_log(spdlog::level::debug))
+      spdlog::info("episode {}: {} after {:.2f} s, return {:.2f}, waypoints {}/{}, final distance {:.4f} m, mass {:.4f} -> {:.4f} kg",
                    ep, skyforge::sim::to_string(r.end), s.time, s.episode_return,
                    r.end == skyforge::sim::EpisodeEnd::kSuccess ? s.cond.waypoints.size() : s.waypoint_index,
                    s.cond.waypoints.size(), r.distance, m.dry_mass() + s.cond.payload, s.mass);
-    }
-    spdlog::info("success {}/{}, crashes {}, mean final distance {:.4f} m, mean episode time {:.2f} s; trajectory written to {}",
-                 successes, episodes, crashes, sum_distance / episodes, sum_time / episodes,
-                 out_path == "-" ? "stdout" : out_path);
-    return 0;
+  }
+  out.close();
+  spdlog::info("success {}/{}, crashes {}, mean final distance {:.4f} m, mean episode time {:.2f} s; trajectory written to {}",
+               successes, o.episodes, crashes, skyforge::stats::mean(distances), skyforge::stats::mean(times),
+               o.out_path == "-" ? "stdout" : o.out_path);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"skyforge_sim: fly a controller through a scenario and write the trajectory as CSV"};
+  Options o;
+  add_options(app, o);
+  CLI11_PARSE(app, argc, argv);
+  try {
+    return run(o);
   } catch (const UsageError& e) {
     std::fprintf(stderr, "skyforge_sim: %s\n", e.what());
     return 2;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -407,6 +408,29 @@ TEST(Evaluation, SummaryJsonIsValidAndCarriesTheBaselines) {
   while (std::getline(md, line)) rows += !line.empty();
   EXPECT_EQ(rows, 2 + 3);
   std::filesystem::remove_all(dir);
+}
+
+TEST(Evaluation, SummaryJsonWritesNonFiniteMetricsAsNullAndEscapesControlCharacters) {
+  EvalReport r;
+  r.controller = std::string("bell\x07 nul", 9) + "\n";
+  r.stage_name = "C1";
+  r.spec.seed = 900;
+  r.summary.trials = 2;
+  r.summary.mean_error = std::nan("");
+  r.summary.mean_return = std::numeric_limits<double>::infinity();
+  r.summary.std_return = -std::numeric_limits<double>::infinity();
+  r.summary.success_rate = 0.5;
+  const Json j = JsonReader(summary_json(r)).read();
+  EXPECT_EQ(j.at("controller").string, r.controller);
+  for (const char* key : {"mean_error", "mean_return", "std_return"}) EXPECT_EQ(j.at(key).kind, Json::kNull) << key;
+  EXPECT_EQ(j.at("success_rate").number, 0.5);
+  EXPECT_EQ(j.at("crashes").kind, Json::kNumber);  // zeros and false are printed too
+  EXPECT_EQ(j.at("noise").kind, Json::kBool);
+  EXPECT_EQ(j.at("seed").number, 900);
+  EXPECT_FALSE(j.has("baselines"));
+  // A seed a JSON number (a double) cannot hold exactly is written as its digits.
+  r.spec.seed = 18446744073709551615u;
+  EXPECT_EQ(JsonReader(summary_json(r)).read().at("seed").string, "18446744073709551615");
 }
 
 TEST(EvalConditions, TakeEachConditionFromTheCurriculum) {

@@ -167,12 +167,16 @@ EvalSummary evaluate_stage(const config::Experiment& cfg, const actor::Policy& p
 
 EvalReport run_evaluation(const config::Experiment& cfg, Controller& controller, const EvalSpec& spec);
 
-// Writes summary.json, summary.md, trials.csv and trajectory_<trial>.csv into `dir` (created).
+// Writes summary.json, summary.md, trials.csv and trajectory_<trial>.csv into `dir` (created);
+// throws std::runtime_error (CsvError for the CSVs) naming a file that could not be written.
 // `baselines` (the PIDs flown on the same trials) are summarised in summary.json and
 // summary.md too.
 void write_report(const EvalReport& r, const std::string& dir, std::span<const EvalReport> baselines = {});
-// summary.json's object for one report (the keys skyforge_eval documents).
-std::string summary_json(const EvalReport& r, int indent = 2);
+// summary.json: the keys of config::EvalSummaryJson (common/proto/skyforge/config/eval.proto)
+// for `r`, with `baselines` under "baselines" when there are any; protobuf's JSON printer
+// (pretty, strings escaped; a NaN or infinite metric is null; text that is not UTF-8 loses its
+// invalid bytes).
+std::string summary_json(const EvalReport& r, std::span<const EvalReport> baselines = {});
 // The table row printed by skyforge_eval and used in summary.md, and the table's header (two lines).
 std::string format_summary_markdown(const EvalReport& r);
 std::string summary_markdown_header();

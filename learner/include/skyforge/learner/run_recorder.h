@@ -4,11 +4,12 @@
 #pragma once
 
 #include <cstdint>
-#include <fstream>
+#include <optional>
 #include <string>
 
 #include <google/protobuf/message_lite.h>
 
+#include "skyforge/common/csv.h"
 #include "skyforge/config/config.pb.h"
 #include "skyforge/config/policy.pb.h"
 #include "skyforge/learner/trainer.h"
@@ -38,9 +39,14 @@ class RunRecorder {
   RunRecorder(const std::string& dir, const config::Experiment& cfg, Resume from);
   const std::string& dir() const { return dir_; }
 
+  // One row each (CSV format: skyforge/common/csv.h). metrics() and eval() flush their rows
+  // (and the episode rows) to the files; a failed write throws CsvError naming the file.
   void episode(std::uint64_t env_steps, const sim::EpisodeSummary& e, int actor = -1);
   void metrics(const MetricsRow& m);
   void eval(std::uint64_t env_steps, const EvalSummary& r, double wall_s);
+  // Flushes and closes the CSV files, throwing CsvError if that fails (the destructor closes
+  // them too, without reporting).
+  void close();
   // Writes checkpoints/policy_<tag>.pb and policy_latest.pb atomically; returns the first path.
   std::string checkpoint(const config::PolicySnapshot& s, const std::string& tag);
   // Full training state: checkpoints/<prefix><number>.ckpt, atomically, keeping the newest
@@ -50,7 +56,7 @@ class RunRecorder {
 
  private:
   std::string dir_;
-  std::ofstream metrics_, episodes_, evals_;
+  std::optional<CsvWriter> metrics_, episodes_, evals_;
   std::uint64_t episode_no_ = 0;
 };
 
