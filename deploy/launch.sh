@@ -90,7 +90,7 @@ n_actors=$(awk '/^distributed \{/{d=1} d && /num_actors:/{print $2; exit}' <<<"$
 n_actors="${n_actors:-2}"
 name=$(awk -F'"' '/^name:/{print $2; exit}' <<<"$resolved")
 # Every process's files, checked before anything starts: actor <id> uses actor_<id>/ when the
-# directory has it, else the shared actor/ (as the processes pick, idl/src/dds.cpp). With a
+# directory has it, else the shared actor/ (as the processes pick, common/dds/src/dds.cpp). With a
 # revocation list, a revoked or expired identity (or an expired list) is named here rather
 # than left to fail at start with Fast DDS's reasonless error.
 secure_check() {
