@@ -460,6 +460,7 @@ int LearnerNode::run() {
   const std::string final_path = rec_.checkpoint(snapshot(), "final");
   save_state();
   publish_stats(clock_type::now());
+  rec_.close();  // a CSV row that did not reach the disk is an error (exit 1), not a silent loss
   spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; run dir {}; peak RSS {:.1f} MiB",
                env_steps_, episodes_, agent_.updates(), sl::format_duration(wall()), final_path, run_dir_,
                peak_rss_mib());

@@ -24,6 +24,23 @@ dds::DomainOptions domain_options(const Options& o, DiscoveryListener& listener)
   return opt;
 }
 
+// Columns t_s (seconds since the monitor started), then every field of the message type.
+template <class T>
+std::vector<std::string> csv_columns() {
+  std::vector<std::string> cols{"t_s"};
+  for (auto& c : columns_of<T>()) cols.push_back(std::move(c));
+  return cols;
+}
+
+template <class T>
+void write_sample(MonitorCsv* csv, double t_s, const T& s) {
+  if (!csv) return;
+  csv->write([&](CsvWriter& w) {
+    w.field(t_s);
+    fields(s, [&](const char*, const auto& v) { w.field(v); });
+  });
+}
+
 // Takes every waiting sample of one reader (the first wait up to `timeout`, at most 1024).
 template <class Reader, class Sample, class Handle>
 void drain(Reader& reader, Sample& sample, std::chrono::milliseconds timeout, Handle&& handle) {
@@ -47,23 +64,10 @@ void add_options(CLI::App& app, Options& o) {
                  "(default: $SKYFORGE_SECURITY_DIR; empty = off)");
 }
 
-CsvFile::CsvFile(const std::filesystem::path& path, const std::vector<std::string>& columns) : path_(path.string()) {
-  f_ = std::fopen(path_.c_str(), "w");
-  if (!f_) throw UsageError("cannot write " + path_);
-  std::string line = "t_s";
-  for (const auto& c : columns) line += "," + c;
-  write_line(line);
-}
-
-CsvFile::~CsvFile() {
-  if (f_) std::fclose(f_);
-}
-
-void CsvFile::write_line(const std::string& line) {
-  if (std::fputs(line.c_str(), f_) < 0 || std::fputc('\n', f_) == EOF || std::fflush(f_) != 0) {
-    if (!write_failed_) spdlog::error("writing {} failed; its later rows are lost", path_);
-    write_failed_ = true;
-  }
+MonitorCsv::MonitorCsv(const std::filesystem::path& path, std::vector<std::string> columns) try
+    : csv_(path.string(), std::move(columns)) {
+} catch (const CsvError& e) {
+  throw UsageError(e.what());
 }
 
 MonitorNode::MonitorNode(const Options& o)
@@ -78,11 +82,11 @@ MonitorNode::MonitorNode(const Options& o)
     std::filesystem::create_directories(opt_.csv_dir, ec);
     if (ec) throw UsageError("cannot create --csv-dir " + opt_.csv_dir + ": " + ec.message());
     const std::filesystem::path dir(opt_.csv_dir);
-    actors_csv_ = std::make_unique<CsvFile>(dir / "actors.csv", columns_of<msg::ActorStats>());
-    replay_csv_ = std::make_unique<CsvFile>(dir / "replay.csv", columns_of<msg::ReplayStats>());
-    learner_csv_ = std::make_unique<CsvFile>(dir / "learner.csv", columns_of<msg::LearnerStats>());
-    participants_csv_ =
-        std::make_unique<CsvFile>(dir / "participants.csv", std::vector<std::string>{"guid", "name", "status"});
+    actors_csv_ = std::make_unique<MonitorCsv>(dir / "actors.csv", csv_columns<msg::ActorStats>());
+    replay_csv_ = std::make_unique<MonitorCsv>(dir / "replay.csv", csv_columns<msg::ReplayStats>());
+    learner_csv_ = std::make_unique<MonitorCsv>(dir / "learner.csv", csv_columns<msg::LearnerStats>());
+    participants_csv_ = std::make_unique<MonitorCsv>(dir / "participants.csv",
+                                                     std::vector<std::string>{"t_s", "guid", "name", "status"});
   }
   spdlog::info("monitor on domain {} (participant profile {}, QoS {}){}", o.domain, o.profile, o.qos_file,
                o.csv_dir.empty() ? std::string() : ", CSV in " + o.csv_dir);
@@ -105,8 +109,7 @@ void MonitorNode::take_discovery() {
     state_.on_participant(e);
     spdlog::info("participant {} ({}) {}", e.name, e.guid, e.status);
     if (participants_csv_)
-      participants_csv_->write_line(csv_value(since_start(e.when)) + "," + csv_value(e.guid) + "," +
-                                    csv_value(e.name) + "," + e.status);
+      participants_csv_->write([&](CsvWriter& w) { w.field(since_start(e.when)).field(e.guid).field(e.name).field(e.status); });
   }
 }
 
@@ -122,18 +125,18 @@ void MonitorNode::take_stats() {
   drain(actor_reader_, actor_sample_, 20ms, [&](Clock::time_point t) {
     const auto& a = actor_sample_;
     if (!state_.on_actor(a, t)) return reject_logged("ActorStats", a.schema_version());
-    if (actors_csv_) actors_csv_->write_line(csv_row(since_start(t), a));
+    write_sample(actors_csv_.get(), since_start(t), a);
     warn(state_.foreign_warning("actor " + std::to_string(a.actor_id()), a.foreign_writers(), a.foreign_messages()));
   });
   drain(replay_reader_, replay_sample_, 20ms, [&](Clock::time_point t) {
     const auto& r = replay_sample_;
     if (!state_.on_replay(r, t)) return reject_logged("ReplayStats", r.schema_version());
-    if (replay_csv_) replay_csv_->write_line(csv_row(since_start(t), r));
+    write_sample(replay_csv_.get(), since_start(t), r);
     warn(state_.foreign_warning("replay", r.foreign_writers(), r.foreign_messages()));
   });
   drain(learner_reader_, learner_sample_, 20ms, [&](Clock::time_point t) {
     if (!state_.on_learner(learner_sample_, t)) return reject_logged("LearnerStats", learner_sample_.schema_version());
-    if (learner_csv_) learner_csv_->write_line(csv_row(since_start(t), learner_sample_));
+    write_sample(learner_csv_.get(), since_start(t), learner_sample_);
   });
 }
 

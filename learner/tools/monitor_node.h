@@ -19,7 +19,10 @@
 #include <string>
 #include <vector>
 
+#include <spdlog/spdlog.h>
+
 #include "monitor_state.h"
+#include "skyforge/common/csv.h"
 #include "skyforge/dds/process.h"
 #include "skyforge/dds/topics.h"
 
@@ -91,19 +94,27 @@ class DiscoveryListener : public eprosima::fastdds::dds::DomainParticipantListen
 };
 
 
-// One CSV file: header at open, one flushed row per call; a failed write is logged once.
-class CsvFile {
+// One CSV file of the monitor: a row flushed per sample (a tail -f shows it live); a failed
+// write is logged once and the file's later rows are dropped, the monitor carries on.
+class MonitorCsv {
  public:
-  CsvFile(const std::filesystem::path& path, const std::vector<std::string>& columns);
-  ~CsvFile();
-  CsvFile(const CsvFile&) = delete;
-  CsvFile& operator=(const CsvFile&) = delete;
-  void write_line(const std::string& line);
+  MonitorCsv(const std::filesystem::path& path, std::vector<std::string> columns);
+  template <class Fill>
+  void write(Fill&& fill) {
+    if (failed_) return;
+    try {
+      fill(csv_);
+      csv_.end_row();
+      csv_.flush();
+    } catch (const CsvError& e) {
+      failed_ = true;
+      spdlog::error("{}; its later rows are lost", e.what());
+    }
+  }
 
  private:
-  std::string path_;
-  std::FILE* f_ = nullptr;
-  bool write_failed_ = false;
+  CsvWriter csv_;
+  bool failed_ = false;
 };
 
 class MonitorNode {
@@ -124,7 +135,7 @@ class MonitorNode {
   Clock::time_point t0_ = Clock::now();
   MonitorState state_;
   dds::RejectLog rejects_{"stats samples"};
-  std::unique_ptr<CsvFile> actors_csv_, replay_csv_, learner_csv_, participants_csv_;
+  std::unique_ptr<MonitorCsv> actors_csv_, replay_csv_, learner_csv_, participants_csv_;
   // Declared before the participant, so it outlives it (callbacks until deletion); the readers
   // after it, so they are deleted first.
   DiscoveryListener listener_;

@@ -4,19 +4,6 @@
 
 namespace skyforge::monitor {
 
-std::string csv_value(bool v) { return v ? "1" : "0"; }
-std::string csv_value(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
-std::string csv_value(const std::string& v) {
-  if (v.find_first_of(",\"\n") == std::string::npos) return v;
-  std::string out = "\"";
-  for (char c : v) out += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
-}
-
 bool MonitorState::on_actor(const msg::ActorStats& s, Clock::time_point t) {
   if (s.schema_version() != msg::TYPES_VERSION) return ++rejected_, false;
   actors_[s.actor_id()] = {s, t};

@@ -10,7 +10,6 @@
 #include <optional>
 #include <set>
 #include <string>
-#include <type_traits>
 #include <vector>
 
 #include "skyforge/idl/skyforge.h"
@@ -105,23 +104,6 @@ std::vector<std::string> columns_of() {
   std::vector<std::string> cols;
   fields(T{}, [&](const char* name, const auto&) { cols.emplace_back(name); });
   return cols;
-}
-
-std::string csv_value(bool v);
-std::string csv_value(double v);
-template <class T>
-std::string csv_value(T v) requires std::is_integral_v<T> { return std::to_string(v); }
-std::string csv_value(const std::string& v);
-
-// One CSV row: t_s, then every field of `s`.
-template <class T>
-std::string csv_row(double t_s, const T& s) {
-  std::string line = csv_value(t_s);
-  fields(s, [&](const char*, const auto& v) {
-    line += ',';
-    line += csv_value(v);  // (not "," + csv_value(v): GCC 12 reports a false -Wrestrict on it)
-  });
-  return line;
 }
 
 // ---- what the monitor knows ----

@@ -228,6 +228,7 @@ int TrainRun::run() {
   if (interrupted) spdlog::warn("interrupted: writing the final checkpoint");
   run_eval();
   const std::string final_path = checkpoint("final");
+  rec_.close();  // a CSV row that did not reach the disk is an error (exit 1), not a silent loss
   const auto& c = trainer_.counters();
   spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; metrics {}/metrics.csv", c.env_steps,
                c.episodes, c.updates, format_duration(wall()), final_path, run_dir_);

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "skyforge/common/stats.h"
 #include "skyforge/common/config.h"
 #include "skyforge/replay/wire.h"
 #include "skyforge/sim/env.h"
@@ -395,13 +396,10 @@ void ReplayNode::publish_stats(clock_type::time_point now) {
   s.lost_batches(seqs_.lost());
   s.accepting(accepting().first);
   if (!lags_.empty()) {
-    std::sort(lags_.begin(), lags_.end());
-    double sum = 0;
-    for (double l : lags_) sum += l;
-    s.policy_lag_mean(sum / static_cast<double>(lags_.size()));
-    s.policy_lag_p50(lags_[lags_.size() / 2]);
-    s.policy_lag_p99(lags_[std::min(lags_.size() - 1, lags_.size() * 99 / 100)]);
-    s.policy_lag_max(lags_.back());
+    s.policy_lag_mean(stats::mean(lags_));
+    s.policy_lag_p50(stats::percentile(lags_, 0.5));
+    s.policy_lag_p99(stats::percentile(lags_, 0.99));
+    s.policy_lag_max(*std::max_element(lags_.begin(), lags_.end()));
     lags_.clear();
   }
   s.actors(static_cast<std::uint32_t>(seqs_.positions().size()));

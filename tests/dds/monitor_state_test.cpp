@@ -1,10 +1,8 @@
 // The monitor's pure core (learner/tools/monitor_state.h), driven with explicit times: samples
 // of another schema version are rejected and counted without replacing what is known, the
 // latest sample per actor is kept, a foreign-writer warning fires once per rise of the count,
-// the view marks a process silent for more than 3 s as STALE, CSV rows follow the header.
+// the view marks a process silent for more than 3 s as STALE, one CSV column per field.
 #include <gtest/gtest.h>
-
-#include <sstream>
 
 #include "monitor_state.h"
 
@@ -78,19 +76,13 @@ TEST(MonitorState, ParticipantsCountDistinctNames) {
   EXPECT_NE(view.find("(unnamed) (unauthorized)"), std::string::npos) << view;
 }
 
-TEST(MonitorState, CsvRowMatchesHeaderAndQuotes) {
+TEST(MonitorState, OneColumnPerField) {
   const auto cols = columns_of<msg::ReplayStats>();
-  msg::ReplayStats r;
-  r.schema_version(msg::TYPES_VERSION);
-  r.size(12);
-  r.insert_rate(0.5);
-  const std::string row = csv_row(1.25, r);
-  std::size_t commas = 0;
-  for (char c : row) commas += c == ',';
-  EXPECT_EQ(commas, cols.size());  // t_s plus one value per column
-  EXPECT_EQ(row.rfind("1.25,", 0), 0u) << row;
-  EXPECT_EQ(csv_value(std::string("a,\"b\"")), "\"a,\"\"b\"\"\"");
-  EXPECT_EQ(csv_value(true), "1");
+  ASSERT_FALSE(cols.empty());
+  EXPECT_EQ(cols.front(), "schema_version");
+  std::size_t n = 0;
+  fields(msg::ReplayStats{}, [&](const char*, const auto&) { ++n; });
+  EXPECT_EQ(n, cols.size());
 }
 
 }  // namespace
