@@ -35,10 +35,9 @@ ActorNode::ActorNode(const config::Experiment& cfg, const dds::ProcessOptions& p
       num_stages_(static_cast<std::uint32_t>(cfg.curriculum().stage_size())),
       instance_(process_instance_id()),
       pause_without_learner_(dc_.on_learner_loss() == config::Distributed::PAUSE),
-      env_(cfg, n_, derive_seed(cfg.seed(), 1000 + opt.actor_id)),
-      obs_dim_(env_.obs_dim()),
+      rollout_(cfg, n_, derive_seed(cfg.seed(), 1000 + opt.actor_id)),
+      obs_dim_(rollout_.env().obs_dim()),
       act_dim_(sim::kActionDim),
-      noise_(actor::resolve_exploration(cfg.agent()), n_, act_dim_, env_.model().dt()),
       rng_(derive_seed(cfg.seed(), 2000 + opt.actor_id)),
       participant_(po.domain_options("skyforge_actor_" + std::to_string(opt.actor_id))),
       tx_(participant_),
@@ -48,12 +47,7 @@ ActorNode::ActorNode(const config::Experiment& cfg, const dds::ProcessOptions& p
       stages_(participant_),
       flows_(participant_),
       learner_stats_(participant_),
-      outbox_(dc_.actor_retain_transitions(), static_cast<std::int64_t>(dc_.actor_window())),
-      actions_(n_ * static_cast<std::size_t>(act_dim_)),
-      nstep_(n_, obs_dim_, act_dim_, static_cast<int>(cfg.agent().n_step()), cfg.agent().gamma()),
-      ended_now_(n_) {
-  env_.set_stage(static_cast<int>(cfg.curriculum().start_stage()));
-  env_.reset_all();
+      outbox_(dc_.actor_retain_transitions(), static_cast<std::int64_t>(dc_.actor_window())) {
   batch_.schema_version(msg::TYPES_VERSION);
   batch_.actor_id(opt.actor_id);
   batch_.obs_dim(static_cast<std::uint32_t>(obs_dim_));
@@ -62,7 +56,7 @@ ActorNode::ActorNode(const config::Experiment& cfg, const dds::ProcessOptions& p
   episodes_msg_.actor_id(opt.actor_id);
   episodes_msg_.instance(instance_);
   spdlog::info("actor {} on domain {}: {} envs x {} steps per batch, stage {}, QoS {} ({})", opt.actor_id, po.domain,
-               n_, steps_per_batch_, cfg.curriculum().stage(env_.stage()).name(), po.qos_file, po.profile);
+               n_, steps_per_batch_, cfg.curriculum().stage(rollout_.env().stage()).name(), po.qos_file, po.profile);
 }
 
 bool ActorNode::expired() const {
@@ -120,8 +114,8 @@ void ActorNode::poll_stage() {
       continue;
     }
     if (!from_learner(from, "curriculum stage")) continue;
-    if (static_cast<int>(s.stage()) != env_.stage()) {
-      env_.set_stage(static_cast<int>(s.stage()));
+    if (static_cast<int>(s.stage()) != rollout_.env().stage()) {
+      rollout_.env().set_stage(static_cast<int>(s.stage()));
       spdlog::info("actor {}: stage {} ({})", opt_.actor_id, s.stage(), s.name());
     }
   }
@@ -224,15 +218,10 @@ void ActorNode::publish_stats(clock_type::time_point now) {
   s.steps_per_second(static_cast<double>(env_steps_ - steps_at_stats_) / dt);
   s.env_steps(env_steps_);
   s.episodes(episodes_);
-  double ret = 0, succ = 0;
-  for (const auto& e : recent_) {
-    ret += e.episode_return;
-    succ += e.end == sim::EpisodeEnd::kSuccess;
-  }
-  s.mean_return(recent_.empty() ? 0.0 : ret / static_cast<double>(recent_.size()));
-  s.success_rate(recent_.empty() ? 0.0 : succ / static_cast<double>(recent_.size()));
+  s.mean_return(rollout_.recent().mean_return());
+  s.success_rate(rollout_.recent().success_rate());
   s.policy_version(policy_version_);
-  s.stage(static_cast<std::uint32_t>(env_.stage()));
+  s.stage(static_cast<std::uint32_t>(rollout_.env().stage()));
   s.num_envs(static_cast<std::uint32_t>(n_));
   s.weights_received(weights_received_);
   s.weights_rejected(bad_weights_.total());
@@ -275,45 +264,31 @@ void ActorNode::wait_for_policy() {
 }
 
 void ActorNode::step_once() {
-  obs_.assign(env_.observations().begin(), env_.observations().end());
-  if (!have_policy_) {
-    for (float& a : actions_) a = static_cast<float>(rng_.uniform(-1.0, 1.0));
-  } else {
-    policy_.act(obs_, n_, actions_);
-    noise_.apply(actions_, rng_);
-  }
-  env_.step(actions_, step_);
-  for (std::size_t i = 0; i < n_; ++i) ended_now_[i] = step_.terminated[i] || step_.truncated[i];
-  nstep_.add(obs_, actions_, step_.reward, step_.next_obs, step_.terminated, ended_now_, rows_);
-  for (const auto& e : step_.finished) {
-    noise_.reset(e.env);
-    recent_.push_back(e);
-    if (recent_.size() > 100) recent_.pop_front();
-    finished_.push_back(e);
-  }
-  episodes_ += step_.finished.size();
+  rollout_.step(have_policy_ ? &policy_ : nullptr, rng_);
+  episodes_ += rollout_.last_step().finished.size();
   env_steps_ += n_;
 }
 
 bool ActorNode::collect() {
-  rows_.clear();
-  finished_.clear();
+  rollout_.rows().clear();
+  rollout_.finished().clear();
   for (std::size_t s = 0; s < steps_per_batch_ && !stop_requested(); ++s) {
     poll_weights();
     wait_for_policy();
     if (!have_policy_ && env_steps_ >= warmup_) break;
     step_once();
   }
-  return rows_.count > 0;
+  return rollout_.rows().count > 0;
 }
 
 void ActorNode::publish(std::uint32_t ended) {
-  batch_.obs(rows_.obs);
-  batch_.action(rows_.action);
-  batch_.reward(rows_.reward);
-  batch_.next_obs(rows_.next_obs);
-  batch_.done().assign(rows_.count, 0);
-  for (std::size_t i = 0; i < rows_.count; ++i) batch_.done()[i] = rows_.done[i] > 0.5f ? 1 : 0;
+  const auto& rows = rollout_.rows();
+  batch_.obs(rows.obs);
+  batch_.action(rows.action);
+  batch_.reward(rows.reward);
+  batch_.next_obs(rows.next_obs);
+  batch_.done().assign(rows.count, 0);
+  for (std::size_t i = 0; i < rows.count; ++i) batch_.done()[i] = rows.done[i] > 0.5f ? 1 : 0;
   // Batches a restarted replay does not have go first, through the same gate (the gate's own
   // flow poll may be what finds the restart, so this is checked after every opening).
   for (;;) {
@@ -326,15 +301,15 @@ void ActorNode::publish(std::uint32_t ended) {
   }
   batch_.seq(seq_++);
   batch_.policy_version(policy_version_);
-  batch_.stage(static_cast<std::uint32_t>(env_.stage()));
+  batch_.stage(static_cast<std::uint32_t>(rollout_.env().stage()));
   batch_.episodes(ended);
   batch_.count(static_cast<std::uint32_t>(batch_.reward().size()));
   write(batch_);
   if (outbox_.sent(batch_))
     spdlog::warn("actor {}: more than {} transitions sent and not yet in a replay snapshot: the oldest are no longer "
                  "kept (distributed.actor_retain_transitions)", opt_.actor_id, dc_.actor_retain_transitions());
-  if (!finished_.empty()) {
-    actor::fill_episodes(finished_, episodes_msg_);
+  if (const auto& finished = rollout_.finished(); !finished.empty()) {
+    actor::fill_episodes(finished, episodes_msg_);
     episodes_msg_.seq(ep_seq_++);
     episodes_msg_.env_steps(env_steps_);
     while (!stop_requested() && ep_writer_.write(episodes_msg_) == dds::WriteResult::kTimeout) {

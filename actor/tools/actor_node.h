@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "skyforge/actor/rollout.h"
 #include "skyforge/actor/outbox.h"
 #include "skyforge/actor/policy.h"
 #include "skyforge/common/peer_binding.h"
@@ -77,9 +78,8 @@ class ActorNode {
   const std::uint64_t instance_;
   const bool pause_without_learner_;
 
-  sim::BatchEnv env_;
+  actor::Rollout rollout_;  // environments, exploration noise, n-step transitions, recent episodes
   const int obs_dim_, act_dim_;
-  actor::ExplorationNoise noise_;
   Rng rng_;
   actor::Policy policy_;
   bool have_policy_ = false;
@@ -111,13 +111,6 @@ class ActorNode {
   msg::TransitionBatch batch_;
   msg::EpisodeBatch episodes_msg_;
   std::uint64_t ep_seq_ = 0, env_steps_ = 0, episodes_ = 0;
-  std::deque<sim::EpisodeSummary> recent_;
-  std::vector<sim::EpisodeSummary> finished_;
-  std::vector<float> obs_, actions_;
-  sim::BatchStep step_;
-  replay::NStep nstep_;
-  replay::TransitionRows rows_;
-  std::vector<std::uint8_t> ended_now_;
 
   const clock_type::time_point t0_ = clock_type::now();
   clock_type::time_point next_stats_ = t0_, last_stats_ = t0_;

@@ -17,23 +17,18 @@ constexpr std::chrono::milliseconds kNoWait{0};
 
 Trainer::Trainer(const config::Experiment& cfg)
     : cfg_(cfg),
-      env_(cfg, cfg.trainer().num_envs(), derive_seed(cfg.seed(), 100)),
-      agent_(std::make_unique<Td3>(cfg.agent(), env_.obs_dim(), sim::kActionDim, derive_seed(cfg.seed(), 200))),
-      replay_(replay::replay_config(cfg.replay(), env_.obs_dim(), sim::kActionDim)),
+      rollout_(cfg, cfg.trainer().num_envs(), derive_seed(cfg.seed(), 100)),
+      agent_(std::make_unique<Td3>(cfg.agent(), rollout_.env().obs_dim(), sim::kActionDim, derive_seed(cfg.seed(), 200))),
+      replay_(replay::replay_config(cfg.replay(), rollout_.env().obs_dim(), sim::kActionDim)),
       schedule_(cfg.schedule(), cfg.agent().batch_size(), cfg.replay().min_size_to_sample()),
       curriculum_(cfg.curriculum()),
-      static_mean_(env_.model().norm_mean().begin(), env_.model().norm_mean().end()),
-      static_std_(env_.model().norm_std().begin(), env_.model().norm_std().end()),
-      noise_(actor::resolve_exploration(cfg.agent()), cfg.trainer().num_envs(), sim::kActionDim, env_.model().dt()),
+      static_mean_(rollout_.env().model().norm_mean().begin(), rollout_.env().model().norm_mean().end()),
+      static_std_(rollout_.env().model().norm_std().begin(), rollout_.env().model().norm_std().end()),
       explore_rng_(derive_seed(cfg.seed(), 300)),
-      sample_rng_(derive_seed(cfg.seed(), 400)),
-      nstep_(cfg.trainer().num_envs(), env_.obs_dim(), sim::kActionDim, static_cast<int>(cfg.agent().n_step()),
-             cfg.agent().gamma()) {
+      sample_rng_(derive_seed(cfg.seed(), 400)) {
   normalizer_ = nn::RunningNormalizer(static_mean_, static_std_, cfg.normalization().prior_count());
-  if (cfg.agent().mirror_augmentation()) mirror_ = Mirror(env_.model());
+  if (cfg.agent().mirror_augmentation()) mirror_ = Mirror(rollout_.env().model());
   policy_ = actor::Policy(agent_->actor(), norm_mean(), norm_std());
-  env_.set_stage(curriculum_.stage());
-  env_.reset_all();
   counters_.stage = curriculum_.stage();
 }
 
@@ -50,31 +45,19 @@ std::vector<double> Trainer::norm_std() const {
 void Trainer::sync_policy() { policy_.set(agent_->actor().params(), norm_mean(), norm_std()); }
 
 void Trainer::iterate() {
-  const std::size_t n = env_.size();
-  obs_.assign(env_.observations().begin(), env_.observations().end());
-  actions_.resize(n * sim::kActionDim);
-  if (counters_.env_steps < cfg_.schedule().warmup_steps()) {
-    for (float& a : actions_) a = static_cast<float>(explore_rng_.uniform(-1.0, 1.0));
-  } else {
-    policy_.act(obs_, n, actions_);
-    noise_.apply(actions_, explore_rng_);
-  }
-  env_.step(actions_, step_);
-
-  // Transitions (n-step when agent.n_step > 1): done = terminated only (a truncation still
-  // bootstraps). With a samples-per-insert limit the replay refuses inserts while the learner
-  // lags; in one process the learner catches up right here (one update at a time) instead of
-  // blocking.
-  ended_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) ended_[i] = step_.terminated[i] || step_.truncated[i];
-  rows_.clear();
-  nstep_.add(obs_, actions_, step_.reward, step_.next_obs, step_.terminated, ended_, rows_);
+  const std::size_t n = rollout_.size();
+  // Transitions (n-step when agent.n_step > 1) go to the replay at once. With a samples-per-
+  // insert limit the replay refuses inserts while the learner lags; in one process the learner
+  // catches up right here (one update at a time) instead of blocking.
+  auto& rows = rollout_.rows();
+  rows.clear();
+  rollout_.step(counters_.env_steps < cfg_.schedule().warmup_steps() ? nullptr : &policy_, explore_rng_);
   replay::Status st = replay::Status::kOk;
-  if (rows_.count > 0) {
-    st = replay_.insert(rows_.count, rows_.obs, rows_.action, rows_.reward, rows_.next_obs, rows_.done, kNoWait);
+  if (rows.count > 0) {
+    st = replay_.insert(rows.count, rows.obs, rows.action, rows.reward, rows.next_obs, rows.done, kNoWait);
     for (int tries = 0; st == replay::Status::kTimeout && tries < 100000; ++tries) {
       if (run_updates(1) == 0) break;
-      st = replay_.insert(rows_.count, rows_.obs, rows_.action, rows_.reward, rows_.next_obs, rows_.done, kNoWait);
+      st = replay_.insert(rows.count, rows.obs, rows.action, rows.reward, rows.next_obs, rows.done, kNoWait);
     }
   }
   if (st != replay::Status::kOk)
@@ -82,22 +65,19 @@ void Trainer::iterate() {
                            "is too small for this batch size and number of environments");
   if (cfg_.normalization().mode() == config::Normalization::RUNNING &&
       !normalizer_.frozen(cfg_.normalization().freeze_after()))
-    normalizer_.update(obs_, n);
+    normalizer_.update(rollout_.acted_on(), n);
   counters_.env_steps += n;
 
-  for (const sim::EpisodeSummary& e : step_.finished) {
+  const auto& ended = rollout_.last_step().finished;
+  for (const sim::EpisodeSummary& e : ended) {
     ++counters_.episodes;
-    noise_.reset(e.env);
-    recent_.push_back(e);
-    if (recent_.size() > 100) recent_.pop_front();
-    finished_.push_back(e);
     if (curriculum_.record(e.stage, e.end == sim::EpisodeEnd::kSuccess)) {
       ++counters_.promotions;
-      env_.set_stage(curriculum_.stage());
+      rollout_.env().set_stage(curriculum_.stage());
       counters_.stage = curriculum_.stage();
     }
   }
-  const std::uint64_t updates_now = schedule_.on_experience(n, step_.finished.size(), replay_.size());
+  const std::uint64_t updates_now = schedule_.on_experience(n, ended.size(), replay_.size());
   if (updates_now > 0) run_updates(updates_now);
 
   update_recent_means();
@@ -105,18 +85,11 @@ void Trainer::iterate() {
 }
 
 void Trainer::update_recent_means() {
-  double ret = 0, succ = 0, err = 0;
-  for (const auto& e : recent_) {
-    ret += e.episode_return;
-    succ += e.end == sim::EpisodeEnd::kSuccess;
-    err += e.settled_error;
-  }
-  if (!recent_.empty()) {
-    const auto k = static_cast<double>(recent_.size());
-    counters_.recent_return = ret / k;
-    counters_.recent_success = succ / k;
-    counters_.recent_error = err / k;
-  }
+  const auto& recent = rollout_.recent();
+  if (recent.empty()) return;
+  counters_.recent_return = recent.mean_return();
+  counters_.recent_success = recent.success_rate();
+  counters_.recent_error = recent.mean_error();
 }
 
 std::uint64_t Trainer::run_updates(std::uint64_t n) {
@@ -141,7 +114,7 @@ std::uint64_t Trainer::run_updates(std::uint64_t n) {
 
 std::vector<sim::EpisodeSummary> Trainer::take_finished() {
   std::vector<sim::EpisodeSummary> out;
-  out.swap(finished_);
+  out.swap(rollout_.finished());
   return out;
 }
 
@@ -153,7 +126,7 @@ EvalSummary Trainer::evaluate(int stage, int episodes, std::uint64_t seed) {
 bool Trainer::record_evaluation(const EvalSummary& r) {
   if (!curriculum_.record_evaluation(r.stage, r.success_rate)) return false;
   ++counters_.promotions;
-  env_.set_stage(curriculum_.stage());
+  rollout_.env().set_stage(curriculum_.stage());
   counters_.stage = curriculum_.stage();
   return true;
 }
@@ -233,16 +206,16 @@ config::TrainerCheckpoint Trainer::save_checkpoint(bool with_replay) const {
   *c.mutable_curriculum() = curriculum_.save_state();
   *c.mutable_schedule() = schedule_.save_state();
   if (with_replay) *c.mutable_replay() = replay_.save_state();
-  *c.mutable_env() = env_.save_state();
-  *c.mutable_noise() = noise_.save_state();
-  *c.mutable_nstep() = nstep_.save_state();
+  *c.mutable_env() = rollout_.env().save_state();
+  *c.mutable_noise() = rollout_.noise().save_state();
+  *c.mutable_nstep() = rollout_.nstep().save_state();
   *c.mutable_explore_rng() = save_rng(explore_rng_);
   *c.mutable_sample_rng() = save_rng(sample_rng_);
   const auto params = policy_.network().params();
   c.mutable_policy_params()->Add(params.begin(), params.end());
   c.mutable_policy_mean()->Add(policy_.mean().begin(), policy_.mean().end());
   c.mutable_policy_std()->Add(policy_.std().begin(), policy_.std().end());
-  for (const auto& e : recent_) *c.add_recent() = save_episode(e);
+  for (const auto& e : rollout_.recent().episodes()) *c.add_recent() = save_episode(e);
   auto* u = c.mutable_last_update();
   u->set_critic_loss(counters_.last_update.critic_loss);
   u->set_actor_loss(counters_.last_update.actor_loss);
@@ -260,9 +233,9 @@ void Trainer::restore_checkpoint(const config::TrainerCheckpoint& c) {
   curriculum_.restore_state(c.curriculum());
   schedule_.restore_state(c.schedule());
   if (c.has_replay()) replay_.restore_state(c.replay());
-  env_.restore_state(c.env());
-  noise_.restore_state(c.noise());
-  if (c.has_nstep()) nstep_.restore_state(c.nstep());
+  rollout_.env().restore_state(c.env());
+  rollout_.noise().restore_state(c.noise());
+  if (c.has_nstep()) rollout_.nstep().restore_state(c.nstep());
   else if (cfg_.agent().n_step() > 1) throw CheckpointError("checkpoint without the n-step state this run needs");
   explore_rng_ = load_rng(c.explore_rng(), "explore_rng");
   sample_rng_ = load_rng(c.sample_rng(), "sample_rng");
@@ -273,9 +246,9 @@ void Trainer::restore_checkpoint(const config::TrainerCheckpoint& c) {
   policy_.set({c.policy_params().data(), static_cast<std::size_t>(c.policy_params_size())},
               {c.policy_mean().data(), static_cast<std::size_t>(c.policy_mean_size())},
               {c.policy_std().data(), static_cast<std::size_t>(c.policy_std_size())});
-  recent_.clear();
-  for (const auto& r : c.recent()) recent_.push_back(load_episode(r));
-  finished_.clear();
+  rollout_.recent().clear();
+  for (const auto& r : c.recent()) rollout_.recent().add(load_episode(r));
+  rollout_.finished().clear();
   counters_.env_steps = c.env_steps();
   counters_.episodes = c.episodes();
   counters_.updates = c.updates();

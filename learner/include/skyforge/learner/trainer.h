@@ -20,6 +20,7 @@
 #include "skyforge/nn/mlp.h"
 #include "skyforge/replay/nstep.h"
 #include "skyforge/replay/replay.h"
+#include "skyforge/actor/rollout.h"
 #include "skyforge/replay/schedule.h"
 #include "skyforge/sim/batch_env.h"
 
@@ -83,7 +84,7 @@ class Trainer {
   void update_recent_means();
 
   config::Experiment cfg_;
-  sim::BatchEnv env_;
+  actor::Rollout rollout_;  // environments, exploration noise, n-step transitions, recent episodes
   std::unique_ptr<Td3> agent_;
   replay::ReplayBuffer replay_;
   replay::UpdateSchedule schedule_;
@@ -91,19 +92,11 @@ class Trainer {
   nn::RunningNormalizer normalizer_;
   std::vector<double> static_mean_, static_std_;
   actor::Policy policy_;
-  actor::ExplorationNoise noise_;
   Mirror mirror_;
   Rng explore_rng_, sample_rng_;
-  sim::BatchStep step_;
-  replay::NStep nstep_;
-  replay::TransitionRows rows_;
-  std::vector<std::uint8_t> ended_;
-  std::vector<float> obs_, actions_;
   replay::Batch batch_;
   std::vector<double> td_error_;
   TrainerCounters counters_;
-  std::deque<sim::EpisodeSummary> recent_;
-  std::vector<sim::EpisodeSummary> finished_;
 };
 
 }  // namespace skyforge::learner
