@@ -1,6 +1,7 @@
 #include "skyforge/learner/evaluation.h"
 
 #include <google/protobuf/util/json_util.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
@@ -10,6 +11,7 @@
 #include <stdexcept>
 
 #include "skyforge/common/csv.h"
+#include "skyforge/learner/run_recorder.h"
 #include "skyforge/common/rng.h"
 #include "skyforge/common/stats.h"
 #include "skyforge/config/eval.pb.h"
@@ -285,6 +287,29 @@ EvalReport run_evaluation(const config::Experiment& cfg, Controller& controller,
 
 std::uint64_t in_run_eval_seed(const config::Experiment& cfg) {
   return cfg.trainer().eval_seed() != 0 ? cfg.trainer().eval_seed() : derive_seed(cfg.seed(), 900);
+}
+
+InRunEvaluation evaluate_in_run(const config::Experiment& cfg, const actor::Policy& policy, int current_stage) {
+  const auto& tc = cfg.trainer();
+  InRunEvaluation e;
+  e.stage = tc.eval_stage() >= 0 ? tc.eval_stage() : current_stage;
+  const std::uint64_t seed = in_run_eval_seed(cfg);
+  const int trials = static_cast<int>(tc.eval_episodes());
+  e.result = evaluate_stage(cfg, policy, e.stage, trials, seed);
+  e.gate = e.stage == current_stage ? e.result : evaluate_stage(cfg, policy, current_stage, trials, seed);
+  const int last = cfg.curriculum().stage_size() - 1;
+  e.stop = tc.stop_at_success() > 0 && e.stage == last && current_stage == last &&
+           e.result.success_rate >= tc.stop_at_success();
+  return e;
+}
+
+void log_in_run_evaluation(const config::Experiment& cfg, const InRunEvaluation& e, std::uint64_t env_steps) {
+  const auto& r = e.result;
+  spdlog::info("eval @ {} steps, {}: success {:.0f}%, settled error {:.4f} +- {:.4f} m, peak tilt {:.0f} deg, "
+               "peak speed {:.1f} m/s, return {:.1f}, crashes {}",
+               format_count(static_cast<double>(env_steps)), cfg.curriculum().stage(e.stage).name(),
+               100 * r.success_rate, r.mean_error, r.precision, r.peak_tilt_deg, r.peak_speed_mps, r.mean_return,
+               r.crashes);
 }
 
 EvalSummary evaluate_stage(const config::Experiment& cfg, const actor::Policy& policy, int stage, int trials,

@@ -224,23 +224,13 @@ void LearnerNode::save_state() {
 }
 
 void LearnerNode::run_eval() {
-  const int stage = tc_.eval_stage() >= 0 ? tc_.eval_stage() : curriculum_.stage();
   const actor::Policy policy(agent_.actor(), norm_mean_, norm_std_);
-  const std::uint64_t seed = sl::in_run_eval_seed(cfg_);
-  const auto r = sl::evaluate_stage(cfg_, policy, stage, static_cast<int>(tc_.eval_episodes()), seed);
-  rec_.eval(env_steps_, r, wall());
-  spdlog::info("eval @ {} steps, {}: success {:.0f}%, settled error {:.4f} +- {:.4f} m, peak tilt {:.0f} deg, "
-               "peak speed {:.1f} m/s, return {:.1f}, crashes {}",
-               sl::format_count(static_cast<double>(env_steps_)), cfg_.curriculum().stage(stage).name(),
-               100 * r.success_rate, r.mean_error, r.precision, r.peak_tilt_deg, r.peak_speed_mps, r.mean_return,
-               r.crashes);
-  const int last = cfg_.curriculum().stage_size() - 1;
-  if (tc_.stop_at_success() > 0 && stage == last && curriculum_.stage() == last && r.success_rate >= tc_.stop_at_success())
-    stop_success_ = true;
   const int current = curriculum_.stage();
-  const auto gate =
-      stage == current ? r : sl::evaluate_stage(cfg_, policy, current, static_cast<int>(tc_.eval_episodes()), seed);
-  if (curriculum_.record_evaluation(current, gate.success_rate)) {
+  const auto e = sl::evaluate_in_run(cfg_, policy, current);
+  rec_.eval(env_steps_, e.result, wall());
+  sl::log_in_run_evaluation(cfg_, e, env_steps_);
+  stop_success_ = stop_success_ || e.stop;
+  if (curriculum_.record_evaluation(current, e.gate.success_rate)) {
     spdlog::info("curriculum: promoted from {} to {} after {} passing evaluations",
                  cfg_.curriculum().stage(current).name(), cfg_.curriculum().stage(curriculum_.stage()).name(),
                  cfg_.curriculum().promote_evals());
@@ -271,8 +261,7 @@ void LearnerNode::take_episodes() {
       e.settled_error = e.final_distance;  // the wire carries the final distance only
       ++episodes_;
       rec_.episode(eb.env_steps(), e, static_cast<int>(eb.actor_id()));
-      recent_.push_back(e);
-      if (recent_.size() > 100) recent_.pop_front();
+      recent_.add(e);
       if (curriculum_.record(e.stage, e.end == sim::EpisodeEnd::kSuccess)) {
         spdlog::info("curriculum: promoted to {} after {} episodes", cfg_.curriculum().stage(curriculum_.stage()).name(),
                      episodes_);
@@ -315,16 +304,9 @@ void LearnerNode::check_liveness() {
 
 void LearnerNode::update_recent() {
   if (recent_.empty()) return;
-  double r = 0, s = 0, d = 0;
-  for (const auto& e : recent_) {
-    r += e.episode_return;
-    s += e.end == sim::EpisodeEnd::kSuccess;
-    d += e.settled_error;
-  }
-  const auto k = static_cast<double>(recent_.size());
-  recent_return_ = r / k;
-  recent_success_ = s / k;
-  recent_error_ = d / k;
+  recent_return_ = recent_.mean_return();
+  recent_success_ = recent_.success_rate();
+  recent_error_ = recent_.mean_error();
 }
 
 // ---- from the replay ----

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "skyforge/actor/rollout.h"
 #include "skyforge/common/rng.h"
 #include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
@@ -138,7 +139,7 @@ class LearnerNode {
   const double wall_offset_;
   const double cpu0_;
   clock_type::time_point last_state_ = t0_;
-  std::deque<sim::EpisodeSummary> recent_;
+  actor::RecentEpisodes recent_;  // the actors' last 100 finished episodes
   double recent_return_ = 0, recent_success_ = 0, recent_error_ = 0;
   learner::UpdateStats last_update_;
   std::uint64_t replay_size_ = 0;

@@ -170,22 +170,13 @@ void TrainRun::run_eval() {
   const auto& c = trainer_.counters();
   if (c.env_steps == last_eval_step_) return;
   last_eval_step_ = c.env_steps;
-  const int stage = tc_.eval_stage() >= 0 ? tc_.eval_stage() : c.stage;
-  const std::uint64_t eval_seed = in_run_eval_seed(cfg_);
-  const auto r = trainer_.evaluate(stage, static_cast<int>(tc_.eval_episodes()), eval_seed);
-  rec_.eval(c.env_steps, r, wall());
-  spdlog::info("eval @ {} steps, {}: success {:.0f}%, settled error {:.4f} +- {:.4f} m, peak tilt {:.0f} deg, "
-               "peak speed {:.1f} m/s, return {:.1f}, crashes {}",
-               format_count(static_cast<double>(c.env_steps)), cfg_.curriculum().stage(stage).name(),
-               100 * r.success_rate, r.mean_error, r.precision, r.peak_tilt_deg, r.peak_speed_mps, r.mean_return,
-               r.crashes);
-  const int last = cfg_.curriculum().stage_size() - 1;
-  if (tc_.stop_at_success() > 0 && stage == last && c.stage == last && r.success_rate >= tc_.stop_at_success())
-    stop_success_ = true;
-  // The curriculum's evaluation gate judges the current stage: evaluate it if eval_stage is another.
-  const auto gate = stage == c.stage ? r : trainer_.evaluate(c.stage, static_cast<int>(tc_.eval_episodes()), eval_seed);
+  const actor::Policy policy(trainer_.agent().actor(), trainer_.norm_mean(), trainer_.norm_std());
+  const auto e = evaluate_in_run(cfg_, policy, c.stage);
+  rec_.eval(c.env_steps, e.result, wall());
+  log_in_run_evaluation(cfg_, e, c.env_steps);
+  stop_success_ = stop_success_ || e.stop;
   const int before = c.stage;
-  if (trainer_.record_evaluation(gate))
+  if (trainer_.record_evaluation(e.gate))
     spdlog::info("curriculum: promoted from {} to {} after {} passing evaluations", cfg_.curriculum().stage(before).name(),
                  cfg_.curriculum().stage(trainer_.counters().stage).name(), cfg_.curriculum().promote_evals());
 }

@@ -160,6 +160,21 @@ EvalSummary summarize(std::span<const TrialResult> trials);
 // trials that no in-run evaluation (and so no curriculum decision) has seen.
 std::uint64_t in_run_eval_seed(const config::Experiment& cfg);
 
+// The periodic evaluation both trainers make (skyforge_train and skyforge_learner): the test
+// protocol (trainer.eval_episodes trials from in_run_eval_seed) on trainer.eval_stage, or on the
+// current stage when that is -1; and on the current stage too when eval_stage is another, since
+// the curriculum's evaluation gate judges the current stage. stop: trainer.stop_at_success is
+// reached on the last stage while training in it.
+struct InRunEvaluation {
+  int stage = 0;       // the stage `result` is of
+  EvalSummary result;  // what the run directory's eval.csv records
+  EvalSummary gate;    // of the current stage, for CurriculumController::record_evaluation
+  bool stop = false;
+};
+InRunEvaluation evaluate_in_run(const config::Experiment& cfg, const actor::Policy& policy, int current_stage);
+// The log line of an in-run evaluation at `env_steps`.
+void log_in_run_evaluation(const config::Experiment& cfg, const InRunEvaluation& e, std::uint64_t env_steps);
+
 // The policy's actions fly `policy` with no exploration; the convenience both trainers use for
 // their periodic evaluations of stage `stage` (test mode, `trials` trials from `seed`).
 EvalSummary evaluate_stage(const config::Experiment& cfg, const actor::Policy& policy, int stage, int trials,
