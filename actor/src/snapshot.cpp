@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "skyforge/common/config.h"
+#include "skyforge/nn/policy_check.h"
 
 namespace skyforge::actor {
 
@@ -28,16 +29,11 @@ Policy policy_from_snapshot(const config::PolicySnapshot& s) {
   auto fail = [](const std::string& why) { throw std::runtime_error("invalid policy snapshot: " + why); };
   if (s.schema_version() != kPolicySchemaVersion)
     fail("schema_version " + std::to_string(s.schema_version()) + ", expected " + std::to_string(kPolicySchemaVersion));
-  if (s.layer_sizes_size() < 2) fail("needs at least input and output sizes");
-  for (int v : s.layer_sizes())
-    if (v <= 0 || v > 65536) fail("layer size " + std::to_string(v) + " out of range");
-  // Check the parameter count against the architecture before building anything: a corrupt
-  // file must not make us allocate a network of its own choosing.
-  std::uint64_t needed = 0;
-  for (int i = 1; i < s.layer_sizes_size(); ++i)
-    needed += static_cast<std::uint64_t>(s.layer_sizes(i)) * (static_cast<std::uint64_t>(s.layer_sizes(i - 1)) + 1);
-  if (needed != static_cast<std::uint64_t>(s.params_size()))
-    fail(std::to_string(s.params_size()) + " parameters, the architecture needs " + std::to_string(needed));
+  if (auto why = nn::check_policy({s.layer_sizes().data(), static_cast<std::size_t>(s.layer_sizes_size())},
+                                  {s.params().data(), static_cast<std::size_t>(s.params_size())},
+                                  {s.norm_mean().data(), static_cast<std::size_t>(s.norm_mean_size())},
+                                  {s.norm_std().data(), static_cast<std::size_t>(s.norm_std_size())}))
+    fail(*why);
   nn::MlpSpec spec;
   spec.inputs = s.layer_sizes(0);
   spec.outputs = s.layer_sizes(s.layer_sizes_size() - 1);
@@ -46,17 +42,6 @@ Policy policy_from_snapshot(const config::PolicySnapshot& s) {
   else if (s.output() == "linear") spec.output = nn::Output::kLinear;
   else fail("unknown output activation '" + s.output() + "'");
   nn::Mlp net(spec);
-  if (static_cast<std::size_t>(s.params_size()) != net.num_params())
-    fail(std::to_string(s.params_size()) + " parameters, the architecture needs " + std::to_string(net.num_params()));
-  // Same bounds as validate(PolicyWeights): finite, and no weight or normaliser value so
-  // extreme that a forward pass could overflow to inf/NaN.
-  for (float p : s.params())
-    if (!std::isfinite(p) || std::abs(p) > 1e6f) fail("parameter not finite or beyond 1e6 in magnitude");
-  if (s.norm_mean_size() != spec.inputs || s.norm_std_size() != spec.inputs) fail("normaliser size does not match the inputs");
-  for (int i = 0; i < spec.inputs; ++i)
-    if (!std::isfinite(s.norm_mean(i)) || std::abs(s.norm_mean(i)) > 1e6 || !(s.norm_std(i) >= 1e-6) ||
-        !(s.norm_std(i) <= 1e6))
-      fail("normaliser entry " + std::to_string(i) + " invalid");
   std::copy(s.params().begin(), s.params().end(), net.params().begin());
   return Policy(std::move(net), {s.norm_mean().begin(), s.norm_mean().end()}, {s.norm_std().begin(), s.norm_std().end()});
 }

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "skyforge/nn/policy_check.h"
+
 namespace skyforge::dds {
 namespace {
 
@@ -49,26 +51,9 @@ std::optional<std::string> validate(const msg::PolicyWeights& w, std::uint32_t e
     return "schema_version " + str(w.schema_version()) + ", expected " + str(msg::TYPES_VERSION);
   // Versions count actor updates: 2^40 of them would take decades.
   if (w.version() > (1ull << 40)) return "version " + str(w.version()) + " is implausible (beyond 2^40 updates)";
-  const auto& ls = w.layer_sizes();
-  if (ls.size() < 2) return std::string("fewer than two layer sizes");
-  std::uint64_t params = 0;
-  for (std::size_t i = 0; i < ls.size(); ++i) {
-    if (ls[i] <= 0 || ls[i] > 65536) return "layer size " + std::to_string(ls[i]) + " out of range";
-    if (i > 0) params += static_cast<std::uint64_t>(ls[i]) * (static_cast<std::uint64_t>(ls[i - 1]) + 1);
-  }
-  if (static_cast<std::uint32_t>(ls.front()) != expected_inputs || static_cast<std::uint32_t>(ls.back()) != expected_outputs)
-    return "architecture " + std::to_string(ls.front()) + " -> " + std::to_string(ls.back()) + ", expected " +
-           str(expected_inputs) + " -> " + str(expected_outputs);
-  if (w.params().size() != params) return "params size " + str(w.params().size()) + ", architecture needs " + str(params);
   if (w.output_activation() > 1) return std::string("unknown output activation");
-  if (auto e = check_values(w.params(), 1e6f, "params")) return e;
-  if (w.norm_mean().size() != expected_inputs || w.norm_std().size() != expected_inputs)
-    return std::string("normaliser size does not match the inputs");
-  for (std::size_t i = 0; i < w.norm_std().size(); ++i)
-    if (!std::isfinite(w.norm_mean()[i]) || std::abs(w.norm_mean()[i]) > 1e6 || !(w.norm_std()[i] >= 1e-6) ||
-        !(w.norm_std()[i] <= 1e6))
-      return "normaliser entry " + str(i) + " invalid (mean beyond 1e6, or std outside [1e-6, 1e6])";
-  return std::nullopt;
+  return nn::check_policy(w.layer_sizes(), w.params(), w.norm_mean(), w.norm_std(),
+                          {static_cast<int>(expected_inputs), static_cast<int>(expected_outputs)});
 }
 
 namespace {
