@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "skyforge/common/process.h"
 #include "skyforge/actor/export.h"
 #include "skyforge/actor/snapshot.h"
 
@@ -35,7 +36,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 2;
   }
 
-  try {
+  return skyforge::run_main<UsageError>("skyforge_export", [&] {
     if (!skyforge::actor::is_valid_export_prefix(prefix))
       throw UsageError("--prefix '" + prefix +
                        "' is not a valid C identifier prefix (letter first, then letters, digits "
@@ -58,12 +59,6 @@ int main(int argc, char** argv) {
                 out_path.c_str(),
                 s.algorithm().empty() ? "(unknown algorithm)" : s.algorithm().c_str(), arch.c_str(),
                 s.output().c_str(), s.params_size(), prefix.c_str(), header.size());
-    return 0;
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "skyforge_export: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "skyforge_export: error: %s\n", e.what());
-    return 1;
-  }
+    return skyforge::kExitOk;
+  });
 }

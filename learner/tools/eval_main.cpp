@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "skyforge/common/process.h"
 #include "skyforge/actor/snapshot.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/csv.h"
@@ -138,16 +139,5 @@ int main(int argc, char** argv) {
   Options o;
   add_options(app, o);
   CLI11_PARSE(app, argc, argv);
-  try {
-    return run(o);
-  } catch (const skyforge::ConfigError& e) {
-    std::fprintf(stderr, "skyforge_eval: %s\n", e.what());
-    return 2;
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "skyforge_eval: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "skyforge_eval: error: %s\n", e.what());
-    return 1;
-  }
+  return skyforge::run_main<std::invalid_argument>("skyforge_eval", [&] { return run(o); });
 }

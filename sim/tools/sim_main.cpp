@@ -8,6 +8,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "skyforge/common/process.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/csv.h"
 #include "skyforge/common/log.h"
@@ -249,16 +250,5 @@ int main(int argc, char** argv) {
   Options o;
   add_options(app, o);
   CLI11_PARSE(app, argc, argv);
-  try {
-    return run(o);
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "skyforge_sim: %s\n", e.what());
-    return 2;
-  } catch (const skyforge::ConfigError& e) {
-    std::fprintf(stderr, "skyforge_sim: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "skyforge_sim: error: %s\n", e.what());
-    return 1;
-  }
+  return skyforge::run_main<UsageError>("skyforge_sim", [&] { return run(o); });
 }
