@@ -1,7 +1,9 @@
-// Rate limiter of ReplayBuffer (Reverb SampleToInsertRatio semantics, counted in transitions):
-// minimum size, samples-per-insert budget with its error buffer on both sides, blocking and
-// unblocking across threads, close(), timeouts, stats counters, validation.
-// Every blocking call here has a timeout, so a broken limiter fails a test instead of hanging.
+// The rate limiter: first its decisions as a pure value type on given counts (RateLimiter, no
+// clock: minimum size, samples-per-insert budget with its error buffer on both sides, the update
+// backlog cap), then ReplayBuffer built on it (Reverb SampleToInsertRatio semantics, counted in
+// transitions): blocking and unblocking across threads, close(), timeouts, stats counters,
+// validation. No test asserts how long anything took beyond "a timed wait never ends before its
+// timeout"; a blocked caller is detected by the buffer's wait counters, not by sleeping.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -12,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "skyforge/replay/rate_limiter.h"
 #include "skyforge/replay/replay.h"
 
 namespace skyforge::replay {
@@ -66,6 +69,40 @@ bool eventually(Pred pred) {
   return true;
 }
 
+TEST(RateLimiterDecisions, MinimumSizeAndNoRatio) {
+  const RateLimiter lim{.min_size_to_sample = 10, .samples_per_insert = 0.0, .error_buffer = 0.0};
+  EXPECT_FALSE(lim.can_sample(1, 0, 0, 0));
+  EXPECT_FALSE(lim.can_sample(1, 9, 9, 0));
+  EXPECT_TRUE(lim.can_sample(1, 10, 10, 0));
+  EXPECT_TRUE(lim.can_sample(1000000, 10, 10, 5000000));  // no ratio: sampling is never refused
+  EXPECT_TRUE(lim.can_insert(1000000, 10, 10, 0));         // nor inserting
+}
+
+TEST(RateLimiterDecisions, SamplesPerInsertWithErrorBufferBothWays) {
+  // spi 4, buffer 20, min size 10: centre 40; after 10 inserts (diff 40) the learner may take
+  // 20 samples ahead, and the actors may insert 5 more before it samples.
+  const RateLimiter lim{.min_size_to_sample = 10, .samples_per_insert = 4.0, .error_buffer = 20.0};
+  EXPECT_TRUE(lim.can_sample(20, 10, 10, 0));    // diff 40 - 20 >= 40 - 20
+  EXPECT_FALSE(lim.can_sample(21, 10, 10, 0));
+  EXPECT_FALSE(lim.can_sample(1, 10, 10, 20));   // the budget spent
+  EXPECT_TRUE(lim.can_sample(4, 11, 11, 20));    // one insert later: samples_per_insert more
+  EXPECT_TRUE(lim.can_insert(5, 10, 10, 0));     // diff 40 + 20 <= 40 + 20
+  EXPECT_FALSE(lim.can_insert(6, 10, 10, 0));
+  EXPECT_FALSE(lim.can_insert(1, 15, 15, 0));
+  EXPECT_TRUE(lim.can_insert(1, 15, 15, 4));     // 4 samples make room for one insert
+  EXPECT_TRUE(lim.can_insert(1000, 9, 9, 0));    // below the minimum size inserts always are
+}
+
+TEST(RateLimiterDecisions, UpdateBacklogCap) {
+  RateLimiter lim;
+  EXPECT_TRUE(lim.backlog_allows(1000000, 0));  // 0: no cap
+  lim.max_backlog = 100;
+  EXPECT_EQ(lim.backlog(250, 100), 150u);
+  EXPECT_EQ(lim.backlog(100, 250), 0u);  // served ahead (a restored count): no backlog
+  EXPECT_TRUE(lim.backlog_allows(200, 100));
+  EXPECT_FALSE(lim.backlog_allows(201, 100));
+}
+
 TEST(RateLimiter, MinSizeBlocksSamplingUntilReached) {
   ReplayBuffer rb(limiter_config(10, 0.0, 0.0));
   ASSERT_EQ(insert_n(rb, 9), Status::kOk);
@@ -73,10 +110,8 @@ TEST(RateLimiter, MinSizeBlocksSamplingUntilReached) {
   Batch b;
   const auto t0 = Clock::now();
   EXPECT_EQ(rb.sample(1, rng, b, 20ms), Status::kTimeout);
-  const double waited = ms_since(t0);
-  EXPECT_GE(waited, 19.0);
-  EXPECT_LT(waited, 250.0);  // returns not much later than the timeout (generous: shared CPUs)
-  EXPECT_EQ(b.size, 0u);     // nothing sampled
+  EXPECT_GE(ms_since(t0), 19.0);  // a timed wait never ends before its timeout
+  EXPECT_EQ(b.size, 0u);          // nothing sampled
   auto s = rb.stats();
   EXPECT_EQ(s.sampled, 0u);
   EXPECT_EQ(s.sample_waits, 1u);
@@ -135,9 +170,7 @@ TEST(RateLimiter, InsertBlocksWhenTheLearnerLags) {
   for (int k = 0; k < 5; ++k) ASSERT_EQ(insert_n(rb, 1), Status::kOk) << k;
   const auto t0 = Clock::now();
   EXPECT_EQ(insert_n(rb, 1, 20ms), Status::kTimeout);
-  const double waited = ms_since(t0);
-  EXPECT_GE(waited, 19.0);
-  EXPECT_LT(waited, 250.0);
+  EXPECT_GE(ms_since(t0), 19.0);
   auto s = rb.stats();
   EXPECT_EQ(s.inserted, 15u);  // the timed-out insert inserted nothing
   EXPECT_EQ(s.size, 15u);
@@ -160,25 +193,21 @@ TEST(RateLimiter, InsertUnblocksAWaitingSampler) {
   ASSERT_EQ(drain(rb, 1, rng), 20u);
   const auto waits_before = rb.stats().sample_waits;
 
+  // Waits without a timeout: only the insert can release it (a broken wake-up hangs the test,
+  // which ctest's timeout then fails).
   std::atomic<bool> finished{false};
   Status result = Status::kOk;
-  double thread_ms = 0.0;
   std::thread learner([&] {
     Rng r(5);
     Batch b;
-    const auto t0 = Clock::now();
-    result = rb.sample(2, r, b, 5000ms);
-    thread_ms = ms_since(t0);
+    result = rb.sample(2, r, b, std::chrono::milliseconds::max());
     finished = true;
   });
-  const bool waiting = eventually([&] { return rb.stats().sample_waits == waits_before + 1; });
-  std::this_thread::sleep_for(20ms);
-  EXPECT_TRUE(waiting);
+  ASSERT_TRUE(eventually([&] { return rb.stats().sample_waits == waits_before + 1; }));
   EXPECT_FALSE(finished.load()) << "the sampler should be blocked";
   ASSERT_EQ(insert_n(rb, 1), Status::kOk);  // +4 samples of budget
   learner.join();
   EXPECT_EQ(result, Status::kOk);
-  EXPECT_LT(thread_ms, 4000.0);
   EXPECT_EQ(rb.stats().sampled, 22u);
 }
 
@@ -192,12 +221,10 @@ TEST(RateLimiter, SampleUnblocksAWaitingInserter) {
   std::atomic<bool> finished{false};
   Status result = Status::kOk;
   std::thread actor([&] {
-    result = insert_n(rb, 1, 5000ms);
+    result = insert_n(rb, 1, std::chrono::milliseconds::max());
     finished = true;
   });
-  const bool waiting = eventually([&] { return rb.stats().insert_waits == waits_before + 1; });
-  std::this_thread::sleep_for(20ms);
-  EXPECT_TRUE(waiting);
+  ASSERT_TRUE(eventually([&] { return rb.stats().insert_waits == waits_before + 1; }));
   EXPECT_FALSE(finished.load()) << "the inserter should be blocked";
   Batch b;
   ASSERT_EQ(rb.sample(4, rng, b, 0ms), Status::kOk);
@@ -212,20 +239,14 @@ TEST(RateLimiter, CloseWakesBlockedCallersWithClosed) {
   ReplayBuffer full(limiter_config(10, 4.0, 0.0));
   ASSERT_EQ(insert_n(full, 10), Status::kOk);  // learner at 0 samples: inserters block
 
+  // No timeouts: only close() can release them.
   Status sample_result = Status::kOk, insert_result = Status::kOk;
-  double sample_ms = 0.0, insert_ms = 0.0;
   std::thread learner([&] {
     Rng r(7);
     Batch b;
-    const auto t0 = Clock::now();
-    sample_result = rb.sample(1, r, b, 5000ms);
-    sample_ms = ms_since(t0);
+    sample_result = rb.sample(1, r, b, std::chrono::milliseconds::max());
   });
-  std::thread actor([&] {
-    const auto t0 = Clock::now();
-    insert_result = insert_n(full, 1, 5000ms);
-    insert_ms = ms_since(t0);
-  });
+  std::thread actor([&] { insert_result = insert_n(full, 1, std::chrono::milliseconds::max()); });
   EXPECT_TRUE(eventually([&] { return rb.stats().sample_waits == 1; }));
   EXPECT_TRUE(eventually([&] { return full.stats().insert_waits == 1; }));
   rb.close();
@@ -234,15 +255,12 @@ TEST(RateLimiter, CloseWakesBlockedCallersWithClosed) {
   actor.join();
   EXPECT_EQ(sample_result, Status::kClosed);
   EXPECT_EQ(insert_result, Status::kClosed);
-  EXPECT_LT(sample_ms, 4000.0);
-  EXPECT_LT(insert_ms, 4000.0);
-  // Later calls return kClosed at once, and change nothing.
+  // Later calls return kClosed at once (without a timeout they could not return otherwise), and
+  // change nothing.
   Rng rng(8);
   Batch b;
-  const auto t0 = Clock::now();
-  EXPECT_EQ(rb.sample(1, rng, b, 1000ms), Status::kClosed);
-  EXPECT_EQ(insert_n(rb, 1, 1000ms), Status::kClosed);
-  EXPECT_LT(ms_since(t0), 500.0);
+  EXPECT_EQ(rb.sample(1, rng, b, std::chrono::milliseconds::max()), Status::kClosed);
+  EXPECT_EQ(insert_n(rb, 1, std::chrono::milliseconds::max()), Status::kClosed);
   const auto s = rb.stats();
   EXPECT_EQ(s.inserted, 5u);
   EXPECT_EQ(s.sampled, 0u);
@@ -260,7 +278,6 @@ TEST(RateLimiter, HugeTimeoutDoesNotOverflow) {
     result = rb.sample(1, r, b, std::chrono::milliseconds::max());
   });
   EXPECT_TRUE(eventually([&] { return rb.stats().sample_waits == 1; }));
-  std::this_thread::sleep_for(20ms);
   rb.close();
   learner.join();
   EXPECT_EQ(result, Status::kClosed);
@@ -304,19 +321,18 @@ TEST(RateLimiter, InvalidConfigAndSpansThrow) {
   EXPECT_THROW(ReplayBuffer(limiter_config(10, std::nan(""), 1.0)), std::invalid_argument);
   EXPECT_THROW(ReplayBuffer(limiter_config(10, std::numeric_limits<double>::infinity(), 1.0)), std::invalid_argument);
   EXPECT_THROW(ReplayBuffer(limiter_config(1001, 4.0, 1.0)), std::invalid_argument);  // > capacity
-  // Spans are checked before any waiting: an insert that would block still throws at once.
+  // Spans are checked before any waiting: an insert that would block forever still throws.
   ReplayBuffer rb(limiter_config(10, 4.0, 0.0));
   ASSERT_EQ(insert_n(rb, 10), Status::kOk);
   ASSERT_EQ(insert_n(rb, 1), Status::kTimeout);
   const std::vector<float> obs(kObs), act(kAct), one(1), two(2), three(3);
-  const auto t0 = Clock::now();
-  EXPECT_THROW(rb.insert(1, three, act, one, obs, one, 2000ms), std::invalid_argument);
-  EXPECT_THROW(rb.insert(1, obs, two, one, obs, one, 2000ms), std::invalid_argument);
-  EXPECT_THROW(rb.insert(1, obs, act, two, obs, one, 2000ms), std::invalid_argument);
-  EXPECT_THROW(rb.insert(1, obs, act, one, one, one, 2000ms), std::invalid_argument);
-  EXPECT_THROW(rb.insert(1, obs, act, one, obs, two, 2000ms), std::invalid_argument);
-  EXPECT_THROW(rb.insert(2, obs, act, one, obs, one, 2000ms), std::invalid_argument);  // n disagrees
-  EXPECT_LT(ms_since(t0), 1000.0);
+  constexpr auto kForever = std::chrono::milliseconds::max();
+  EXPECT_THROW(rb.insert(1, three, act, one, obs, one, kForever), std::invalid_argument);
+  EXPECT_THROW(rb.insert(1, obs, two, one, obs, one, kForever), std::invalid_argument);
+  EXPECT_THROW(rb.insert(1, obs, act, two, obs, one, kForever), std::invalid_argument);
+  EXPECT_THROW(rb.insert(1, obs, act, one, one, one, kForever), std::invalid_argument);
+  EXPECT_THROW(rb.insert(1, obs, act, one, obs, two, kForever), std::invalid_argument);
+  EXPECT_THROW(rb.insert(2, obs, act, one, obs, one, kForever), std::invalid_argument);  // n disagrees
   EXPECT_EQ(rb.stats().inserted, 10u);
 }
 
