@@ -9,13 +9,13 @@ void FlowGate::learner_heard(time_point now) {
 
 FlowGate::Decision FlowGate::decide(std::uint64_t scheduled, std::uint64_t served, time_point now) {
   Decision d;
-  d.backlog = scheduled > served ? scheduled - served : 0;
+  d.backlog = cfg_.limits.backlog(scheduled, served);
   d.learner_absent =
       heard_ && std::chrono::duration<double>(now - last_heard_).count() > cfg_.liveness_timeout_s;
   d.changed = d.learner_absent != absent_;
   absent_ = d.learner_absent;
   if (absent_) was_absent_ = true;
-  d.accept = cfg_.max_backlog == 0 || d.backlog <= cfg_.max_backlog || (d.learner_absent && cfg_.keep_flying);
+  d.accept = cfg_.limits.backlog_allows(scheduled, served) || (d.learner_absent && cfg_.keep_flying);
   return d;
 }
 

@@ -22,7 +22,7 @@ ms to_ms(double seconds) { return ms(std::max<long>(1, static_cast<long>(seconds
 
 replay::FlowGate::Config gate_config(const config::Distributed& dc) {
   replay::FlowGate::Config g;
-  g.max_backlog = dc.max_update_backlog();
+  g.limits.max_backlog = dc.max_update_backlog();
   g.liveness_timeout_s = dc.liveness_timeout_s();
   g.keep_flying = dc.on_learner_loss() == config::Distributed::KEEP_FLYING;
   g.outage_cap = 4 * dc.max_update_backlog();

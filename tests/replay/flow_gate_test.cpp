@@ -12,7 +12,7 @@ using namespace std::chrono_literals;
 
 FlowGate::Config config(bool keep_flying) {
   FlowGate::Config c;
-  c.max_backlog = 600;
+  c.limits.max_backlog = 600;
   c.liveness_timeout_s = 3.0;
   c.keep_flying = keep_flying;
   c.outage_cap = 2400;

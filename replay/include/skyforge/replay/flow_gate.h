@@ -2,8 +2,9 @@
 // pure class for what replay_main once spread over two threads. Inputs are the update
 // schedule's totals, the learner's requests and a time the caller passes in (an injected
 // clock: tests step it by hand).
-//   - Actors may publish while the learner is within `max_backlog` updates of the schedule
-//     (0 = no limit); with KEEP_FLYING also while the learner is absent.
+//   - Actors may publish while the rate limiter's update backlog cap allows it
+//     (RateLimiter::backlog_allows: within `max_backlog` updates of the schedule, 0 = no limit);
+//     with KEEP_FLYING also while the learner is absent.
 //   - The learner is absent when it was heard once (a sample request, or one waiting for data)
 //     and not for `liveness_timeout_s`; none is expected before its first request.
 //   - Updates owed for an outage are capped at `outage_cap` (4 x max_backlog in the replay) when
@@ -14,13 +15,15 @@
 #include <chrono>
 #include <cstdint>
 
+#include "skyforge/replay/rate_limiter.h"
+
 namespace skyforge::replay {
 
 class FlowGate {
  public:
   using time_point = std::chrono::steady_clock::time_point;
   struct Config {
-    std::uint64_t max_backlog = 0;
+    RateLimiter limits;  // the rate authority; only its update backlog cap applies here
     double liveness_timeout_s = 3.0;
     bool keep_flying = true;
     std::uint64_t outage_cap = 0;  // 0 = none
