@@ -1,6 +1,7 @@
 # ctest names are <area>_<what> so subsets run with `ctest -R '^sim_'`.
 skyforge_test(common_config SOURCES common/config_test.cpp DEPS skyforge::common)
 skyforge_test(common_rng SOURCES common/rng_test.cpp DEPS skyforge::common)
+skyforge_test(common_liveness SOURCES common/liveness_test.cpp DEPS skyforge::common)
 skyforge_test(common_stats SOURCES common/stats_test.cpp DEPS skyforge::common)
 skyforge_test(common_csv SOURCES common/csv_test.cpp DEPS skyforge::common)
 skyforge_test(common_shipped_configs SOURCES common/shipped_configs_test.cpp DEPS skyforge::common)

@@ -89,7 +89,7 @@ void ActorNode::poll_weights() {
       spdlog::info("actor {}: weights from a new learner instance (version {}, was flying {})", opt_.actor_id,
                    w.version(), policy_version_);
     learner_instance_ = w.instance();
-    last_learner_ = clock_type::now();
+    learner_heard();
     actor::apply_weights(w, policy_);
     const std::uint64_t now = steady_now_ns();
     // The first message may be a transient-local one published long before we started.
@@ -127,15 +127,17 @@ bool ActorNode::learner_alive() {
   // The heartbeat goes through the binding too: a restarted learner is bound by its first
   // LearnerStats once the old one is gone, without waiting for its next weights.
   while (learner_stats_.take(ls, ms(0), &from))
-    if (ls.schema_version() == msg::TYPES_VERSION && from_learner(from, "learner stats")) last_learner_ = clock_type::now();
-  const double silent = seconds_since(last_learner_);
-  const bool alive = silent <= dc_.liveness_timeout_s();
-  if (!alive && !learner_lost_)
-    spdlog::warn("actor {}: no learner heard for {:.1f} s; {}", opt_.actor_id, silent,
+    if (ls.schema_version() == msg::TYPES_VERSION && from_learner(from, "learner stats")) learner_heard();
+  const auto now = clock_type::now();
+  if (learner_live_.check(now) == Liveness::Change::kLost)
+    spdlog::warn("actor {}: no learner heard for {:.1f} s; {}", opt_.actor_id, learner_live_.silent_s(now),
                  pause_without_learner_ ? "pausing until it is back" : "flying the last policy");
-  if (alive && learner_lost_) spdlog::info("actor {}: learner back", opt_.actor_id);
-  learner_lost_ = !alive;
-  return alive;
+  return learner_live_.alive();
+}
+
+void ActorNode::learner_heard() {
+  if (learner_live_.heard(clock_type::now()) == Liveness::Change::kBack)
+    spdlog::info("actor {}: learner back", opt_.actor_id);
 }
 
 // ---- from the replay ----

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "skyforge/actor/rollout.h"
+#include "skyforge/common/liveness.h"
 #include "skyforge/actor/outbox.h"
 #include "skyforge/actor/policy.h"
 #include "skyforge/common/peer_binding.h"
@@ -60,6 +61,7 @@ class ActorNode {
   void poll_stage();
   void poll_flow(std::chrono::milliseconds timeout);
   bool learner_alive();
+  void learner_heard();
   bool learner_ok(bool need_learner);
   bool can_publish(bool need_learner);
   void wait_for_flow(bool need_learner);
@@ -98,8 +100,8 @@ class ActorNode {
   PeerBinding learner_binding_;
 
   // Learner liveness: its LearnerStats (every stats_period_s) and weights are its heartbeat.
-  clock_type::time_point last_learner_ = clock_type::now();
-  bool learner_lost_ = false, learner_seen_ = false;
+  Liveness learner_live_{dc_.liveness_timeout_s(), clock_type::now()};
+  bool learner_seen_ = false;
   std::vector<double> latencies_;  // ms, since the last stats message
 
   // Flow control from the replay, and the batches kept for it.

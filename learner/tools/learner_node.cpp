@@ -180,7 +180,7 @@ void LearnerNode::publish_stats(clock_type::time_point now) {
   std::uint32_t alive = 0, silent = 0;
   for (const auto& [id, a] : actors_) {
     if (!a.has_stats) continue;
-    (a.silent ? silent : alive) += 1;
+    (a.live && !a.live->alive() ? silent : alive) += 1;
   }
   s.actors_alive(alive);
   s.actors_silent(silent);
@@ -284,21 +284,19 @@ void LearnerNode::take_actor_stats() {
     a.policy_version = as.policy_version();
     a.has_stats = true;
     const auto heard = clock_type::now();
-    if (a.silent)
-      spdlog::info("liveness: actor {} back after {:.1f} s of silence", as.actor_id(),
-                   std::chrono::duration<double>(heard - a.last_heard).count());
-    a.silent = false;
-    a.last_heard = heard;
+    if (!a.live) a.live.emplace(dc_.liveness_timeout_s(), heard);
+    if (a.live->heard(heard) == Liveness::Change::kBack)
+      spdlog::info("liveness: actor {} back after {:.1f} s of silence", as.actor_id(), a.live->last_gap_s());
   }
 }
 
 // An actor whose heartbeat stopped is reported once, within the timeout.
 void LearnerNode::check_liveness() {
+  const auto now = clock_type::now();
   for (auto& [id, a] : actors_) {
-    if (!a.has_stats || a.silent || seconds_since(a.last_heard) <= dc_.liveness_timeout_s()) continue;
-    a.silent = true;
-    spdlog::warn("liveness: actor {} silent for {:.1f} s (last policy version {})", id,
-                 seconds_since(a.last_heard), a.policy_version);
+    if (a.live && a.live->check(now) == Liveness::Change::kLost)
+      spdlog::warn("liveness: actor {} silent for {:.1f} s (last policy version {})", id, a.live->silent_s(now),
+                   a.policy_version);
   }
 }
 

@@ -17,10 +17,12 @@
 #include <cstdint>
 #include <deque>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "skyforge/actor/rollout.h"
+#include "skyforge/common/liveness.h"
 #include "skyforge/common/rng.h"
 #include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
@@ -67,8 +69,8 @@ struct ActorView {
   }
   std::uint64_t policy_version = 0;
   bool has_stats = false;
-  clock_type::time_point last_heard{};  // latest ActorStats (the actor's heartbeat)
-  bool silent = false;
+  // ActorStats is the actor's heartbeat; silence is counted from its first one.
+  std::optional<Liveness> live;
 };
 
 
