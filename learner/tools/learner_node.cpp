@@ -314,19 +314,14 @@ void LearnerNode::update_recent() {
 // answered within distributed.request_timeout_s are sent again (the replay keeps only the newest
 // requests_in_flight, so the repeats add no credit). Long silences are worth a warning.
 void LearnerNode::request_samples() {
-  if (request_writer_.matched() == 0 || samples_.matched() == 0) outstanding_ = 0;
-  if (outstanding_ > 0 && seconds_since(last_sample_) > dc_.request_timeout_s()) {
-    const double silent = seconds_since(last_answer_);
-    if (silent > 10.0 && seconds_since(last_silence_warning_) > 10.0) {
-      spdlog::warn("no samples from the replay for {:.0f} s: re-sending requests", silent);
-      last_silence_warning_ = clock_type::now();
-    } else {
-      spdlog::debug("no samples from the replay for {:.1f} s: re-sending requests", silent);
-    }
-    outstanding_ = 0;
-    last_sample_ = clock_type::now();
+  const bool matched = request_writer_.matched() > 0 && samples_.matched() > 0;
+  if (const auto r = credit_.check(matched, clock_type::now()); r.now) {
+    if (r.warn)
+      spdlog::warn("no samples from the replay for {:.0f} s: re-sending requests", r.silent_s);
+    else
+      spdlog::debug("no samples from the replay for {:.1f} s: re-sending requests", r.silent_s);
   }
-  while (outstanding_ < dc_.requests_in_flight() && request_writer_.matched() > 0 && samples_.matched() > 0) {
+  for (std::uint32_t k = credit_.to_send(); matched && k > 0; --k) {
     msg::SampleRequest r;
     r.schema_version(msg::TYPES_VERSION);
     r.request_id(next_request_id_++);
@@ -334,7 +329,7 @@ void LearnerNode::request_samples() {
     r.num_batches(dc_.batches_per_request());
     r.learner_version(static_cast<std::uint64_t>(agent_.actor_updates()));
     if (request_writer_.write(r) != dds::WriteResult::kOk) break;
-    ++outstanding_;
+    credit_.sent();
   }
 }
 
@@ -371,8 +366,7 @@ void LearnerNode::take_samples() {
   const bool got = samples_.take(sb, ms(10));
   wait_s_ += seconds_since(w0);
   if (!got) return;
-  if (outstanding_ > 0) --outstanding_;
-  last_sample_ = last_answer_ = clock_type::now();
+  credit_.answered(clock_type::now());
   if (auto why = dds::validate(sb, static_cast<std::uint32_t>(obs_dim_), static_cast<std::uint32_t>(act_dim_)))
     bad_samples_.reject(*why);
   else

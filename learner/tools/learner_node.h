@@ -32,6 +32,7 @@
 #include "skyforge/learner/augment.h"
 #include "skyforge/learner/cadence.h"
 #include "skyforge/learner/curriculum.h"
+#include "skyforge/learner/request_credit.h"
 #include "skyforge/learner/run_recorder.h"
 #include "skyforge/learner/td3.h"
 #include "skyforge/replay/replay.h"
@@ -147,8 +148,8 @@ class LearnerNode {
   std::uint64_t replay_size_ = 0;
   bool stop_success_ = false;
 
-  std::uint64_t next_request_id_ = 0, outstanding_ = 0, weights_at_ = 0;
-  clock_type::time_point last_sample_ = t0_, last_answer_ = t0_, last_silence_warning_ = t0_;
+  std::uint64_t next_request_id_ = 0, weights_at_ = 0;
+  learner::RequestCredit credit_{dc_.requests_in_flight(), dc_.request_timeout_s(), t0_};
   double wait_s_ = 0.0, wait_at_stats_ = 0.0;
   clock_type::time_point next_stats_ = t0_, last_stats_ = t0_;
   std::uint64_t updates_at_stats_ = 0, samples_at_stats_ = 0;

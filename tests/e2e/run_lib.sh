@@ -4,6 +4,7 @@
 #   fail MSG           print, show the tail of every process log, exit 1
 #   col FILE NAME      column index of NAME in a CSV header;  max_of FILE NAME  its maximum
 #   left_processes     command-line files of Skyforge processes still running on $domain
+#   (SKYFORGE_KEEP_RUN=DIR keeps a copy of the run directory there when the test ends)
 launcher_pid=""
 setup_run() {
   domain=$(( 20 + ($$ + $1) % 200 ))
@@ -27,6 +28,8 @@ remove_new_shm() {
 cleanup() {
   [[ -n "$launcher_pid" ]] && kill -TERM "$launcher_pid" 2>/dev/null && wait "$launcher_pid" 2>/dev/null
   [[ -f "$tmp/shm_before" ]] && remove_new_shm
+  # SKYFORGE_KEEP_RUN=DIR: keep the run (logs, monitor CSVs) there for a post-mortem.
+  [[ -n "${SKYFORGE_KEEP_RUN:-}" && -d "$run" ]] && mkdir -p "$SKYFORGE_KEEP_RUN" && cp -r "$run" "$SKYFORGE_KEEP_RUN/"
   rm -rf "$tmp"
 }
 fail() { echo "FAIL: $*"; [[ -d "$run/logs" ]] && tail -n 5 "$run"/logs/*.log; exit 1; }
