@@ -118,6 +118,158 @@ std::string action_note(const config::PolicySnapshot& s, int action_dim, bool ta
   return o;
 }
 
+// The names and sizes every part of the header is written from.
+struct HeaderNames {
+  std::string prefix;  // of every function and array
+  std::string P;       // upper(prefix): of every macro
+  std::string guard;   // the include guard
+};
+
+// Size of the two scratch buffers: the widest vector they hold, the input or a hidden layer's
+// output (the last layer writes straight into the caller's action).
+int max_width(const nn::Mlp& net) {
+  int width = net.inputs();
+  for (int l = 0; l + 1 < net.num_layers(); ++l) width = std::max(width, net.layer_out(l));
+  return width;
+}
+
+// What follows layer l's affine map: ReLU inside the network, tanh or nothing at the output.
+const char* layer_activation(const nn::Mlp& net, int l, bool tanh_out) {
+  return l == net.num_layers() - 1 ? (tanh_out ? "tanh" : "linear") : "ReLU";
+}
+
+// The opening comment: where the policy comes from, its layers, and the observation and action
+// it works on (what a flight-controller integrator needs to feed it and use its output).
+void append_header_comment(std::string& o, const config::PolicySnapshot& s, const HeaderNames& n, const nn::Mlp& net,
+                           bool tanh_out) {
+  const int obs_dim = net.inputs();
+  std::string arch = std::to_string(obs_dim);
+  for (int l = 0; l < net.num_layers(); ++l) arch += " -> " + std::to_string(net.layer_out(l));
+  o += "/* " + n.prefix + ": a Skyforge policy exported by skyforge_export. Generated file: do not edit.\n"
+       " *\n"
+       " * algorithm:   " + comment_safe(s.algorithm()) + "\n"
+       " * version:     " + (s.has_version() ? std::to_string(s.version()) : "(none)") + " (actor updates)\n"
+       " * env steps:   " + (s.has_env_steps() ? std::to_string(s.env_steps()) : "(none)") + "\n"
+       " * stage:       " + (s.has_stage() ? std::to_string(s.stage()) : "(none)") + " (curriculum stage index)\n"
+       " * experiment:  " + comment_safe(s.experiment()) + "\n"
+       " * layers:      " + arch + " (hidden ReLU, output " + (tanh_out ? "tanh" : "linear") + "), " +
+       std::to_string(net.params().size()) + " parameters\n"
+       " *\n"
+       " * Observation (" + std::to_string(obs_dim) +
+       " floats): raw observation as the simulator produces it; normalised inside\n"
+       " * as (obs - mean) / std in double, exactly as skyforge::actor::Policy::act does:\n" +
+       observation_note(s, obs_dim) + " * Action (" + std::to_string(net.outputs()) + " floats):\n" +
+       action_note(s, net.outputs(), tanh_out) +
+       " *\n"
+       " * Usage: float obs[" + n.P + "_OBS_DIM], action[" + n.P + "_ACTION_DIM];  " + n.prefix +
+       "_forward(obs, action);\n"
+       " * C99 or C++, only <math.h> (link with -lm in C), no allocation: two float stack buffers of\n"
+       " * " + n.P + "_MAX_WIDTH. Weights are stored row-major [out][in].\n"
+       " */\n";
+}
+
+// The include guard, the one include, and the sizes as macros (for the caller's buffers).
+void append_guard_and_sizes(std::string& o, const HeaderNames& n, const nn::Mlp& net) {
+  o += "#ifndef " + n.guard + "\n"
+       "#define " + n.guard + "\n\n"
+       "#include <math.h>\n\n"
+       "#define " + n.P + "_OBS_DIM " + std::to_string(net.inputs()) + "\n"
+       "#define " + n.P + "_ACTION_DIM " + std::to_string(net.outputs()) + "\n"
+       "#define " + n.P + "_NUM_LAYERS " + std::to_string(net.num_layers()) + "\n"
+       "#define " + n.P + "_MAX_WIDTH " + std::to_string(max_width(net)) + "\n"
+       "#define " + n.P + "_NUM_PARAMS " + std::to_string(net.params().size()) + "\n\n";
+}
+
+// The normaliser as double arrays (Policy::act normalises in double; %.17g round-trips).
+void append_normaliser(std::string& o, const HeaderNames& n, const Policy& policy) {
+  const std::string obs_dim = std::to_string(policy.network().inputs());
+  o += "static const double " + n.prefix + "_norm_mean[" + obs_dim + "] = {\n";
+  append_values(o, policy.mean(), double_literal, "  ");
+  o += "};\n";
+  o += "static const double " + n.prefix + "_norm_std[" + obs_dim + "] = {\n";
+  append_values(o, policy.std(), double_literal, "  ");
+  o += "};\n";
+}
+
+// Each layer's weights (row-major [out][in], as the forward loop reads them) and biases as
+// float arrays whose literals give back the snapshot's values bit for bit.
+void append_layer_arrays(std::string& o, const HeaderNames& n, const nn::Mlp& net, bool tanh_out) {
+  const auto params = net.params();
+  std::vector<float> row;
+  for (int l = 0; l < net.num_layers(); ++l) {
+    const int in = net.layer_in(l), out = net.layer_out(l);
+    const std::string L = std::to_string(l);
+    o += "\n/* layer " + L + ": " + std::to_string(in) + " -> " + std::to_string(out) + ", " +
+         layer_activation(net, l, tanh_out) + " */\n";
+    o += "static const float " + n.prefix + "_w" + L + "[" + std::to_string(out) + "][" + std::to_string(in) +
+         "] = {\n";
+    // Mlp keeps W (out x in) column-major: W(r, c) at weight_offset + r + c * out.
+    const float* w = params.data() + net.weight_offset(l);
+    for (int r = 0; r < out; ++r) {
+      row.clear();
+      for (int c = 0; c < in; ++c)
+        row.push_back(w[static_cast<std::size_t>(r) + static_cast<std::size_t>(c) * static_cast<std::size_t>(out)]);
+      o += "  {\n";
+      append_values(o, row, float_literal, "    ");
+      o += r + 1 < out ? "  },\n" : "  }\n";
+    }
+    o += "};\n";
+    o += "static const float " + n.prefix + "_b" + L + "[" + std::to_string(out) + "] = {\n";
+    const float* b = params.data() + net.bias_offset(l);
+    row.assign(b, b + out);
+    append_values(o, row, float_literal, "  ");
+    o += "};\n";
+  }
+}
+
+// Casts that are clean under -Wold-style-cast (C++) and -Wconversion / -Wdouble-promotion.
+void append_cast_macros(std::string& o, const HeaderNames& n) {
+  o += "\n#ifdef __cplusplus\n"
+       "#define " + n.P + "_TO_F32_(x) static_cast<float>(x)\n"
+       "#define " + n.P + "_TO_F64_(x) static_cast<double>(x)\n"
+       "#else\n"
+       "#define " + n.P + "_TO_F32_(x) ((float)(x))\n"
+       "#define " + n.P + "_TO_F64_(x) ((double)(x))\n"
+       "#endif\n\n";
+}
+
+// PREFIX_forward(): the normaliser in double, then each layer in float, alternating between two
+// stack buffers (the last layer writes the action), in Policy::act's order of operations.
+void append_forward(std::string& o, const HeaderNames& n, const nn::Mlp& net, bool tanh_out) {
+  const std::string& prefix = n.prefix;
+  const std::string& P = n.P;
+  const int layers = net.num_layers();
+  o += "/* obs: raw observation; action: the policy's action (see the top of this file). */\n";
+  o += "static inline void " + prefix + "_forward(const float obs[" + P + "_OBS_DIM], float action[" + P +
+       "_ACTION_DIM]) {\n";
+  o += "  float buf0[" + P + "_MAX_WIDTH];\n";
+  if (layers > 1) o += "  float buf1[" + P + "_MAX_WIDTH];\n";
+  o += "  int i, j;\n";
+  o += "  for (i = 0; i < " + P + "_OBS_DIM; ++i)\n"
+       "    buf0[i] = " + P + "_TO_F32_((" + P + "_TO_F64_(obs[i]) - " + prefix + "_norm_mean[i]) / " + prefix +
+       "_norm_std[i]);\n";
+  for (int l = 0; l < layers; ++l) {
+    const std::string L = std::to_string(l);
+    const bool last = l == layers - 1;
+    const std::string src = (l % 2 == 0) ? "buf0" : "buf1";
+    const std::string dst = last ? "action" : ((l % 2 == 0) ? "buf1" : "buf0");
+    o += "  /* layer " + L + " */\n";
+    o += "  for (i = 0; i < " + std::to_string(net.layer_out(l)) + "; ++i) {\n";
+    o += "    float s = 0.0f;\n";
+    o += "    for (j = 0; j < " + std::to_string(net.layer_in(l)) + "; ++j) s += " + prefix + "_w" + L + "[i][j] * " +
+         src + "[j];\n";
+    o += "    s += " + prefix + "_b" + L + "[i];\n";
+    if (!last)
+      o += "    " + dst + "[i] = s > 0.0f ? s : 0.0f;\n";
+    else if (tanh_out)
+      o += "    " + dst + "[i] = tanhf(s);\n";
+    else
+      o += "    " + dst + "[i] = s;\n";
+    o += "  }\n";
+  }
+  o += "}\n\n";
+}
+
 }  // namespace
 
 bool is_valid_export_prefix(const std::string& p) {
@@ -139,167 +291,21 @@ std::string export_c_header(const config::PolicySnapshot& s, const std::string& 
         std::to_string(kMaxPrefixLength) + " characters)");
   const Policy policy = policy_from_snapshot(s);  // the same checks as loading (throws)
   const nn::Mlp& net = policy.network();
-  const auto params = net.params();
-  const int layers = net.num_layers();
-  const int obs_dim = net.inputs();
-  const int action_dim = net.outputs();
   const bool tanh_out = net.spec().output == nn::Output::kTanh;
-  int width = obs_dim;  // widest vector held in the scratch buffers: the input or a hidden layer
-  for (int l = 0; l + 1 < layers; ++l) width = std::max(width, net.layer_out(l));
-
   const std::string P = upper(prefix);
-  const std::string guard = P + "_H_";
-  std::string arch = std::to_string(obs_dim);
-  for (int l = 0; l < layers; ++l) arch += " -> " + std::to_string(net.layer_out(l));
+  const HeaderNames names{prefix, P, P + "_H_"};
 
+  // The header in the order a reader meets it: what it is, its sizes, the constants, the code.
   std::string o;
-  o.reserve(params.size() * 18 + 8192);
-  o += "/* " + prefix +
-       ": a Skyforge policy exported by skyforge_export. Generated file: do not edit.\n"
-       " *\n"
-       " * algorithm:   " +
-       comment_safe(s.algorithm()) +
-       "\n"
-       " * version:     " +
-       (s.has_version() ? std::to_string(s.version()) : "(none)") +
-       " (actor updates)\n"
-       " * env steps:   " +
-       (s.has_env_steps() ? std::to_string(s.env_steps()) : "(none)") +
-       "\n"
-       " * stage:       " +
-       (s.has_stage() ? std::to_string(s.stage()) : "(none)") +
-       " (curriculum stage index)\n"
-       " * experiment:  " +
-       comment_safe(s.experiment()) +
-       "\n"
-       " * layers:      " +
-       arch + " (hidden ReLU, output " + (tanh_out ? "tanh" : "linear") + "), " +
-       std::to_string(params.size()) +
-       " parameters\n"
-       " *\n"
-       " * Observation (" +
-       std::to_string(obs_dim) +
-       " floats): raw observation as the simulator produces it; normalised inside\n"
-       " * as (obs - mean) / std in double, exactly as skyforge::actor::Policy::act does:\n" +
-       observation_note(s, obs_dim) + " * Action (" + std::to_string(action_dim) + " floats):\n" +
-       action_note(s, action_dim, tanh_out) +
-       " *\n"
-       " * Usage: float obs[" +
-       P + "_OBS_DIM], action[" + P + "_ACTION_DIM];  " + prefix +
-       "_forward(obs, action);\n"
-       " * C99 or C++, only <math.h> (link with -lm in C), no allocation: two float stack buffers "
-       "of\n"
-       " * " +
-       P +
-       "_MAX_WIDTH. Weights are stored row-major [out][in].\n"
-       " */\n"
-       "#ifndef " +
-       guard +
-       "\n"
-       "#define " +
-       guard +
-       "\n\n"
-       "#include <math.h>\n\n"
-       "#define " +
-       P + "_OBS_DIM " + std::to_string(obs_dim) +
-       "\n"
-       "#define " +
-       P + "_ACTION_DIM " + std::to_string(action_dim) +
-       "\n"
-       "#define " +
-       P + "_NUM_LAYERS " + std::to_string(layers) +
-       "\n"
-       "#define " +
-       P + "_MAX_WIDTH " + std::to_string(width) +
-       "\n"
-       "#define " +
-       P + "_NUM_PARAMS " + std::to_string(params.size()) + "\n\n";
-
-  o += "static const double " + prefix + "_norm_mean[" + std::to_string(obs_dim) + "] = {\n";
-  append_values(o, policy.mean(), double_literal, "  ");
-  o += "};\n";
-  o += "static const double " + prefix + "_norm_std[" + std::to_string(obs_dim) + "] = {\n";
-  append_values(o, policy.std(), double_literal, "  ");
-  o += "};\n";
-
-  std::vector<float> row;
-  for (int l = 0; l < layers; ++l) {
-    const int in = net.layer_in(l), out = net.layer_out(l);
-    const std::string L = std::to_string(l);
-    const bool last = l == layers - 1;
-    o += "\n/* layer " + L + ": " + std::to_string(in) + " -> " + std::to_string(out) + ", " +
-         (last ? (tanh_out ? "tanh" : "linear") : "ReLU") + " */\n";
-    o += "static const float " + prefix + "_w" + L + "[" + std::to_string(out) + "][" +
-         std::to_string(in) + "] = {\n";
-    // Mlp keeps W (out x in) column-major: W(r, c) at weight_offset + r + c * out.
-    const float* w = params.data() + net.weight_offset(l);
-    for (int r = 0; r < out; ++r) {
-      row.clear();
-      for (int c = 0; c < in; ++c)
-        row.push_back(w[static_cast<std::size_t>(r) +
-                        static_cast<std::size_t>(c) * static_cast<std::size_t>(out)]);
-      o += "  {\n";
-      append_values(o, row, float_literal, "    ");
-      o += r + 1 < out ? "  },\n" : "  }\n";
-    }
-    o += "};\n";
-    o += "static const float " + prefix + "_b" + L + "[" + std::to_string(out) + "] = {\n";
-    const float* b = params.data() + net.bias_offset(l);
-    row.assign(b, b + out);
-    append_values(o, row, float_literal, "  ");
-    o += "};\n";
-  }
-
-  // Casts that are clean under -Wold-style-cast (C++) and -Wconversion / -Wdouble-promotion.
-  o += "\n#ifdef __cplusplus\n"
-       "#define " +
-       P +
-       "_TO_F32_(x) static_cast<float>(x)\n"
-       "#define " +
-       P +
-       "_TO_F64_(x) static_cast<double>(x)\n"
-       "#else\n"
-       "#define " +
-       P +
-       "_TO_F32_(x) ((float)(x))\n"
-       "#define " +
-       P +
-       "_TO_F64_(x) ((double)(x))\n"
-       "#endif\n\n";
-  o += "/* obs: raw observation; action: the policy's action (see the top of this file). */\n";
-  o += "static inline void " + prefix + "_forward(const float obs[" + P +
-       "_OBS_DIM], float action[" + P + "_ACTION_DIM]) {\n";
-  o += "  float buf0[" + P + "_MAX_WIDTH];\n";
-  if (layers > 1) o += "  float buf1[" + P + "_MAX_WIDTH];\n";
-  o += "  int i, j;\n";
-  o += "  for (i = 0; i < " + P +
-       "_OBS_DIM; ++i)\n"
-       "    buf0[i] = " +
-       P + "_TO_F32_((" + P + "_TO_F64_(obs[i]) - " + prefix + "_norm_mean[i]) / " + prefix +
-       "_norm_std[i]);\n";
-  for (int l = 0; l < layers; ++l) {
-    const int in = net.layer_in(l), out = net.layer_out(l);
-    const std::string L = std::to_string(l);
-    const bool last = l == layers - 1;
-    const std::string src = (l % 2 == 0) ? "buf0" : "buf1";
-    const std::string dst = last ? "action" : ((l % 2 == 0) ? "buf1" : "buf0");
-    o += "  /* layer " + L + " */\n";
-    o += "  for (i = 0; i < " + std::to_string(out) + "; ++i) {\n";
-    o += "    float s = 0.0f;\n";
-    o += "    for (j = 0; j < " + std::to_string(in) + "; ++j) s += " + prefix + "_w" + L +
-         "[i][j] * " + src + "[j];\n";
-    o += "    s += " + prefix + "_b" + L + "[i];\n";
-    if (!last)
-      o += "    " + dst + "[i] = s > 0.0f ? s : 0.0f;\n";
-    else if (tanh_out)
-      o += "    " + dst + "[i] = tanhf(s);\n";
-    else
-      o += "    " + dst + "[i] = s;\n";
-    o += "  }\n";
-  }
-  o += "}\n\n";
+  o.reserve(net.params().size() * 18 + 8192);
+  append_header_comment(o, s, names, net, tanh_out);
+  append_guard_and_sizes(o, names, net);
+  append_normaliser(o, names, policy);
+  append_layer_arrays(o, names, net, tanh_out);
+  append_cast_macros(o, names);
+  append_forward(o, names, net, tanh_out);
   o += "#undef " + P + "_TO_F32_\n#undef " + P + "_TO_F64_\n\n";
-  o += "#endif /* " + guard + " */\n";
+  o += "#endif /* " + names.guard + " */\n";
   return o;
 }
 
