@@ -99,6 +99,48 @@ inline double yaw_of(const Quat& q) {
                     1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
 }
 
+// Desaturation of the mixer's per-rotor thrusts when one leaves [f_min, f_max], priorities
+// roll/pitch > collective > yaw (f_rp, f_yaw: the roll/pitch and yaw parts of each rotor's
+// thrust). In the symmetric X layout the collective column of M^-1 is uniform (1/4), so a common
+// offset on all rotors changes the collective only. 1) If the roll/pitch split alone needs more
+// than the rotor range, scale it down (direction kept) and drop yaw. 2) Otherwise keep the
+// largest yaw fraction s in [0, 1] whose split still fits. 3) Shift the common offset as close to
+// collective / 4 as the range allows: below the command when a rotor hits full speed, above it
+// when one hits the minimum (like PX4's airmode: attitude authority is kept at zero collective,
+// at the price of some thrust).
+std::array<double, 4> desaturate(std::array<double, 4> f_rp, const std::array<double, 4>& f_yaw, double collective,
+                                 double f_min, double f_max) {
+  const double range = f_max - f_min;
+  auto spread = [](const std::array<double, 4>& a) {
+    return *std::max_element(a.begin(), a.end()) - *std::min_element(a.begin(), a.end());
+  };
+  double yaw_scale = 1.0;
+  const double rp_spread = spread(f_rp);
+  if (rp_spread > range) {
+    const double k = range / rp_spread;
+    for (double& v : f_rp) v *= k;
+    yaw_scale = 0.0;
+  } else {
+    // spread(f_rp + s f_yaw) <= range  <=>  for every pair with f_yaw[i] > f_yaw[j]:
+    // s <= (range - (f_rp[i] - f_rp[j])) / (f_yaw[i] - f_yaw[j]).
+    for (int i = 0; i < 4; ++i) {
+      for (int j = 0; j < 4; ++j) {
+        const double dy = f_yaw[i] - f_yaw[j];
+        if (dy > 0.0) yaw_scale = std::min(yaw_scale, (range - (f_rp[i] - f_rp[j])) / dy);
+      }
+    }
+    yaw_scale = std::max(yaw_scale, 0.0);
+  }
+  std::array<double, 4> diff{};
+  for (int i = 0; i < 4; ++i) diff[i] = f_rp[i] + yaw_scale * f_yaw[i];
+  const double lo = f_min - *std::min_element(diff.begin(), diff.end());
+  const double hi = f_max - *std::max_element(diff.begin(), diff.end());
+  const double offset = std::clamp(0.25 * collective, lo, std::max(lo, hi));
+  std::array<double, 4> f{};
+  for (int i = 0; i < 4; ++i) f[i] = offset + diff[i];
+  return f;
+}
+
 }  // namespace
 
 RotorModel::RotorModel(const config::Sim& cfg)
@@ -180,43 +222,8 @@ std::array<double, 4> RotorModel::control(const AttitudeCommand& cmd, double /*m
     saturated = saturated || f[i] < f_min || f[i] > f_max;
   }
 
-  if (saturated) {
-    // Desaturation, priorities roll/pitch > collective > yaw. In the symmetric X layout the
-    // collective column of M^-1 is uniform (1/4), so a common offset on all rotors changes the
-    // collective only. 1) If the roll/pitch split alone needs more than the rotor range, scale
-    // it down (direction kept) and drop yaw. 2) Otherwise keep the largest yaw fraction s in
-    // [0, 1] whose split still fits. 3) Shift the common offset as close to collective / 4 as
-    // the range allows: below the command when a rotor hits full speed, above it when one hits
-    // the minimum (like PX4's airmode: attitude authority is kept at zero collective, at the
-    // price of some thrust).
-    const double range = f_max - f_min;
-    auto spread = [](const std::array<double, 4>& a) {
-      return *std::max_element(a.begin(), a.end()) - *std::min_element(a.begin(), a.end());
-    };
-    double yaw_scale = 1.0;
-    const double rp_spread = spread(f_rp);
-    if (rp_spread > range) {
-      const double k = range / rp_spread;
-      for (double& v : f_rp) v *= k;
-      yaw_scale = 0.0;
-    } else {
-      // spread(f_rp + s f_yaw) <= range  <=>  for every pair with f_yaw[i] > f_yaw[j]:
-      // s <= (range - (f_rp[i] - f_rp[j])) / (f_yaw[i] - f_yaw[j]).
-      for (int i = 0; i < 4; ++i) {
-        for (int j = 0; j < 4; ++j) {
-          const double dy = f_yaw[i] - f_yaw[j];
-          if (dy > 0.0) yaw_scale = std::min(yaw_scale, (range - (f_rp[i] - f_rp[j])) / dy);
-        }
-      }
-      yaw_scale = std::max(yaw_scale, 0.0);
-    }
-    std::array<double, 4> diff{};
-    for (int i = 0; i < 4; ++i) diff[i] = f_rp[i] + yaw_scale * f_yaw[i];
-    const double lo = f_min - *std::min_element(diff.begin(), diff.end());
-    const double hi = f_max - *std::max_element(diff.begin(), diff.end());
-    const double offset = std::clamp(0.25 * collective, lo, std::max(lo, hi));
-    for (int i = 0; i < 4; ++i) f[i] = offset + diff[i];
-  }
+  // A rotor outside its range: give up yaw, then collective, to keep the roll/pitch torque.
+  if (saturated) f = desaturate(f_rp, f_yaw, collective, f_min, f_max);
 
   std::array<double, 4> pwm{};
   for (int i = 0; i < 4; ++i) {
