@@ -245,32 +245,51 @@ double EnvModel::shaping_reward(int stage_index, const Vec3& p_prev, const Vec3&
   return reward;
 }
 
-StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) const {
-  if (s.end != EpisodeEnd::kNone) throw std::logic_error("EnvModel::step on an ended episode: reset first");
-  const config::Stage& st = stage(s.stage);
-  const auto& task = cfg_.env().task();
-  const double dt = vehicle_->dt();
+namespace {
 
-  // The policy's output, each component clamped to [-1, 1] (what the observation's last action
-  // and the smoothness cost see); scale_action maps it to the command.
+// The policy's output as the smoothness cost and the observation's last action see it: each
+// component clamped to [-1, 1] (NaN -> 0), before scale_action's disc mapping. Records it as the
+// last action and returns its squared change since the previous step, |a - a_prev|^2.
+double record_action(std::span<const float> action, EnvState& s) {
   std::array<double, kActionDim> a;
   for (int i = 0; i < kActionDim; ++i) a[i] = std::isnan(action[i]) ? 0.0 : std::clamp(static_cast<double>(action[i]), -1.0, 1.0);
-  const AttitudeCommand cmd = scale_action(action);
   double action_rate2 = 0.0;
   for (int i = 0; i < kActionDim; ++i) action_rate2 += (a[i] - s.last_action[i]) * (a[i] - s.last_action[i]);
   s.last_action = a;
+  return action_rate2;
+}
 
-  // Wind: steady part plus first-order Gauss-Markov gusts (exact discretisation).
-  const double gust_std = st.wind().gust_std();
+// Gusts over one step of length dt: first-order Gauss-Markov per axis, discretised exactly so
+// that the stationary spread stays gust_std whatever dt (the vertical axis a fraction of it).
+// Draws from rng only when the stage has gusts, so calm stages keep their random streams.
+void advance_gusts(const config::Wind& wind, double dt, Vec3& gust, Rng& rng) {
+  const double gust_std = wind.gust_std();
   if (gust_std > 0) {
-    const double ga = std::exp(-dt / st.wind().gust_time_constant());
+    const double ga = std::exp(-dt / wind.gust_time_constant());
     const double gb = gust_std * std::sqrt(1.0 - ga * ga);
-    for (int i = 0; i < 3; ++i) s.gust[i] = ga * s.gust[i] + gb * (i == 2 ? st.wind().gust_vertical_fraction() : 1.0) * rng.normal();
+    for (int i = 0; i < 3; ++i) gust[i] = ga * gust[i] + gb * (i == 2 ? wind.gust_vertical_fraction() : 1.0) * rng.normal();
   }
+}
 
-  // Deposition: while extruding, mass flows out and the reaction force pushes in -z. The
-  // last step may use up less than mdot dt: force and mass loss are scaled to what remains.
-  StepInputs in;
+// How the step's end counts for learning. Terminal (nothing to bootstrap past it): a crash, out
+// of range, and a success when task.success_terminates, unless the training episode held the
+// last waypoint on to the time limit (task.hold_after_success). Truncated (the state still has
+// value): the time limit and every other success.
+void mark_terminal_or_truncated(const config::Task& task, bool test_mode, StepResult& res) {
+  const bool held_to_limit = res.end == EpisodeEnd::kSuccess && task.hold_after_success() && !test_mode;
+  const bool success_terminal = res.end == EpisodeEnd::kSuccess && task.success_terminates() && !held_to_limit;
+  res.terminated = success_terminal || res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange;
+  res.truncated = res.end == EpisodeEnd::kTimeLimit || (res.end == EpisodeEnd::kSuccess && !success_terminal);
+}
+
+}  // namespace
+
+// Deposition: while extruding, mass flows out and the reaction force pushes in -z. The last
+// step may use up less than mdot dt: force and mass loss are scaled to what remains (the mass
+// is taken off after the step, so the vehicle model sees the mass at its start).
+EnvModel::StepLoad EnvModel::step_load(const config::Stage& st, double dt, EnvState& s) const {
+  StepLoad load;
+  StepInputs& in = load.inputs;
   in.payload = s.payload;
   in.mass = dry_mass() + s.payload;
   in.wind = s.cond.steady_wind + s.gust;
@@ -278,42 +297,41 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
                            ? (s.cond.waypoints.size() == 1 || s.waypoint_index >= 1)
                            : s.time >= s.cond.extrude_start_time;
   s.extruding = s.cond.extrude && started && s.payload > 0.0;
-  double used = 0.0;
   if (s.extruding) {
-    used = std::min(s.payload, mass_flow_ * dt);
-    in.external_force = Vec3(0.0, 0.0, -deposition_force_ * used / (mass_flow_ * dt));
+    load.extruded = std::min(s.payload, mass_flow_ * dt);
+    in.external_force = Vec3(0.0, 0.0, -deposition_force_ * load.extruded / (mass_flow_ * dt));
   }
   s.last_force = in.external_force;
+  return load;
+}
 
-  const Vec3 p_prev = s.vehicle.position;
-  vehicle_->step(cmd, in, s.vehicle);
-  s.payload -= used;
-  s.mass = dry_mass() + s.payload;
-  s.time += dt;
-  ++s.steps;
-
-  // Reward and termination against the waypoint tracked during this step.
-  StepResult res;
-  const Vec3& p = s.vehicle.position;
-  const Vec3 target = s.cond.waypoints[s.waypoint_index];
-  const config::Reward& rw = st.reward();
-  const double d = (p - target).norm();
-  const double speed = s.vehicle.velocity.norm();
-  res.distance = d;
-  res.reward = shaping_reward(s.stage, p_prev, p, target, s.segment_start);
+// The step's reward before its events (the waypoint and success bonuses, the crash penalty):
+// the shaping terms, then the costs on overspeed, on the action's rate of change, on speed near
+// the target (what makes a policy settle instead of orbit) and on tilt, each when weighted.
+double EnvModel::step_reward(const config::Reward& rw, const EnvState& s, const Vec3& p_prev, const Vec3& target,
+                             double d, double speed, std::span<const float> action, double action_rate2) const {
+  double reward = shaping_reward(s.stage, p_prev, s.vehicle.position, target, s.segment_start);
   const double cruise = cfg_.env().cruise_speed();
-  if (rw.w_overspeed() > 0 && cruise > 0 && speed > cruise) res.reward -= rw.w_overspeed() * (speed - cruise) * (speed - cruise);
-  if (rw.w_action_rate() > 0) res.reward -= rw.w_action_rate() * action_rate2;
+  if (rw.w_overspeed() > 0 && cruise > 0 && speed > cruise) reward -= rw.w_overspeed() * (speed - cruise) * (speed - cruise);
+  if (rw.w_action_rate() > 0) reward -= rw.w_action_rate() * action_rate2;
   if (rw.w_velocity() > 0) {
     const double dv = d / rw.velocity_scale();
-    res.reward -= rw.w_velocity() * speed * speed * std::exp(-dv * dv);
+    reward -= rw.w_velocity() * speed * speed * std::exp(-dv * dv);
   }
   if (rw.w_tilt() > 0) {
     const auto c = clamp_action(action);
-    res.reward -= rw.w_tilt() * (c[0] * c[0] + c[1] * c[1]);
+    reward -= rw.w_tilt() * (c[0] * c[0] + c[1] * c[1]);
   }
+  return reward;
+}
 
-  // Arrival: a hold of dwell_steps consecutive steps inside the criterion.
+// Arrival: a hold of dwell_steps consecutive steps inside the criterion (within
+// success_tolerance of the target, slower than success_speed) reaches the waypoint: its bonus,
+// and the next waypoint's segment starts there. Reaching the last one pays the success bonus and
+// ends the episode, unless a training episode holds it on to the time limit.
+void EnvModel::track_arrival(const config::Reward& rw, const Vec3& target, double d, double speed, StepResult& res,
+                             EnvState& s) const {
+  const auto& task = cfg_.env().task();
   if (d <= task.success_tolerance() && speed < task.success_speed()) {
     if (s.hold_steps == 0) s.hold_entry_distance = d;
     ++s.hold_steps;
@@ -338,19 +356,52 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
       if (!task.hold_after_success() || s.test_mode) res.end = EpisodeEnd::kSuccess;
     }
   }
-  if (res.end == EpisodeEnd::kNone) {
-    const double d_now = (p - s.cond.waypoints[s.waypoint_index]).norm();
-    if (p.z() < task.crash_height()) res.end = EpisodeEnd::kCrash;
-    else if (d_now > task.max_distance()) res.end = EpisodeEnd::kOutOfRange;
-    else if (!std::isfinite(d_now)) res.end = EpisodeEnd::kOutOfRange;  // numerical blow-up
-    else if (s.time >= s.time_limit - 1e-9) res.end = s.succeeded ? EpisodeEnd::kSuccess : EpisodeEnd::kTimeLimit;
-    if (res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange) res.reward -= rw.crash_penalty();
-    if (res.end == EpisodeEnd::kSuccess) res.settled_error = s.settled_error;  // held on to the time limit
-  }
-  const bool held_to_limit = res.end == EpisodeEnd::kSuccess && task.hold_after_success() && !s.test_mode;
-  const bool success_terminal = res.end == EpisodeEnd::kSuccess && task.success_terminates() && !held_to_limit;
-  res.terminated = success_terminal || res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange;
-  res.truncated = res.end == EpisodeEnd::kTimeLimit || (res.end == EpisodeEnd::kSuccess && !success_terminal);
+}
+
+// The other ways a step ends the episode, when arrival did not: a crash below crash_height, out
+// of range of the waypoint now tracked (or a numerical blow-up), both paying the crash penalty;
+// or the time limit, a success with the last waypoint's settled error if it was reached and held.
+void EnvModel::check_failure_or_time_limit(const config::Reward& rw, const EnvState& s, StepResult& res) const {
+  const auto& task = cfg_.env().task();
+  const Vec3& p = s.vehicle.position;
+  const double d_now = (p - s.cond.waypoints[s.waypoint_index]).norm();
+  if (p.z() < task.crash_height()) res.end = EpisodeEnd::kCrash;
+  else if (d_now > task.max_distance()) res.end = EpisodeEnd::kOutOfRange;
+  else if (!std::isfinite(d_now)) res.end = EpisodeEnd::kOutOfRange;  // numerical blow-up
+  else if (s.time >= s.time_limit - 1e-9) res.end = s.succeeded ? EpisodeEnd::kSuccess : EpisodeEnd::kTimeLimit;
+  if (res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange) res.reward -= rw.crash_penalty();
+  if (res.end == EpisodeEnd::kSuccess) res.settled_error = s.settled_error;  // held on to the time limit
+}
+
+StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) const {
+  if (s.end != EpisodeEnd::kNone) throw std::logic_error("EnvModel::step on an ended episode: reset first");
+  const config::Stage& st = stage(s.stage);
+  const double dt = vehicle_->dt();
+
+  // What the vehicle model integrates over dt: the command (scale_action maps the clamped action
+  // to it), the wind with this step's gusts, the mass and the deposition's reaction force.
+  const AttitudeCommand cmd = scale_action(action);
+  const double action_rate2 = record_action(action, s);
+  advance_gusts(st.wind(), dt, s.gust, rng);
+  const StepLoad load = step_load(st, dt, s);
+
+  const Vec3 p_prev = s.vehicle.position;
+  vehicle_->step(cmd, load.inputs, s.vehicle);
+  s.payload -= load.extruded;
+  s.mass = dry_mass() + s.payload;
+  s.time += dt;
+  ++s.steps;
+
+  // Reward and termination against the waypoint tracked during this step.
+  StepResult res;
+  const Vec3 target = s.cond.waypoints[s.waypoint_index];
+  const double d = (s.vehicle.position - target).norm();
+  const double speed = s.vehicle.velocity.norm();
+  res.distance = d;
+  res.reward = step_reward(st.reward(), s, p_prev, target, d, speed, action, action_rate2);
+  track_arrival(st.reward(), target, d, speed, res, s);
+  if (res.end == EpisodeEnd::kNone) check_failure_or_time_limit(st.reward(), s, res);
+  mark_terminal_or_truncated(cfg_.env().task(), s.test_mode, res);
   s.end = res.end;
   s.episode_return += res.reward;
   return res;

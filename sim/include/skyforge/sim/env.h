@@ -170,6 +170,18 @@ class EnvModel {
   Vec3 sample_in_box(const config::Box& b, Rng& rng) const;
   void select(const std::array<double, kMaxObsDim>& full, std::span<float> out) const;
 
+  // The parts of step() (env.cpp says what each does).
+  struct StepLoad {
+    StepInputs inputs;       // what the vehicle model integrates over the step
+    double extruded = 0.0;   // payload extruded during the step, kg (taken off after it)
+  };
+  StepLoad step_load(const config::Stage& st, double dt, EnvState& s) const;
+  double step_reward(const config::Reward& rw, const EnvState& s, const Vec3& p_prev, const Vec3& target, double d,
+                     double speed, std::span<const float> action, double action_rate2) const;
+  void track_arrival(const config::Reward& rw, const Vec3& target, double d, double speed, StepResult& res,
+                     EnvState& s) const;
+  void check_failure_or_time_limit(const config::Reward& rw, const EnvState& s, StepResult& res) const;
+
   config::Experiment cfg_;
   std::unique_ptr<VehicleModel> vehicle_;
   bool observe_accel_;
