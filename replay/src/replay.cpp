@@ -231,32 +231,13 @@ Status ReplayBuffer::insert(std::size_t n, std::span<const float> obs, std::span
   return Status::kOk;
 }
 
-Status ReplayBuffer::sample(std::size_t n, Rng& rng, Batch& out, std::chrono::milliseconds timeout) {
-  const auto deadline = deadline_after(timeout);
-  std::unique_lock lock(mu_);
-  if (closed_) return Status::kClosed;
-  if (n == 0) {
-    out.resize(0, cfg_.obs_dim, cfg_.action_dim);
-    return Status::kOk;
-  }
-  if (!can_sample_locked(n)) {
-    ++stats_.sample_waits;
-    if (!cv_.wait_until(lock, deadline, [&] { return closed_ || can_sample_locked(n); })) return Status::kTimeout;
-  }
-  if (closed_) return Status::kClosed;
-
-  if (out.size != n || out.obs_dim != cfg_.obs_dim || out.action_dim != cfg_.action_dim) {
-    out.resize(n, cfg_.obs_dim, cfg_.action_dim);
-  }
-  // Pass 1: choose the slots (into out.index). Pass 2: copy the rows, prefetching a few rows
-  // ahead since the slots are random over a buffer much larger than the caches.
-  const double total = cfg_.prioritized ? tree_.total() : 0.0;
-  const bool by_priority = cfg_.prioritized && total > 0.0;
-  std::uint64_t* index = out.index.data();
+// Chooses the n slots of a sample into `index` (pass 1 of sample()); returns the smallest leaf
+// priority among them when by priority (the importance weights' normaliser), 0 otherwise.
+double ReplayBuffer::choose_slots_locked(std::size_t n, bool by_priority, Rng& rng, std::uint64_t* index) const {
   double min_leaf = 0.0;
   if (by_priority) {
     // Stratified: n equal segments of the total priority mass, one uniform draw in each.
-    const double segment = total / static_cast<double>(n);
+    const double segment = tree_.total() / static_cast<double>(n);
     for (std::size_t i = 0; i < n; ++i) {
       const double u = (static_cast<double>(i) + rng.uniform01()) * segment;
       const std::size_t slot = tree_.find(u);  // a leaf with positive priority, slot < size_
@@ -268,7 +249,14 @@ Status ReplayBuffer::sample(std::size_t n, Rng& rng, Batch& out, std::chrono::mi
     // Uniform with replacement (also the fallback when every priority is zero).
     for (std::size_t i = 0; i < n; ++i) index[i] = rng.uniform_index(size_);
   }
+  return min_leaf;
+}
 
+// Copies the rows of the slots in out.index into out (pass 2 of sample()), prefetching a few
+// rows ahead: the slots are random over a buffer much larger than the caches.
+void ReplayBuffer::gather_rows_locked(Batch& out) const {
+  const std::size_t n = out.size;
+  const std::uint64_t* index = out.index.data();
   const auto od = static_cast<std::size_t>(cfg_.obs_dim);
   const auto ad = static_cast<std::size_t>(cfg_.action_dim);
   const std::size_t obs_bytes = od * sizeof(float), act_bytes = ad * sizeof(float);
@@ -300,22 +288,52 @@ Status ReplayBuffer::sample(std::size_t n, Rng& rng, Batch& out, std::chrono::mi
     r[i] = src_r[slot];
     d[i] = src_d[slot];
   }
+}
 
+// The importance-sampling weight and the insert generation of each sampled slot in out.index.
+void ReplayBuffer::fill_weights_locked(bool by_priority, double min_leaf, Batch& out) const {
+  const std::size_t n = out.size;
   if (by_priority) {
     // w_i = (N * P(i))^-beta with P(i) = leaf_i / total, normalised by the batch maximum (the
     // smallest leaf): w_i / w_max = (leaf_min / leaf_i)^beta; N and total cancel.
     const double beta = cfg_.importance_exponent;
     for (std::size_t i = 0; i < n; ++i) {
-      const double leaf = tree_.get(static_cast<std::size_t>(index[i]));
+      const double leaf = tree_.get(static_cast<std::size_t>(out.index[i]));
       out.weight[i] = static_cast<float>(beta == 0.0 ? 1.0 : std::pow(min_leaf / leaf, beta));
     }
   } else {
     std::fill(out.weight.begin(), out.weight.end(), 1.0f);
   }
   if (cfg_.prioritized)
-    for (std::size_t i = 0; i < n; ++i) out.generation[i] = generation_[static_cast<std::size_t>(index[i])];
+    for (std::size_t i = 0; i < n; ++i) out.generation[i] = generation_[static_cast<std::size_t>(out.index[i])];
   else
     std::fill(out.generation.begin(), out.generation.end(), 0);
+}
+
+Status ReplayBuffer::sample(std::size_t n, Rng& rng, Batch& out, std::chrono::milliseconds timeout) {
+  const auto deadline = deadline_after(timeout);
+  std::unique_lock lock(mu_);
+  if (closed_) return Status::kClosed;
+  if (n == 0) {
+    out.resize(0, cfg_.obs_dim, cfg_.action_dim);
+    return Status::kOk;
+  }
+  if (!can_sample_locked(n)) {
+    ++stats_.sample_waits;
+    if (!cv_.wait_until(lock, deadline, [&] { return closed_ || can_sample_locked(n); })) return Status::kTimeout;
+  }
+  if (closed_) return Status::kClosed;
+
+  if (out.size != n || out.obs_dim != cfg_.obs_dim || out.action_dim != cfg_.action_dim) {
+    out.resize(n, cfg_.obs_dim, cfg_.action_dim);
+  }
+  // Under the lock, so that the slots, their rows and their weights are of one state: choose the
+  // slots (by priority when prioritized, unless every priority is zero: uniform then), copy
+  // their rows, then their weights and generations.
+  const bool by_priority = cfg_.prioritized && tree_.total() > 0.0;
+  const double min_leaf = choose_slots_locked(n, by_priority, rng, out.index.data());
+  gather_rows_locked(out);
+  fill_weights_locked(by_priority, min_leaf, out);
   stats_.sampled += n;
   lock.unlock();
   cv_.notify_all();

@@ -127,6 +127,10 @@ class ReplayBuffer {
  private:
   bool can_insert_locked(std::size_t n) const;
   bool can_sample_locked(std::size_t n) const;
+  // The passes of sample(), under the lock (replay.cpp says what each does).
+  double choose_slots_locked(std::size_t n, bool by_priority, Rng& rng, std::uint64_t* index) const;
+  void gather_rows_locked(Batch& out) const;
+  void fill_weights_locked(bool by_priority, double min_leaf, Batch& out) const;
 
   ReplayConfig cfg_;
   mutable std::mutex mu_;
