@@ -164,24 +164,21 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& cfg)
       done_(cfg.capacity),
       tree_(cfg.prioritized ? cfg.capacity : 1),  // one leaf only when uniform
       generation_(cfg.prioritized ? cfg.capacity : 0),
-      max_priority_(cfg.initial_priority) {}
+      max_priority_(cfg.initial_priority),
+      limiter_(rate_limiter(cfg_)) {}
 
 bool ReplayBuffer::can_insert_locked(std::size_t n) const {
-  const double spi = cfg_.samples_per_insert;
-  if (spi <= 0.0) return true;
-  if (size_ < cfg_.min_size_to_sample) return true;
-  const double diff = spi * static_cast<double>(stats_.inserted) - static_cast<double>(stats_.sampled);
-  const double centre = spi * static_cast<double>(cfg_.min_size_to_sample);
-  return diff + spi * static_cast<double>(n) <= centre + cfg_.error_buffer;
+  return limiter_.can_insert(n, size_, stats_.inserted, stats_.sampled);
 }
 
 bool ReplayBuffer::can_sample_locked(std::size_t n) const {
-  if (size_ == 0 || size_ < cfg_.min_size_to_sample) return false;
-  const double spi = cfg_.samples_per_insert;
-  if (spi <= 0.0) return true;
-  const double diff = spi * static_cast<double>(stats_.inserted) - static_cast<double>(stats_.sampled);
-  const double centre = spi * static_cast<double>(cfg_.min_size_to_sample);
-  return diff - static_cast<double>(n) >= centre - cfg_.error_buffer;
+  return limiter_.can_sample(n, size_, stats_.inserted, stats_.sampled);
+}
+
+RateLimiter rate_limiter(const ReplayConfig& c) {
+  return RateLimiter{.min_size_to_sample = c.min_size_to_sample,
+                     .samples_per_insert = c.samples_per_insert,
+                     .error_buffer = c.error_buffer};
 }
 
 Status ReplayBuffer::insert(std::size_t n, std::span<const float> obs, std::span<const float> action,

@@ -18,6 +18,7 @@
 #include "skyforge/common/rng.h"
 #include "skyforge/config/checkpoint.pb.h"
 #include "skyforge/config/config.pb.h"
+#include "skyforge/replay/rate_limiter.h"
 
 namespace skyforge::replay {
 
@@ -29,13 +30,7 @@ struct ReplayConfig {
   double priority_exponent = 0.6;        // alpha
   double importance_exponent = 0.4;      // beta (importance-sampling weight correction)
   double initial_priority = 1.0;         // priority of new items (max seen so far if larger)
-  // Rate limiter (Reverb's SampleToInsertRatio, counted in transitions). With
-  // diff = samples_per_insert * inserted - sampled and centre = samples_per_insert * min_size:
-  //   a sample of n is allowed when size >= min_size_to_sample and
-  //     diff - n >= centre - error_buffer   (the learner is not ahead of the actors);
-  //   an insert of n is allowed when diff + samples_per_insert * n <= centre + error_buffer
-  //     (the actors are not ahead of the learner); an insert while size < min_size always is.
-  // samples_per_insert <= 0 disables the ratio (only the minimum size applies).
+  // The rate limiter's settings (RateLimiter, rate_limiter.h, has the rule).
   std::size_t min_size_to_sample = 1000;
   double samples_per_insert = 0.0;
   double error_buffer = 1000.0;
@@ -43,6 +38,8 @@ struct ReplayConfig {
 
 // The replay settings of an experiment config (replay.*) for transitions of the given sizes.
 ReplayConfig replay_config(const config::Replay& cfg, int obs_dim, int action_dim);
+// The rate limiter of those settings (the one every ReplayBuffer asks before an insert or sample).
+RateLimiter rate_limiter(const ReplayConfig& c);
 
 // A batch of transitions as flat arrays (rows = transitions).
 struct Batch {
@@ -139,6 +136,7 @@ class ReplayBuffer {
   SumTree tree_;
   std::vector<std::uint64_t> generation_;  // per slot, prioritized only (see Batch::generation)
   double max_priority_;
+  RateLimiter limiter_;  // asked before every insert and sample
   std::size_t next_ = 0, size_ = 0;
   ReplayStats stats_;
   bool closed_ = false;
