@@ -29,6 +29,7 @@ skyforge_test(replay_schedule SOURCES replay/schedule_test.cpp DEPS skyforge::re
 skyforge_test(replay_nstep SOURCES replay/nstep_test.cpp DEPS skyforge::replay_core)
 skyforge_test(replay_sequences SOURCES replay/sequences_test.cpp DEPS skyforge::replay_core)
 skyforge_test(replay_flow_gate SOURCES replay/flow_gate_test.cpp DEPS skyforge::replay_core)
+skyforge_test(replay_request_queue SOURCES replay/request_queue_test.cpp DEPS skyforge::replay_core)
 
 skyforge_test(td3_update SOURCES learner/td3_test.cpp DEPS skyforge::learner_core)
 skyforge_test(td3_learn_point_mass SOURCES learner/learn_point_mass_test.cpp DEPS skyforge::learner_core TIMEOUT 300

@@ -39,8 +39,8 @@ replay::ReplayConfig replay_config_of(const config::Experiment& cfg) {
 
 SampleServer::SampleServer(dds::Participant& p, replay::ReplayBuffer& buffer, Shared& sh, std::uint64_t seed,
                            std::size_t max_pending, std::uint64_t instance)
-    : requests_(p), batches_(p), priorities_(p), buffer_(buffer), sh_(sh), max_pending_(max_pending),
-      instance_(instance), rng_(seed) {}
+    : requests_(p), batches_(p), priorities_(p), buffer_(buffer), sh_(sh), instance_(instance), rng_(seed),
+      pending_(max_pending) {}
 
 bool SampleServer::from_learner(const PeerId& from, const char* what) {
   const auto& peer = binding_.peer();
@@ -76,11 +76,7 @@ void SampleServer::take_requests() {
       continue;
     }
     if (!from_learner(from, "sample request")) continue;
-    // A learner re-sends requests that went unanswered (one written before this reader matched
-    // it is lost): only the newest requests_in_flight are kept, so repeats add no credit and
-    // the queue stays bounded.
-    pending_.push_back(req);
-    while (pending_.size() > max_pending_) pending_.pop_front();
+    pending_.push(req);  // the newest requests_in_flight are kept (RequestQueue)
     std::lock_guard<std::mutex> lock(sh_.mu);
     sh_.learner_version = std::max(sh_.learner_version, req.learner_version());
     sh_.gate.learner_heard(clock_type::now());
@@ -102,8 +98,7 @@ std::uint32_t SampleServer::claim_batches() {
   // Updates owed while no learner was there are capped (FlowGate): a returning learner resumes
   // the data-to-update ratio instead of replaying the whole outage.
   sh_.served = sh_.gate.served_for_return(sh_.schedule.scheduled(), sh_.served);
-  const std::uint64_t owed = sh_.schedule.scheduled() > sh_.served ? sh_.schedule.scheduled() - sh_.served : 0;
-  const auto k = static_cast<std::uint32_t>(std::min<std::uint64_t>(owed, pending_.front().num_batches()));
+  const std::uint32_t k = Requests::claim(sh_.schedule.scheduled(), sh_.served, pending_.front().num_batches());
   if (k == 0) {
     sh_.gate.learner_heard(clock_type::now());  // its request waits for data: the learner is there
     return 0;
@@ -124,13 +119,12 @@ std::uint32_t SampleServer::claim_batches() {
 void SampleServer::serve_oldest() {
   const std::uint32_t k = claim_batches();
   if (k == 0) return;
-  const msg::SampleRequest r = pending_.front();
-  pending_.pop_front();
+  const msg::SampleRequest r = pending_.pop();
   const std::size_t n = static_cast<std::size_t>(k) * r.batch_size();
   if (buffer_.sample(n, rng_, batch_, ms(1000)) != replay::Status::kOk) {
     std::lock_guard<std::mutex> lock(sh_.mu);
     sh_.served -= k;  // not delivered: owed again
-    pending_.push_front(r);
+    pending_.requeue(r);
     return;
   }
   replay::fill_sample_batch(batch_, k, r.batch_size(), out_);

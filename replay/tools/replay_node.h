@@ -49,6 +49,7 @@
 #include "skyforge/nn/mlp.h"
 #include "skyforge/replay/flow_gate.h"
 #include "skyforge/replay/replay.h"
+#include "skyforge/replay/request_queue.h"
 #include "skyforge/replay/schedule.h"
 #include "skyforge/replay/sequences.h"
 
@@ -97,7 +98,6 @@ class SampleServer {
   dds::TopicReader<msg::PriorityUpdate> priorities_;
   replay::ReplayBuffer& buffer_;
   Shared& sh_;
-  const std::size_t max_pending_;
   const std::uint64_t instance_;
   dds::RejectLog bad_requests_{"sample request"}, bad_priorities_{"priority update"};
   dds::RejectLog foreign_log_{"message of a foreign participant"};
@@ -106,7 +106,8 @@ class SampleServer {
   Rng rng_;
   replay::Batch batch_;
   msg::SampleBatch out_;
-  std::deque<msg::SampleRequest> pending_;
+  using Requests = replay::RequestQueue<msg::SampleRequest>;
+  Requests pending_;
 };
 
 class ReplayNode {
