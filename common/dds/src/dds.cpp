@@ -1,6 +1,7 @@
 #include "skyforge/dds/dds.h"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <spdlog/spdlog.h>
 
 #include <cstdlib>
@@ -85,7 +86,29 @@ std::vector<std::pair<std::string, std::string>> security_properties(const std::
   return props;
 }
 
+namespace {
+
+// $SKYFORGE_FASTDDS_LOG=warning|info: Fast DDS's own log (transport health checks, port resets,
+// discovery) at that verbosity on stdout, for post-mortems; its default reports errors only.
+void apply_fastdds_log_level() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    const char* env = std::getenv("SKYFORGE_FASTDDS_LOG");
+    if (!env || !*env) return;
+    const std::string v(env);
+    if (v == "warning")
+      fdds::Log::SetVerbosity(fdds::Log::Warning);
+    else if (v == "info")
+      fdds::Log::SetVerbosity(fdds::Log::Info);
+    else
+      spdlog::warn("SKYFORGE_FASTDDS_LOG='{}' ignored (warning or info)", v);
+  });
+}
+
+}  // namespace
+
 Participant::Participant(const DomainOptions& opt) {
+  apply_fastdds_log_level();
   if (opt.domain_id < 0 || opt.domain_id > 232)
     throw DdsError("DDS domain id must be in [0, 232], got " + std::to_string(opt.domain_id));
   if (opt.profiles_file.empty()) throw DdsError("no QoS profile file given");
