@@ -3,6 +3,8 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <fstream>
+
 #include "skyforge/common/process.h"
 
 namespace skyforge::monitor {
@@ -64,8 +66,33 @@ void add_options(CLI::App& app, Options& o) {
                  "(default: $SKYFORGE_SECURITY_DIR; empty = off)");
 }
 
+// A restarted monitor appends to the file of the one before it when the header is the same, so
+// a run's history survives monitor restarts (t_s then starts again at 0 in the new rows). A
+// last line cut short by a kill is dropped first; a file with another header is kept as
+// <name>.prev and a new one started.
+CsvWriter::Mode MonitorCsv::mode_for(const std::filesystem::path& path, const std::vector<std::string>& columns) {
+  std::ifstream in(path, std::ios::binary);
+  std::string first;
+  if (!in || !std::getline(in, first)) return CsvWriter::Mode::kCreate;
+  std::error_code ec;
+  if (first != csv_line(columns)) {
+    std::filesystem::rename(path, path.string() + ".prev", ec);
+    return CsvWriter::Mode::kCreate;
+  }
+  in.clear();
+  in.seekg(0, std::ios::end);
+  const auto size = static_cast<std::streamoff>(in.tellg());
+  std::streamoff keep = size;
+  for (char c = 0; keep > 0; --keep) {  // back to just after the last newline
+    in.seekg(keep - 1);
+    if (in.get(c) && c == '\n') break;
+  }
+  if (keep < size) std::filesystem::resize_file(path, static_cast<std::uintmax_t>(keep), ec);
+  return keep > 0 ? CsvWriter::Mode::kAppend : CsvWriter::Mode::kCreate;
+}
+
 MonitorCsv::MonitorCsv(const std::filesystem::path& path, std::vector<std::string> columns) try
-    : csv_(path.string(), std::move(columns)) {
+    : csv_(path.string(), columns, mode_for(path, columns)) {
 } catch (const CsvError& e) {
   throw UsageError(e.what());
 }

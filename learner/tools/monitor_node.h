@@ -95,7 +95,8 @@ class DiscoveryListener : public eprosima::fastdds::dds::DomainParticipantListen
 
 
 // One CSV file of the monitor: a row flushed per sample (a tail -f shows it live); a failed
-// write is logged once and the file's later rows are dropped, the monitor carries on.
+// write is logged once and the file's later rows are dropped, the monitor carries on. A
+// restarted monitor appends to its predecessor's file (mode_for).
 class MonitorCsv {
  public:
   MonitorCsv(const std::filesystem::path& path, std::vector<std::string> columns);
@@ -113,6 +114,7 @@ class MonitorCsv {
   }
 
  private:
+  static CsvWriter::Mode mode_for(const std::filesystem::path& path, const std::vector<std::string>& columns);
   CsvWriter csv_;
   bool failed_ = false;
 };

@@ -1,7 +1,8 @@
 // skyforge_monitor as a separate process on an isolated domain: it discovers this test's
 // participant, records ActorStats (latest per actor), ReplayStats and LearnerStats in its CSV
 // files, rejects a sample of another schema version, and after --duration exits 0 with the
-// one-line summary and no shared-memory files left behind.
+// one-line summary and no shared-memory files left behind; a second monitor on the same CSV
+// directory appends to those files instead of wiping them.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -229,6 +230,29 @@ TEST(Monitor, RecordsStatsRejectsBadVersionExitsCleanly) {
   for (const auto& row : read_csv(fs::path(csv_dir) / "participants.csv"))
     saw_test = saw_test || (row.at("name") == "skyforge_test" && row.at("status") == "discovered");
   EXPECT_TRUE(saw_test) << read_all(fs::path(csv_dir) / "participants.csv");
+
+  // A restarted monitor keeps the history: it appends to the same files (one header), after
+  // dropping a last line cut short by a kill.
+  const fs::path actors_csv = fs::path(csv_dir) / "actors.csv";
+  const std::size_t rows_before = read_csv(actors_csv).size();
+  { std::ofstream(actors_csv, std::ios::app) << "1.5,4,0"; }  // a torn row, no newline
+  {
+    const char* argv2[] = {SKYFORGE_MONITOR_BIN, "--quiet", "--csv-dir", csv_dir.c_str(), "--domain",
+                           domain_arg.c_str(), "--qos", SKYFORGE_QOS_FILE, "--duration", "1", "--log-level", "warn",
+                           nullptr};
+    pid_t pid2 = 0;
+    ASSERT_EQ(0, posix_spawn(&pid2, SKYFORGE_MONITOR_BIN, nullptr, nullptr, const_cast<char**>(argv2), environ));
+    testing::ChildReaper reaper2{pid2};
+    int status2 = 0;
+    ASSERT_EQ(::waitpid(pid2, &status2, 0), pid2);
+    reaper2.pid = 0;
+    ASSERT_TRUE(WIFEXITED(status2));
+    EXPECT_EQ(WEXITSTATUS(status2), 0);
+  }
+  EXPECT_EQ(read_csv(actors_csv).size(), rows_before) << "the restarted monitor lost or garbled rows";
+  const std::string text = read_all(actors_csv);
+  EXPECT_EQ(text.find("t_s,", 1), std::string::npos) << "a second header was written";
+  EXPECT_EQ(text.back(), '\n');
 
   // Clean shutdown leaves no shared-memory files behind.
   for (const auto& f : ours) EXPECT_FALSE(fs::exists("/dev/shm/" + f)) << "left behind: /dev/shm/" << f;
