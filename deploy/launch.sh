@@ -116,6 +116,11 @@ if [[ -z "$run_dir" ]]; then
   run_dir=$(awk -F'"' '/^trainer \{/{t=1} t && /run_dir:/{print $2; exit}' <<<"$resolved")
   [[ -n "$run_dir" ]] || run_dir="runs/${name:-skyforge}"
 fi
+# --resume: the run must be there (checked before anything is created in it).
+if [[ $resume -eq 1 ]]; then
+  [[ -d "$run_dir" ]] || die "--resume: no run directory $run_dir"
+  compgen -G "$run_dir/checkpoints/learner_*.ckpt" >/dev/null || die "--resume: no learner checkpoint in $run_dir/checkpoints"
+fi
 mkdir -p "$run_dir/logs" "$run_dir/monitor" || die "cannot create $run_dir"
 logs="$run_dir/logs"
 
@@ -152,7 +157,6 @@ echo "skyforge: domain $domain, $n_actors actors, profile $profile, run dir $run
 # The learner resumes from its newest checkpoint when there is one (a restart, or --resume).
 learner_resume() { compgen -G "$run_dir/checkpoints/learner_*.ckpt" >/dev/null && printf ' --resume %q' "$run_dir"; }
 if [[ $resume -eq 1 ]]; then
-  [[ -n "$(learner_resume)" ]] || die "--resume: no learner checkpoint in $run_dir/checkpoints"
   echo "skyforge: resuming the run in $run_dir"
 else
   rm -f "$run_dir"/replay/replay_*.ckpt  # a new run starts with an empty replay

@@ -5,7 +5,9 @@
 #      both are restarted, and the run finishes by itself (the learner reaches total_steps:
 #      launcher exit 0), with no process of the domain left;
 #   2. the replay exits 2 (a configuration error, which a restart would only repeat): the run
-#      stops at once (launcher exit 1, naming it), with no restart.
+#      stops at once (launcher exit 1, naming it), with no restart;
+#   3. --resume of a run directory that does not exist, or holds no learner checkpoint, exits 2
+#      naming why and creates nothing there.
 #   launch_policy_test.sh BIN_DIR SOURCE_DIR
 set -uo pipefail
 bin="$1" src="$2"
@@ -15,7 +17,7 @@ setup_run 11
 # fake_bin DIR: links to every real binary.
 fake_bin() {
   local d="$1" b
-  mkdir -p "$d"/{replay,learner,actor,idl}
+  mkdir -p "$d"/{replay,learner,actor}
   for b in replay/skyforge_replay learner/skyforge_learner learner/skyforge_train actor/skyforge_actor learner/skyforge_monitor; do
     ln -s "$bin/$b" "$d/$b"
   done
@@ -68,4 +70,16 @@ grep -q "restarting it" "$tmp/launch2.log" && fail "case 2: a process was restar
 left=$(left_processes); [[ -z "$left" ]] || fail "case 2: processes left: $left"
 remove_new_shm
 echo "case 2: replay exit 2 stopped the run (exit 1) with no restart; $shm_removed leftover shared-memory files removed"
+
+# ---- 3: --resume of a missing or empty run directory creates nothing ----
+SKYFORGE_BIN="$bin" "$src/deploy/launch.sh" --resume --run-dir "$tmp/no_such_run" --domain "$domain" > "$tmp/launch3.log" 2>&1
+rc=$?
+[[ $rc -eq 2 ]] && grep -q "no run directory" "$tmp/launch3.log" || fail "case 3: exit $rc: $(cat "$tmp/launch3.log")"
+[[ -e "$tmp/no_such_run" ]] && fail "case 3: --resume created $tmp/no_such_run"
+mkdir "$tmp/empty_run"
+SKYFORGE_BIN="$bin" "$src/deploy/launch.sh" --resume --run-dir "$tmp/empty_run" --domain "$domain" > "$tmp/launch3b.log" 2>&1
+rc=$?
+[[ $rc -eq 2 ]] && grep -q "no learner checkpoint" "$tmp/launch3b.log" || fail "case 3: exit $rc: $(cat "$tmp/launch3b.log")"
+[[ -z "$(ls -A "$tmp/empty_run")" ]] || fail "case 3: --resume wrote into an empty run directory: $(ls "$tmp/empty_run")"
+echo "case 3: --resume of a missing or empty run directory exits 2 and creates nothing"
 echo "PASS"
