@@ -67,7 +67,7 @@ LearnerNode::LearnerNode(const config::Experiment& cfg, const dds::ProcessOption
                agent_.is_td3() ? "TD3" : "DDPG", cfg.agent().actor_hidden(0),
                cfg.agent().actor_hidden(cfg.agent().actor_hidden_size() - 1), batch_size_, dc_.weights_every_updates(),
                cfg.curriculum().stage(curriculum_.stage()).name(), run_dir_);
-  for (const auto& a : ckpt_.actors()) actors_[a.actor_id()].env_steps = a.env_steps();
+  for (const auto& a : ckpt_.actors()) actors_[a.actor_id()].steps.restore(a);
   if (resumed_)
     spdlog::info("resumed from {}: {} updates, policy version {}, {} env steps, stage {}", resume_file_,
                  agent_.updates(), agent_.actor_updates(), env_steps_, cfg.curriculum().stage(curriculum_.stage()).name());
@@ -217,7 +217,7 @@ void LearnerNode::save_state() {
   for (const auto& [id, a] : actors_) {
     auto* e = c.add_actors();
     e->set_actor_id(id);
-    e->set_env_steps(a.total());
+    a.steps.save(*e);
   }
   rec_.state_checkpoint(c, "learner", "learner_", static_cast<std::uint64_t>(agent_.updates()), tc_.keep_checkpoints());
   last_state_ = clock_type::now();

@@ -29,6 +29,7 @@
 #include "skyforge/dds/dds.h"
 #include "skyforge/dds/process.h"
 #include "skyforge/dds/topics.h"
+#include "skyforge/learner/actor_steps.h"
 #include "skyforge/learner/augment.h"
 #include "skyforge/learner/cadence.h"
 #include "skyforge/learner/curriculum.h"
@@ -43,31 +44,11 @@ namespace skyforge::learner_node {
 
 using clock_type = std::chrono::steady_clock;
 
-// One actor id as the learner sees it. An actor process restarted under the same id counts
-// its environment steps from 0 again: its steps are added to `base`, what the id's earlier
-// instances did, so the run's total never goes back. Messages of a retired instance that
-// arrive late are ignored for the count.
+// One actor id as the learner sees it: its step count, policy version and heartbeat.
 struct ActorView {
-  std::uint64_t env_steps = 0;  // of the current instance
-  std::uint64_t base = 0;       // of earlier instances
-  std::uint64_t instance = 0;   // 0: not heard yet (or restored from a checkpoint)
-  std::vector<std::uint64_t> retired;
-  std::uint64_t total() const { return base + env_steps; }
-  void report(std::uint64_t inst, std::uint64_t steps) {
-    if (inst == instance || instance == 0) {
-      // A restored view (instance 0) continues with the same process if its count did not
-      // go back; a count below it means the actor restarted while the learner was away.
-      if (instance == 0 && steps < env_steps) base += env_steps, env_steps = 0;
-      instance = inst;
-      env_steps = std::max(env_steps, steps);
-      return;
-    }
-    if (std::find(retired.begin(), retired.end(), inst) != retired.end()) return;  // late message
-    retired.push_back(instance);
-    base += env_steps;
-    instance = inst;
-    env_steps = steps;
-  }
+  learner::ActorSteps steps;
+  std::uint64_t total() const { return steps.total(); }
+  void report(std::uint64_t inst, std::uint64_t env_steps) { steps.report(inst, env_steps); }
   std::uint64_t policy_version = 0;
   bool has_stats = false;
   // ActorStats is the actor's heartbeat; silence is counted from its first one.
