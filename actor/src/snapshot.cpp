@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
 #include "skyforge/nn/policy_check.h"
 
@@ -75,9 +76,23 @@ void check_snapshot_fits(const config::PolicySnapshot& s, const config::Experime
     mismatch("env.tilt_limit DISC", b(s.tilt_disc()), b(env.tilt_limit() == config::Env::DISC));
 }
 
+namespace {
+
+// PolicySnapshot.crc32c as the last 6 bytes of a file: field 23, wire type 5 (fixed32).
+constexpr unsigned char kCrcTag[2] = {0xBD, 0x01};
+constexpr std::size_t kCrcFieldBytes = 6;
+
+}  // namespace
+
 void save_snapshot(const std::string& path, const config::PolicySnapshot& s) {
+  config::PolicySnapshot body = s;
+  body.clear_crc32c();
   std::string bytes;
-  if (!s.SerializeToString(&bytes)) throw std::runtime_error("cannot serialise policy snapshot");
+  if (!body.SerializeToString(&bytes)) throw std::runtime_error("cannot serialise policy snapshot");
+  const std::uint32_t crc = crc32c(bytes);
+  bytes.push_back(static_cast<char>(kCrcTag[0]));
+  bytes.push_back(static_cast<char>(kCrcTag[1]));
+  for (int k = 0; k < 4; ++k) bytes.push_back(static_cast<char>((crc >> (8 * k)) & 0xFF));
   write_file_atomic(path, bytes);
 }
 
@@ -86,8 +101,20 @@ config::PolicySnapshot load_snapshot(const std::string& path) {
   if (!in) throw std::runtime_error("cannot open policy '" + path + "'");
   std::ostringstream ss;
   ss << in.rdbuf();
+  const std::string bytes = ss.str();
   config::PolicySnapshot s;
-  if (!s.ParseFromString(ss.str())) throw std::runtime_error("'" + path + "' is not a policy snapshot (parse failed)");
+  if (!s.ParseFromString(bytes)) throw std::runtime_error("'" + path + "' is not a policy snapshot (parse failed)");
+  // A field this version does not know is corruption here (e.g. a flipped bit in a tag), or a
+  // file from a newer Skyforge: either way not something to fly.
+  if (!s.GetReflection()->GetUnknownFields(s).empty())
+    throw std::runtime_error("'" + path + "' is corrupt or from a newer Skyforge: it holds fields this version does not know");
+  if (s.has_crc32c()) {  // the checksum must be the file's last field and match what precedes it
+    const std::size_t n = bytes.size();
+    const bool placed = n >= kCrcFieldBytes && static_cast<unsigned char>(bytes[n - 6]) == kCrcTag[0] &&
+                        static_cast<unsigned char>(bytes[n - 5]) == kCrcTag[1];
+    if (!placed || crc32c(std::string_view(bytes).substr(0, n - kCrcFieldBytes)) != s.crc32c())
+      throw std::runtime_error("'" + path + "' is corrupt: its checksum does not match its contents");
+  }
   policy_from_snapshot(s);  // validate
   return s;
 }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 
 #include "skyforge/actor/policy.h"
 #include "skyforge/actor/snapshot.h"
@@ -126,6 +127,44 @@ TEST(Snapshot, RoundTripAndRejectsCorruption) {
   }
   EXPECT_THROW(load_snapshot(path), std::runtime_error);
   EXPECT_THROW(load_snapshot("/nonexistent/p.pb"), std::runtime_error);
+  std::remove(path.c_str());
+}
+
+// Every byte of a policy file is covered by its checksum: one flipped bit anywhere (a parameter
+// the validator would accept, a name, the checksum itself) is refused, or the file no longer
+// parses. A file without the checksum (an older one) still loads.
+TEST(Snapshot, ChecksumCoversEveryByte) {
+  const nn::Mlp net = small_actor(6);
+  const std::vector<double> mean{0, 1, 2, 3}, std{1, 1, 2, 2};
+  auto s = make_snapshot(net, mean, std);
+  s.set_algorithm("TD3");
+  const std::string path = ::testing::TempDir() + "/skyforge_policy_crc_test.pb";
+  save_snapshot(path, s);
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    bytes = ss.str();
+  }
+  ASSERT_GT(bytes.size(), 6u);
+  EXPECT_TRUE(load_snapshot(path).has_crc32c());
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    std::string bad = bytes;
+    bad[i] = static_cast<char>(bad[i] ^ 0x04);
+    {
+      std::ofstream f(path, std::ios::binary | std::ios::trunc);
+      f << bad;
+    }
+    EXPECT_THROW(load_snapshot(path), std::runtime_error) << "a flipped bit at byte " << i << " of " << bytes.size();
+  }
+  auto old = s;  // written before the checksum existed
+  old.clear_crc32c();
+  {
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);
+    f << old.SerializeAsString();
+  }
+  EXPECT_NO_THROW(load_snapshot(path));
   std::remove(path.c_str());
 }
 

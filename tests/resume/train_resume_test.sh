@@ -23,9 +23,9 @@ run() { "$train" --set "$set_cfg" --log-level warn "$@"; }
 same_rows() {  # same_rows FILE_A FILE_B NCOLS: equal in the first NCOLS columns
   cmp -s <(cut -d, -f1-"$3" "$1") <(cut -d, -f1-"$3" "$2")
 }
-policy_text() {  # the snapshot as text, without the wall and CPU time it was taken at
+policy_text() {  # the snapshot as text, without the wall and CPU time it was taken at and its checksum
   "$protoc" -I"$proto_dir" --decode=skyforge.config.PolicySnapshot skyforge/config/policy.proto <"$1" |
-    grep -v -E '^(wall_s|cpu_s): '
+    grep -v -E '^(wall_s|cpu_s|crc32c): '  # (the checksum covers the times)
 }
 same_policy() {  # same_policy FILE_A FILE_B: every field equal but the timing ones
   local a b
