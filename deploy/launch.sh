@@ -160,6 +160,7 @@ if [[ $resume -eq 1 ]]; then
   echo "skyforge: resuming the run in $run_dir"
 else
   rm -f "$run_dir"/replay/replay_*.ckpt  # a new run starts with an empty replay
+  rm -f "$run_dir"/monitor/*.csv        # and new monitor files (a restarted monitor appends)
 fi
 start replay "$bin/replay/skyforge_replay" "${common[@]}" --snapshot-dir "$run_dir/replay"
 if [[ $resume -eq 1 ]]; then

@@ -123,7 +123,9 @@ note_shm
 rogue_stop
 stop_run "$tmp/launch1.log"
 upd_1=$(max_of "$run/monitor/learner.csv" updates)
-cp -r "$run/monitor" "$tmp/monitor_1"
+# The phase's monitor files move aside: a restarted monitor appends to what it finds, and phase 3
+# must be judged on its own rows.
+mv "$run/monitor" "$tmp/monitor_1"
 
 # ---- 2: revoke actor 1 and re-issue it; nobody else changes ----
 checksums | grep -v ' \./actor_1/' > "$tmp/sums_before"
