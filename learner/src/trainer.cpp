@@ -80,7 +80,7 @@ void Trainer::iterate() {
   const std::uint64_t updates_now = schedule_.on_experience(n, ended.size(), replay_.size());
   if (updates_now > 0) run_updates(updates_now);
 
-  update_recent_means();
+  if (!ended.empty()) update_recent_means();  // the window only changes when an episode ends
   counters_.replay_size = replay_.size();
 }
 
@@ -118,9 +118,10 @@ std::vector<sim::EpisodeSummary> Trainer::take_finished() {
   return out;
 }
 
+actor::Policy Trainer::current_policy() const { return actor::Policy(agent_->actor(), norm_mean(), norm_std()); }
+
 EvalSummary Trainer::evaluate(int stage, int episodes, std::uint64_t seed) {
-  const actor::Policy policy(agent_->actor(), norm_mean(), norm_std());
-  return evaluate_stage(cfg_, policy, stage, episodes, seed);
+  return evaluate_stage(cfg_, current_policy(), stage, episodes, seed);
 }
 
 bool Trainer::record_evaluation(const EvalSummary& r) {

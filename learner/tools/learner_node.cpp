@@ -172,8 +172,8 @@ void LearnerNode::publish_stats(clock_type::time_point now) {
   s.stage(static_cast<std::uint32_t>(curriculum_.stage()));
   s.env_steps(env_steps_);
   s.episodes(episodes_);
-  s.recent_return(recent_return_);
-  s.recent_success(recent_success_);
+  s.recent_return(recent_.mean_return());
+  s.recent_success(recent_.success_rate());
   s.samples_per_second(static_cast<double>(samples_received_ - samples_at_stats_) / dt);
   s.wait_fraction((wait_s_ - wait_at_stats_) / dt);
   s.uptime_s(std::chrono::duration<double>(now - t0_).count());
@@ -300,13 +300,6 @@ void LearnerNode::check_liveness() {
   }
 }
 
-void LearnerNode::update_recent() {
-  if (recent_.empty()) return;
-  recent_return_ = recent_.mean_return();
-  recent_success_ = recent_.success_rate();
-  recent_error_ = recent_.mean_error();
-}
-
 // ---- from the replay ----
 
 // Keeps requests outstanding. Requests written before the replay's reader matched would be lost
@@ -383,7 +376,8 @@ void LearnerNode::cadence(clock_type::time_point now) {
   const auto due = cadence_.poll(env_steps_, wall());
   if (due.metrics) {
     rec_.metrics({env_steps_, episodes_, static_cast<std::uint64_t>(agent_.updates()), curriculum_.stage(),
-                  recent_return_, recent_success_, recent_error_, last_update_, replay_size_, wall()});
+                  recent_.mean_return(), recent_.success_rate(), recent_.mean_error(), last_update_, replay_size_,
+                  wall()});
   }
   if (due.eval) run_eval();
   if (due.checkpoint) {
@@ -405,7 +399,8 @@ void LearnerNode::print_progress() {
   spdlog::info("step {}/{} ({:.0f}%) ep {} ret {:.1f} succ {:.0f}% err {:.3f} m stage {} | upd {} ({:.0f}/s) "
                "{} steps/s q {:.2f} | actors {} lag {:.0f} | {} ETA {}",
                sl::format_count(static_cast<double>(env_steps_)), sl::format_count(static_cast<double>(tc_.total_steps())),
-               p.percent, episodes_, recent_return_, 100 * recent_success_, recent_error_, curriculum_.stage() + 1,
+               p.percent, episodes_, recent_.mean_return(), 100 * recent_.success_rate(), recent_.mean_error(),
+               curriculum_.stage() + 1,
                sl::format_count(static_cast<double>(agent_.updates())), p.updates_per_s, sl::format_count(p.steps_per_s),
                last_update_.mean_q, actors_.size(), lag_mean, sl::format_duration(t), sl::format_duration(p.eta_s));
 }
@@ -422,7 +417,6 @@ int LearnerNode::run() {
     take_actor_stats();
     check_liveness();
     env_steps_ = total_env_steps();
-    update_recent();
     request_samples();
     take_samples();
     cadence(clock_type::now());

@@ -76,7 +76,6 @@ class LearnerNode {
   void take_episodes();
   void take_actor_stats();
   void check_liveness();
-  void update_recent();
   void request_samples();
   void take_samples();
   void train_on(const msg::SampleBatch& sb);
@@ -124,7 +123,6 @@ class LearnerNode {
   const double cpu0_;
   clock_type::time_point last_state_ = t0_;
   actor::RecentEpisodes recent_;  // the actors' last 100 finished episodes
-  double recent_return_ = 0, recent_success_ = 0, recent_error_ = 0;
   learner::UpdateStats last_update_;
   std::uint64_t replay_size_ = 0;
   bool stop_success_ = false;

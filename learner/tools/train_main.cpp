@@ -170,8 +170,7 @@ void TrainRun::run_eval() {
   const auto& c = trainer_.counters();
   if (c.env_steps == last_eval_step_) return;
   last_eval_step_ = c.env_steps;
-  const actor::Policy policy(trainer_.agent().actor(), trainer_.norm_mean(), trainer_.norm_std());
-  const auto e = evaluate_in_run(cfg_, policy, c.stage);
+  const auto e = evaluate_in_run(cfg_, trainer_.current_policy(), c.stage);
   rec_.eval(c.env_steps, e.result, wall());
   log_in_run_evaluation(cfg_, e, c.env_steps);
   stop_success_ = stop_success_ || e.stop;

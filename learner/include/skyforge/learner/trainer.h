@@ -58,6 +58,8 @@ class Trainer {
 
   // The test protocol (evaluate_stage) on the current policy.
   EvalSummary evaluate(int stage, int episodes, std::uint64_t seed);
+  // The current actor with the current normaliser, as an evaluation flies it (no exploration).
+  actor::Policy current_policy() const;
   // Gives the curriculum an evaluation of the current stage (gate EVALUATION); returns true
   // when it promoted (new episodes then start in the next stage).
   bool record_evaluation(const EvalSummary& r);
