@@ -170,8 +170,8 @@ namespace {
 
 // One evaluation in flight: the trials' states and RNGs, the report being filled, and which
 // trials are still flying.
-struct Rollout {
-  Rollout(const config::Experiment& cfg, Controller& controller, const EvalSpec& spec)
+struct TrialRollout {
+  TrialRollout(const config::Experiment& cfg, Controller& controller, const EvalSpec& spec)
       : ecfg(evaluation_config(cfg, spec, stage)),
         model(ecfg),
         disc(ecfg.env().tilt_limit() == config::Env::DISC),
@@ -264,7 +264,7 @@ struct Rollout {
 }  // namespace
 
 EvalReport run_evaluation(const config::Experiment& cfg, Controller& controller, const EvalSpec& spec) {
-  Rollout r(cfg, controller, spec);
+  TrialRollout r(cfg, controller, spec);
   const auto od = static_cast<std::size_t>(r.model.obs_dim());
   std::vector<float> obs, act;
   while (!r.active.empty()) {
