@@ -6,14 +6,14 @@
 # stored, not what was sent), the actors' publish rates, and peak RSS of every process; at
 # capacity (>= 1e6 stored) the replay's RSS against the raw transition bytes.
 #
-#   deploy/bench_transport.sh [--actors "1 2 4"] [--profiles "skyforge_local skyforge_udp_only"]
+#   deploy/bench_transport.sh [--actors "1 2 4"] [--profiles "skyforge_local_shm skyforge_local"]
 #                             [--batch 512] [--seconds 8]
 # Not a test: a benchmark (numbers depend on the machine and its load).
 set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
-actors_list="1 2 4" profiles="skyforge_local skyforge_udp_only" batch=512 seconds=8
+actors_list="1 2 4" profiles="skyforge_local_shm skyforge_local" batch=512 seconds=8
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --actors) actors_list="$2"; shift 2 ;;

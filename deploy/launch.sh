@@ -13,10 +13,19 @@
 # --restart-delay S waits S seconds before each restart (default 0). --resume continues a
 # stopped run in --run-dir the same way.
 #
+# Watchdog (--watchdog S, default 300, 0 = off): a process that is alive but does nothing is
+# restarted as if it had been killed. Read from the monitor's CSVs once training has begun (the
+# learner reported an update): no learner stats for S seconds restarts the learner, no replay
+# stats the replay, none of either the monitor; no update and no insert for S seconds while both
+# report restarts the replay, and the learner the next time. S must exceed the longest pause a
+# healthy run makes (an in-run evaluation). Each restart is reported and counts toward
+# --max-restarts. Shared-memory files that no live process owns (Fast DDS's `fastdds shm
+# clean`) are removed at launch and again after the run stops.
+#
 #   deploy/launch.sh -c deploy/configs/td3_small.pbtxt [--actors N] [--domain D] [--run-dir DIR]
 #                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
 #                    [--grace SECONDS] [--max-restarts N] [--restart-delay S] [--secure DIR] [--insecure]
-#                    [--resume]
+#                    [--resume] [--watchdog SECONDS]
 #
 # --secure DIR: DDS Security for every process (authentication, access control, encryption)
 # with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode"); actor <id> uses
@@ -33,7 +42,7 @@ set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15 max_restarts=10
-secure="" resume=0 restart_delay=0 insecure=0
+secure="" resume=0 restart_delay=0 insecure=0 watchdog=300
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
@@ -56,6 +65,7 @@ while [[ $# -gt 0 ]]; do
     --resume) resume=1; shift ;;
     --insecure) insecure=1; shift ;;
     --restart-delay) restart_delay="${2:?}"; shift 2 ;;
+    --watchdog) watchdog="${2:?}"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
@@ -77,6 +87,7 @@ fi
 if [[ -z "$domain" ]]; then domain=$(( 10 + RANDOM % 200 )); fi
 [[ "$restart_delay" =~ ^[0-9]+([.][0-9]+)?$ ]] || die "--restart-delay must be seconds >= 0, got '$restart_delay'"
 [[ "$domain" =~ ^[0-9]+$ && "$domain" -le 232 ]] || die "--domain must be 0..232, got '$domain'"
+[[ "$watchdog" =~ ^[0-9]+$ ]] || die "--watchdog must be whole seconds >= 0, got '$watchdog'"
 
 common=(--domain "$domain" --qos "$qos" --profile "$profile")
 [[ -n "$config" ]] && common+=(--config "$config")
@@ -123,6 +134,11 @@ if [[ $resume -eq 1 ]]; then
 fi
 mkdir -p "$run_dir/logs" "$run_dir/monitor" || die "cannot create $run_dir"
 logs="$run_dir/logs"
+
+# Shared-memory port and segment files whose owner is dead (a SIGKILLed process's, of this run or
+# an earlier one): Fast DDS would otherwise reuse them (docs/DDS.md "Known problems").
+shm_clean() { command -v fastdds >/dev/null 2>&1 && fastdds shm clean >/dev/null 2>&1; return 0; }
+shm_clean
 
 pids=() names=() cmds=()
 start() {  # start NAME CMD... : own process group, so a terminal Ctrl-C reaches only this script
@@ -183,6 +199,47 @@ else
   view_pid=$!
 fi
 
+# The watchdog (--watchdog): judged every 2 s from the last rows and the ages of the monitor's CSVs.
+wd_sig="" wd_progress=$SECONDS wd_started=0 wd_turn=0 wd_next=0
+csv_last() {  # csv_last FILE COLUMN: that column of the last row
+  local c; c=$(head -n 1 "$1" 2>/dev/null | tr ',' '\n' | grep -n -x "$2" | cut -d: -f1)
+  [[ -n "$c" ]] && tail -n 1 "$1" | cut -d, -f"$c"
+}
+age_of() { local m; m=$(stat -c %Y "$1" 2>/dev/null) || { echo 0; return; }; echo $(( $(date +%s) - m )); }
+watchdog_restart() {  # watchdog_restart NAME REASON: SIGKILL it; the loop below restarts it
+  local i
+  for i in "${!names[@]}"; do
+    [[ "${names[$i]}" == "$1" && -n "${pids[$i]}" ]] || continue
+    echo "launch.sh: watchdog: $2; restarting the $1" >&2
+    kill -KILL "${pids[$i]}" 2>/dev/null
+  done
+}
+watchdog_check() {
+  [[ $watchdog -gt 0 && $SECONDS -ge $wd_next ]] || return 0
+  wd_next=$(( SECONDS + 2 ))
+  local mon="$run_dir/monitor" upd ins
+  upd=$(csv_last "$mon/learner.csv" updates); ins=$(csv_last "$mon/replay.csv" inserted)
+  [[ -n "$upd" && "$upd" =~ ^[0-9]+$ && "$upd" -gt 0 ]] && wd_started=1
+  if [[ $wd_started -eq 0 || "$upd/$ins" != "$wd_sig" ]]; then wd_sig="$upd/$ins"; wd_progress=$SECONDS; fi
+  [[ $wd_started -eq 1 ]] || return 0  # warm-up: nothing to judge yet
+  local la ra aa victim="" why=""
+  la=$(age_of "$mon/learner.csv"); ra=$(age_of "$mon/replay.csv"); aa=$(age_of "$mon/actors.csv")
+  if [[ $la -gt $watchdog && $ra -gt $watchdog && $aa -gt $watchdog ]]; then
+    victim=monitor why="the monitor wrote no stats for ${la} s"
+  elif [[ $la -gt $watchdog ]]; then
+    victim=learner why="no learner stats for ${la} s"
+  elif [[ $ra -gt $watchdog ]]; then
+    victim=replay why="no replay stats for ${ra} s"
+  elif [[ $(( SECONDS - wd_progress )) -gt $watchdog ]]; then
+    victim=replay; [[ $(( wd_turn % 2 )) -eq 1 ]] && victim=learner
+    wd_turn=$(( wd_turn + 1 ))
+    why="no update and no insert for $(( SECONDS - wd_progress )) s (updates $upd, inserted $ins)"
+  fi
+  [[ -n "$victim" ]] || return 0
+  watchdog_restart "$victim" "$why"
+  wd_progress=$SECONDS wd_next=$(( SECONDS + watchdog ))  # the restarted process's time to recover
+}
+
 # Wait for the learner to finish, a process to fail, or a signal.
 status=0 failed=""
 while true; do
@@ -222,10 +279,12 @@ while true; do
       break 2
     fi
   done
+  watchdog_check
   sleep 0.2
 done
 [[ -n "$view_pid" ]] && { kill -TERM "$view_pid" 2>/dev/null; wait "$view_pid" 2>/dev/null; }
 stop_all
+shm_clean
 if [[ -n "$failed" ]]; then
   echo "launch.sh: $failed (log: $logs); stopped the run" >&2
   status=1

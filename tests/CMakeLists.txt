@@ -81,6 +81,10 @@ set_tests_properties(fault_actor_kill PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_s
 # launch.sh's restart policy: an error exit (1) is restarted, a configuration error (2) stops the run.
 add_test(NAME fault_launch_policy COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/launch_policy_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(fault_launch_policy PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+# Ten seeded random faults of every role in one run (issue 12): it must finish by itself, count
+# steps once, keep its history and leave no shared-memory files (fault/chaos_test.sh).
+add_test(NAME fault_chaos COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/chaos_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(fault_chaos PROPERTIES TIMEOUT 420 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 # kill -9 the learner (resumes from its checkpoint; actors fly on, or pause with PAUSE) or the
 # replay (reloads its snapshot); an actor stopped with SIGSTOP is reported silent by the
 # learner (fault/process_kill_test.sh).
@@ -154,5 +158,9 @@ skyforge_test(resume_trainer_exact SOURCES resume/trainer_resume_test.cpp DEPS s
 add_test(NAME resume_train_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume/train_resume_test.sh $<TARGET_FILE:skyforge_train>
          $<TARGET_FILE:protobuf::protoc> ${PROJECT_SOURCE_DIR}/common/proto)
 set_tests_properties(resume_train_cli PROPERTIES TIMEOUT 240)
+# The replay process's streamed snapshots: reloaded whole, refused under a config that changes
+# their meaning, a corrupt newest one skipped (resume/replay_snapshot_test.sh).
+add_test(NAME resume_replay_snapshot COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume/replay_snapshot_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(resume_replay_snapshot PROPERTIES TIMEOUT 120 RESOURCE_LOCK dds_shm)
 add_subdirectory(netns)
 add_subdirectory(soak)

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include <google/protobuf/util/message_differencer.h>
+#include <spdlog/spdlog.h>
 
 namespace skyforge {
 namespace {
@@ -37,8 +38,10 @@ void fsync_dir(const std::filesystem::path& dir) {
 
 }  // namespace
 
-std::uint32_t crc32c(std::string_view bytes) {
-  std::uint32_t c = 0xFFFFFFFFu;
+std::uint32_t crc32c(std::string_view bytes) { return crc32c_extend(0, bytes); }
+
+std::uint32_t crc32c_extend(std::uint32_t crc, std::string_view bytes) {
+  std::uint32_t c = crc ^ 0xFFFFFFFFu;
   std::size_t i = 0;
 #if defined(__SSE4_2__)
   // The SSE4.2 crc32 instruction computes exactly this polynomial, 8 bytes at a time.
@@ -84,6 +87,89 @@ void open_checkpoint(std::string_view bytes, std::string_view kind, google::prot
                           ", recorded " + std::to_string(f.crc32c()));
   if (!payload.ParseFromString(f.payload()))
     throw CheckpointError(source + ": the " + std::string(kind) + " checkpoint payload does not parse");
+}
+
+void append_varint(std::string& out, std::uint64_t v) {
+  while (v >= 0x80) {
+    out.push_back(static_cast<char>((v & 0x7F) | 0x80));
+    v >>= 7;
+  }
+  out.push_back(static_cast<char>(v));
+}
+
+std::size_t varint_size(std::uint64_t v) {
+  std::size_t n = 1;
+  while (v >= 0x80) {
+    v >>= 7;
+    ++n;
+  }
+  return n;
+}
+
+std::string length_delimited_key(int field, std::uint64_t length) {
+  std::string out;
+  append_varint(out, (static_cast<std::uint64_t>(field) << 3) | 2u);
+  append_varint(out, length);
+  return out;
+}
+
+// The envelope (CheckpointFile) in field order, as protobuf serialises it: kind (1),
+// schema_version (2), the payload's key and length (3), the payload, the CRC-32C (4, fixed32).
+SealedFileWriter::SealedFileWriter(std::string path, std::string_view kind, std::uint64_t payload_size)
+    : path_(std::move(path)), tmp_(path_ + ".tmp"), size_(payload_size) {
+  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw std::runtime_error("cannot write '" + tmp_ + "': " + errno_text());
+  std::string head = length_delimited_key(1, kind.size());
+  head += kind;
+  head.push_back(static_cast<char>((2 << 3) | 0));
+  append_varint(head, kCheckpointSchemaVersion);
+  head += length_delimited_key(3, payload_size);
+  put(head);
+}
+
+SealedFileWriter::~SealedFileWriter() {
+  if (fd_ < 0) return;
+  ::close(fd_);
+  ::unlink(tmp_.c_str());
+}
+
+void SealedFileWriter::put(std::string_view bytes) {
+  std::size_t off = 0;
+  while (off < bytes.size()) {
+    const ssize_t w = ::write(fd_, bytes.data() + off, bytes.size() - off);
+    if (w < 0 && errno == EINTR) continue;
+    if (w < 0) throw std::runtime_error("cannot write '" + tmp_ + "': " + errno_text());
+    off += static_cast<std::size_t>(w);
+  }
+}
+
+void SealedFileWriter::write(std::string_view payload_bytes) {
+  if (written_ + payload_bytes.size() > size_)
+    throw CheckpointError(path_ + ": the payload is longer than the " + std::to_string(size_) + " bytes announced");
+  crc_ = crc32c_extend(crc_, payload_bytes);
+  written_ += payload_bytes.size();
+  put(payload_bytes);
+}
+
+void SealedFileWriter::commit() {
+  if (written_ != size_)
+    throw CheckpointError(path_ + ": " + std::to_string(written_) + " payload bytes written, " +
+                          std::to_string(size_) + " announced");
+  char tail[5] = {static_cast<char>((4 << 3) | 5)};
+  for (int k = 0; k < 4; ++k) tail[1 + k] = static_cast<char>((crc_ >> (8 * k)) & 0xFFu);
+  put(std::string_view(tail, 5));
+  if (::fsync(fd_) != 0) throw std::runtime_error("cannot flush '" + tmp_ + "': " + errno_text());
+  const int fd = fd_;
+  fd_ = -1;
+  if (::close(fd) != 0) {
+    ::unlink(tmp_.c_str());
+    throw std::runtime_error("cannot close '" + tmp_ + "': " + errno_text());
+  }
+  if (std::rename(tmp_.c_str(), path_.c_str()) != 0) {
+    ::unlink(tmp_.c_str());
+    throw std::runtime_error("cannot rename '" + tmp_ + "' to '" + path_ + "': " + errno_text());
+  }
+  fsync_dir(std::filesystem::path(path_).parent_path());
 }
 
 void write_file_atomic(const std::string& path, std::string_view bytes) {
@@ -186,6 +272,32 @@ std::string resolve_resume_path(const std::string& path, const std::string& pref
   throw CheckpointError("--resume " + path + ": no " + prefix + "<n>.ckpt checkpoint in it or in its checkpoints/");
 }
 
+std::string read_resume_checkpoint(const std::string& path, const std::string& prefix, std::string_view kind,
+                                   google::protobuf::MessageLite& payload) {
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(path, ec)) {
+    read_checkpoint(path, kind, payload);
+    return path;
+  }
+  resolve_resume_path(path, prefix);  // the errors for no directory and no checkpoint in it
+  std::vector<std::pair<std::uint64_t, std::string>> all;
+  for (const auto& dir : {std::filesystem::path(path) / "checkpoints", std::filesystem::path(path)}) {
+    all = CheckpointRotation(dir, prefix, 1).list();
+    if (!all.empty()) break;
+  }
+  std::string reasons;
+  for (auto it = all.rbegin(); it != all.rend(); ++it) {
+    try {
+      read_checkpoint(it->second, kind, payload);
+      return it->second;
+    } catch (const CheckpointError& e) {
+      spdlog::warn("--resume: {} is not usable ({}); trying the checkpoint before it", it->second, e.what());
+      reasons += std::string(reasons.empty() ? "" : "; ") + e.what();
+    }
+  }
+  throw CheckpointError("--resume " + path + ": no usable " + prefix + "<n>.ckpt checkpoint (" + reasons + ")");
+}
+
 void check_resume_config(const config::Experiment& saved, const config::Experiment& now) {
   auto strip = [](config::Experiment c) {
     auto* t = c.mutable_trainer();
@@ -209,7 +321,7 @@ void check_resume_config(const config::Experiment& saved, const config::Experime
   diff.ReportDifferencesToString(&report);
   if (!diff.Compare(a, b)) {
     const std::string first = report.substr(0, report.find('\n'));
-    throw CheckpointError("the checkpoint was written under a different config; resuming would change what its state "
+    throw ConfigMismatch("the checkpoint was written under a different config; resuming would change what its state "
                           "means (" + first + "); resume with the checkpoint's own config (the run's config.pbtxt)");
   }
 }

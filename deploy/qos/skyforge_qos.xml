@@ -6,8 +6,11 @@
      - weights and stage: RELIABLE + TRANSIENT_LOCAL + KEEP_LAST 1, so a late-joining actor
        gets the current ones at once; big-sample history bounded to one;
      - stats: BEST_EFFORT + KEEP_LAST 1 (monitoring; a lost sample is replaced by the next);
-     - transports: shared memory with a 16 MiB segment and a 4096-message port queue, plus UDPv4
-       with 4 MiB buffers (kept for DDS tools and other hosts), restricted to loopback here. -->
+     - transports: UDPv4 with 4 MiB buffers, restricted to loopback for one host
+       (skyforge_local); shared memory (16 MiB segment, 4096-message port queue) only where a
+       profile asks for it (skyforge_local_shm, and between the processes of one host in
+       skyforge_lan / skyforge_ds_client). Why the default has no shared memory: docs/DDS.md,
+       "A restarted process that cannot reach its peers". -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
@@ -37,7 +40,29 @@
       </transport_descriptor>
     </transport_descriptors>
 
+    <!-- One host: UDP over loopback only. Fast DDS 2.9's shared-memory transport cannot survive
+         a SIGKILLed process that is restarted (its peers keep writing into the port segment the
+         restarted process replaced; docs/DDS.md), and restarting killed processes is how a
+         Skyforge run recovers; loopback UDP carried 3.9 M transitions/s against 4.0 M/s. -->
     <participant profile_name="skyforge_local" is_default_profile="true">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>skyforge_udp_loopback</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>4</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- One host over shared memory (plus UDP loopback): what skyforge_local was before
+         2026-12-18. For benchmarks and runs whose processes are never killed: after a SIGKILL
+         and restart, its peers may never reach the restarted process again. -->
+    <participant profile_name="skyforge_local_shm">
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
@@ -53,8 +78,8 @@
       </rtps>
     </participant>
 
-    <!-- The same participant without shared memory: UDP over loopback only (benchmarks, and
-         what another host or a non-Fast-DDS tool sees). -->
+    <!-- UDP over loopback only, under its older name (the same transports as skyforge_local
+         now; kept so scripts that name it go on working). -->
     <participant profile_name="skyforge_udp_only">
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
@@ -127,6 +152,11 @@
       </rtps>
     </participant>
 
+    <!-- Data-sharing is off in every profile. Fast DDS 2.9 turns it on by itself for the bounded
+         types (SampleRequest and the three stats types), each writer then keeps a
+         /dev/shm/fast_datasharing_* segment that no one removes when its process is SIGKILLed
+         (and `fastdds shm clean` does not know them); those messages are a few hundred bytes,
+         so the shared-memory transport carries them as fast. See docs/DDS.md. -->
     <data_writer profile_name="transitions_writer">
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>
@@ -138,6 +168,7 @@
         </resourceLimitsQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability>
           <kind>RELIABLE</kind>
           <max_blocking_time><sec>1</sec></max_blocking_time>
@@ -164,6 +195,7 @@
         </resourceLimitsQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
@@ -174,6 +206,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability>
           <kind>RELIABLE</kind>
           <max_blocking_time><sec>1</sec></max_blocking_time>
@@ -189,6 +222,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
@@ -199,6 +233,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
@@ -208,6 +243,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>

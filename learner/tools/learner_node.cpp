@@ -79,8 +79,7 @@ LearnerNode::LearnerNode(const config::Experiment& cfg, const dds::ProcessOption
 // --resume: agent, curriculum, counters and the last normaliser from the checkpoint.
 bool LearnerNode::load_resume(const std::string& path) {
   if (path.empty()) return false;
-  resume_file_ = resolve_resume_path(path, "learner_");
-  read_checkpoint(resume_file_, "learner", ckpt_);
+  resume_file_ = read_resume_checkpoint(path, "learner_", "learner", ckpt_);
   config::Experiment saved;
   if (!google::protobuf::TextFormat::ParseFromString(ckpt_.config(), &saved))
     throw CheckpointError(resume_file_ + ": its config does not parse");
@@ -224,6 +223,10 @@ void LearnerNode::save_state() {
 }
 
 void LearnerNode::run_eval() {
+  // The final evaluation right after the cadence's at the same step would repeat it (eval.csv
+  // would get the same row twice): one evaluation per env-step count, as in skyforge_train.
+  if (env_steps_ == last_eval_step_) return;
+  last_eval_step_ = env_steps_;
   const actor::Policy policy(agent_.actor(), norm_mean_, norm_std_);
   const int current = curriculum_.stage();
   const auto e = sl::evaluate_in_run(cfg_, policy, current);
@@ -250,6 +253,8 @@ void LearnerNode::take_episodes() {
       continue;
     }
     actors_[eb.actor_id()].report(eb.instance(), eb.env_steps());
+    // The run's env steps, as in skyforge_train's episodes.csv (and what --resume trims by).
+    const std::uint64_t run_steps = total_env_steps();
     for (std::size_t i = 0; i < eb.count(); ++i) {
       sim::EpisodeSummary e;
       e.stage = static_cast<int>(eb.stage()[i]);
@@ -260,7 +265,7 @@ void LearnerNode::take_episodes() {
       e.final_distance = eb.final_distance()[i];
       e.settled_error = e.final_distance;  // the wire carries the final distance only
       ++episodes_;
-      rec_.episode(eb.env_steps(), e, static_cast<int>(eb.actor_id()));
+      rec_.episode(run_steps, e, static_cast<int>(eb.actor_id()));
       recent_.add(e);
       if (curriculum_.record(e.stage, e.end == sim::EpisodeEnd::kSuccess)) {
         spdlog::info("curriculum: promoted to {} after {} episodes", cfg_.curriculum().stage(curriculum_.stage()).name(),
@@ -302,18 +307,21 @@ void LearnerNode::check_liveness() {
 
 // ---- from the replay ----
 
-// Keeps requests outstanding. Requests written before the replay's reader matched would be lost
-// (volatile), so none are counted as outstanding while no replay is matched, and requests not
-// answered within distributed.request_timeout_s are sent again (the replay keeps only the newest
-// requests_in_flight, so the repeats add no credit). Long silences are worth a warning.
+// Keeps requests outstanding (learner::RequestCredit): none while no replay is matched, sent at
+// once and then with a short backoff whenever a replay comes or goes until it answers, and
+// again after distributed.request_timeout_s without an answer once answers flow.
 void LearnerNode::request_samples() {
-  const bool matched = request_writer_.matched() > 0 && samples_.matched() > 0;
-  if (const auto r = credit_.check(matched, clock_type::now()); r.now) {
-    if (r.warn)
-      spdlog::warn("no samples from the replay for {:.0f} s: re-sending requests", r.silent_s);
-    else
-      spdlog::debug("no samples from the replay for {:.1f} s: re-sending requests", r.silent_s);
-  }
+  const int writers = samples_.matched(), readers = request_writer_.matched();
+  const bool matched = readers > 0 && writers > 0;
+  const std::uint64_t links = (static_cast<std::uint64_t>(readers) << 32) | static_cast<std::uint32_t>(writers);
+  if (const auto r = credit_.check(matched, links, clock_type::now()); r.rematched)
+    spdlog::debug("learner: the replay matching changed ({} reader(s), {} writer(s)): requests sent again", readers,
+                  writers);
+  else if (r.now && r.warn)
+    spdlog::warn("no samples from the replay for {:.0f} s: re-sending requests", r.silent_s);
+  else if (r.now)
+    spdlog::debug("no samples from the replay for {:.1f} s{}: re-sending requests", r.silent_s,
+                  r.answered ? "" : " (waiting for its first answer)");
   for (std::uint32_t k = credit_.to_send(); matched && k > 0; --k) {
     msg::SampleRequest r;
     r.schema_version(msg::TYPES_VERSION);
@@ -321,6 +329,7 @@ void LearnerNode::request_samples() {
     r.batch_size(batch_size_);
     r.num_batches(dc_.batches_per_request());
     r.learner_version(static_cast<std::uint64_t>(agent_.actor_updates()));
+    r.learner_updates(static_cast<std::uint64_t>(agent_.updates()));
     if (request_writer_.write(r) != dds::WriteResult::kOk) break;
     credit_.sent();
   }

@@ -128,6 +128,7 @@ class LearnerNode {
   bool stop_success_ = false;
 
   std::uint64_t next_request_id_ = 0, weights_at_ = 0;
+  std::uint64_t last_eval_step_ = ~0ull;  // env steps of the last evaluation (run_eval)
   learner::RequestCredit credit_{dc_.requests_in_flight(), dc_.request_timeout_s(), t0_};
   double wait_s_ = 0.0, wait_at_stats_ = 0.0;
   clock_type::time_point next_stats_ = t0_, last_stats_ = t0_;

@@ -54,7 +54,7 @@ void drain(Reader& reader, Sample& sample, std::chrono::milliseconds timeout, Ha
 void add_options(CLI::App& app, Options& o) {
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--qos", o.qos_file, "QoS profile file (default: $SKYFORGE_QOS_FILE or deploy/qos/skyforge_qos.xml)");
-  app.add_option("--profile", o.profile, "Participant QoS profile (skyforge_local, skyforge_udp_only)");
+  app.add_option("--profile", o.profile, "Participant QoS profile (skyforge_local, skyforge_local_shm, skyforge_lan, ...)");
   app.add_option("--csv-dir", o.csv_dir, "Write actors.csv, replay.csv, learner.csv, participants.csv here");
   app.add_option("--refresh", o.refresh_s, "Seconds between terminal refreshes")->check(CLI::Range(0.05, 3600.0));
   app.add_option("--duration", o.duration_s, "Stop after this many seconds (0 = until SIGINT/SIGTERM)")
@@ -92,7 +92,7 @@ CsvWriter::Mode MonitorCsv::mode_for(const std::filesystem::path& path, const st
 }
 
 MonitorCsv::MonitorCsv(const std::filesystem::path& path, std::vector<std::string> columns) try
-    : csv_(path.string(), columns, mode_for(path, columns)) {
+    : mode_(mode_for(path, columns)), csv_(path.string(), columns, mode_) {
 } catch (const CsvError& e) {
   throw UsageError(e.what());
 }
@@ -114,6 +114,9 @@ MonitorNode::MonitorNode(const Options& o)
     learner_csv_ = std::make_unique<MonitorCsv>(dir / "learner.csv", csv_columns<msg::LearnerStats>());
     participants_csv_ = std::make_unique<MonitorCsv>(dir / "participants.csv",
                                                      std::vector<std::string>{"t_s", "guid", "name", "status"});
+    // The restart marker: the rows after it (in every file) are the new monitor's, t_s from 0.
+    if (participants_csv_->appended())
+      participants_csv_->write([](CsvWriter& w) { w.field(0.0).field("-").field("monitor").field("restarted"); });
   }
   spdlog::info("monitor on domain {} (participant profile {}, QoS {}){}", o.domain, o.profile, o.qos_file,
                o.csv_dir.empty() ? std::string() : ", CSV in " + o.csv_dir);

@@ -100,6 +100,8 @@ class DiscoveryListener : public eprosima::fastdds::dds::DomainParticipantListen
 class MonitorCsv {
  public:
   MonitorCsv(const std::filesystem::path& path, std::vector<std::string> columns);
+  // Whether the file already held rows of an earlier monitor (this one appends to them).
+  bool appended() const { return mode_ == CsvWriter::Mode::kAppend; }
   template <class Fill>
   void write(Fill&& fill) {
     if (failed_) return;
@@ -115,6 +117,7 @@ class MonitorCsv {
 
  private:
   static CsvWriter::Mode mode_for(const std::filesystem::path& path, const std::vector<std::string>& columns);
+  CsvWriter::Mode mode_;
   CsvWriter csv_;
   bool failed_ = false;
 };

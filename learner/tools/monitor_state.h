@@ -24,6 +24,7 @@ template <class F>
 void fields(const msg::ActorStats& s, F&& f) {
   f("schema_version", s.schema_version());
   f("actor_id", s.actor_id());
+  f("instance", s.instance());  // random per actor process start
   f("steps_per_second", s.steps_per_second());
   f("env_steps", s.env_steps());
   f("episodes", s.episodes());

@@ -58,8 +58,7 @@ Setup resolve(TrainOptions o) {
   if (o.steps_given) o.sets.push_back("trainer { total_steps: " + std::to_string(o.steps) + " }");
   Setup s;
   if (!o.resume_path.empty()) {
-    s.resume_file = resolve_resume_path(o.resume_path, "state_");
-    read_checkpoint(s.resume_file, "trainer", s.ckpt);
+    s.resume_file = read_resume_checkpoint(o.resume_path, "state_", "trainer", s.ckpt);
     std::vector<std::string> layered{s.ckpt.config()};
     if (!o.config_path.empty()) layered.push_back(read_file(o.config_path));
     layered.insert(layered.end(), o.sets.begin(), o.sets.end());

@@ -422,8 +422,12 @@ ReplayConfig replay_config(const config::Replay& cfg, int obs_dim, int action_di
   return r;
 }
 
-config::ReplayState ReplayBuffer::save_state() const {
+config::ReplayState ReplayBuffer::save_header() const {
   std::lock_guard lock(mu_);
+  return header_locked();
+}
+
+config::ReplayState ReplayBuffer::header_locked() const {
   config::ReplayState s;
   s.set_capacity(cfg_.capacity);
   s.set_obs_dim(cfg_.obs_dim);
@@ -431,6 +435,45 @@ config::ReplayState ReplayBuffer::save_state() const {
   s.set_prioritized(cfg_.prioritized);
   s.set_next(next_);
   s.set_size(size_);
+  s.set_max_priority(max_priority_);
+  s.set_inserted(stats_.inserted);
+  s.set_sampled(stats_.sampled);
+  s.set_insert_waits(stats_.insert_waits);
+  s.set_sample_waits(stats_.sample_waits);
+  return s;
+}
+
+void ReplayBuffer::save_chunk(std::uint64_t first, std::uint64_t count, config::ReplayChunk& out) const {
+  out.Clear();
+  out.set_first_slot(first);
+  out.set_count(count);
+  const auto od = static_cast<std::size_t>(cfg_.obs_dim), ad = static_cast<std::size_t>(cfg_.action_dim);
+  auto range = [&](const std::vector<float>& v, std::size_t dim, google::protobuf::RepeatedField<float>* to) {
+    to->Add(v.begin() + static_cast<std::ptrdiff_t>(first * dim), v.begin() + static_cast<std::ptrdiff_t>((first + count) * dim));
+  };
+  std::lock_guard lock(mu_);
+  if (first + count > size_) throw std::out_of_range("replay chunk beyond the stored transitions");
+  range(obs_, od, out.mutable_obs());
+  range(action_, ad, out.mutable_action());
+  range(reward_, 1, out.mutable_reward());
+  range(next_obs_, od, out.mutable_next_obs());
+  range(done_, 1, out.mutable_done());
+  if (cfg_.prioritized)
+    for (std::uint64_t i = first; i < first + count; ++i) out.add_priority(tree_.get(i));
+}
+
+std::size_t ReplayBuffer::chunk_byte_size(std::uint64_t first, std::uint64_t count) const {
+  // Key (1 byte: fields 1-8) + varint for the two counters; key + length + data for each
+  // non-empty packed array.
+  auto packed = [](std::uint64_t bytes) { return bytes == 0 ? 0 : 1 + varint_size(bytes) + bytes; };
+  const auto od = static_cast<std::uint64_t>(cfg_.obs_dim), ad = static_cast<std::uint64_t>(cfg_.action_dim);
+  return 1 + varint_size(first) + 1 + varint_size(count) + 2 * packed(4 * count * od) + packed(4 * count * ad) +
+         2 * packed(4 * count) + (cfg_.prioritized ? packed(8 * count) : 0);
+}
+
+config::ReplayState ReplayBuffer::save_state() const {
+  std::lock_guard lock(mu_);
+  config::ReplayState s = header_locked();
   const auto od = static_cast<std::size_t>(cfg_.obs_dim), ad = static_cast<std::size_t>(cfg_.action_dim);
   s.mutable_obs()->Add(obs_.begin(), obs_.begin() + static_cast<std::ptrdiff_t>(size_ * od));
   s.mutable_action()->Add(action_.begin(), action_.begin() + static_cast<std::ptrdiff_t>(size_ * ad));
@@ -439,12 +482,45 @@ config::ReplayState ReplayBuffer::save_state() const {
   s.mutable_done()->Add(done_.begin(), done_.begin() + static_cast<std::ptrdiff_t>(size_));
   if (cfg_.prioritized)
     for (std::size_t i = 0; i < size_; ++i) s.add_priority(tree_.get(i));
-  s.set_max_priority(max_priority_);
-  s.set_inserted(stats_.inserted);
-  s.set_sampled(stats_.sampled);
-  s.set_insert_waits(stats_.insert_waits);
-  s.set_sample_waits(stats_.sample_waits);
   return s;
+}
+
+// One range of a state's transitions (a ReplayState's flat arrays or a ReplayChunk: the same
+// field names): sizes of `count` transitions, finite values, priorities >= 0.
+template <class Range>
+void ReplayBuffer::check_range(const Range& r, std::uint64_t count) const {
+  auto fail = [](const std::string& why) { throw CheckpointError("replay state: " + why); };
+  const auto od = static_cast<std::uint64_t>(cfg_.obs_dim), ad = static_cast<std::uint64_t>(cfg_.action_dim);
+  if (static_cast<std::uint64_t>(r.obs_size()) != count * od ||
+      static_cast<std::uint64_t>(r.next_obs_size()) != count * od ||
+      static_cast<std::uint64_t>(r.action_size()) != count * ad || static_cast<std::uint64_t>(r.reward_size()) != count ||
+      static_cast<std::uint64_t>(r.done_size()) != count ||
+      (cfg_.prioritized && static_cast<std::uint64_t>(r.priority_size()) != count))
+    fail("array sizes do not match its size of " + std::to_string(count) + " transitions");
+  auto finite = [](const auto& field) {
+    return std::all_of(field.begin(), field.end(), [](auto v) { return std::isfinite(v); });
+  };
+  if (!finite(r.obs()) || !finite(r.next_obs()) || !finite(r.action()) || !finite(r.reward()) || !finite(r.done()))
+    fail("non-finite transition values");
+  if (cfg_.prioritized &&
+      (!finite(r.priority()) || std::any_of(r.priority().begin(), r.priority().end(), [](double p) { return p < 0; })))
+    fail("invalid priorities");
+}
+
+template <class Range>
+void ReplayBuffer::copy_range_locked(const Range& r, std::uint64_t first) {
+  const auto od = static_cast<std::size_t>(cfg_.obs_dim), ad = static_cast<std::size_t>(cfg_.action_dim);
+  const auto at = [](std::vector<float>& v, std::size_t slot, std::size_t dim) {
+    return v.begin() + static_cast<std::ptrdiff_t>(slot * dim);
+  };
+  std::copy(r.obs().begin(), r.obs().end(), at(obs_, first, od));
+  std::copy(r.action().begin(), r.action().end(), at(action_, first, ad));
+  std::copy(r.reward().begin(), r.reward().end(), at(reward_, first, 1));
+  std::copy(r.next_obs().begin(), r.next_obs().end(), at(next_obs_, first, od));
+  std::copy(r.done().begin(), r.done().end(), at(done_, first, 1));
+  if (!cfg_.prioritized) return;
+  if (first == 0) tree_ = SumTree(cfg_.capacity);
+  for (int i = 0; i < r.priority_size(); ++i) tree_.set(first + static_cast<std::uint64_t>(i), r.priority(i));
 }
 
 void ReplayBuffer::restore_state(const config::ReplayState& s) {
@@ -461,30 +537,30 @@ void ReplayBuffer::restore_state(const config::ReplayState& s) {
   if (s.inserted() < n) fail("inserted " + std::to_string(s.inserted()) + " is below its size of " + std::to_string(n));
   if (s.capacity() > cfg_.capacity)
     fail("capacity " + std::to_string(s.capacity()) + " is larger than this replay's " + std::to_string(cfg_.capacity));
-  const auto od = static_cast<std::uint64_t>(cfg_.obs_dim), ad = static_cast<std::uint64_t>(cfg_.action_dim);
-  if (static_cast<std::uint64_t>(s.obs_size()) != n * od || static_cast<std::uint64_t>(s.next_obs_size()) != n * od ||
-      static_cast<std::uint64_t>(s.action_size()) != n * ad || static_cast<std::uint64_t>(s.reward_size()) != n ||
-      static_cast<std::uint64_t>(s.done_size()) != n ||
-      (cfg_.prioritized && static_cast<std::uint64_t>(s.priority_size()) != n))
-    fail("array sizes do not match its size of " + std::to_string(n) + " transitions");
-  auto finite = [](const auto& field) {
-    return std::all_of(field.begin(), field.end(), [](auto v) { return std::isfinite(v); });
-  };
-  if (!finite(s.obs()) || !finite(s.next_obs()) || !finite(s.action()) || !finite(s.reward()) || !finite(s.done()))
-    fail("non-finite transition values");
-  if (cfg_.prioritized &&
-      (!finite(s.priority()) || std::any_of(s.priority().begin(), s.priority().end(), [](double p) { return p < 0; }) ||
-       !(s.max_priority() > 0) || !std::isfinite(s.max_priority())))
-    fail("invalid priorities");
+  // The transitions: the flat arrays (one range from slot 0) or the chunks, contiguous from 0.
+  if (s.chunks_size() > 0) {
+    if (s.obs_size() != 0 || s.action_size() != 0 || s.reward_size() != 0 || s.next_obs_size() != 0 ||
+        s.done_size() != 0 || s.priority_size() != 0)
+      fail("both flat arrays and chunks");
+    std::uint64_t slot = 0;
+    for (const auto& c : s.chunks()) {
+      if (c.first_slot() != slot || c.count() > n - slot)
+        fail("chunk at slot " + std::to_string(c.first_slot()) + " of " + std::to_string(c.count()) +
+             " transitions does not continue at slot " + std::to_string(slot) + " of " + std::to_string(n));
+      check_range(c, c.count());
+      slot += c.count();
+    }
+    if (slot != n) fail("chunks cover " + std::to_string(slot) + " of its " + std::to_string(n) + " transitions");
+  } else {
+    check_range(s, n);
+  }
+  if (cfg_.prioritized && (!(s.max_priority() > 0) || !std::isfinite(s.max_priority()))) fail("invalid priorities");
   std::lock_guard lock(mu_);
-  std::copy(s.obs().begin(), s.obs().end(), obs_.begin());
-  std::copy(s.action().begin(), s.action().end(), action_.begin());
-  std::copy(s.reward().begin(), s.reward().end(), reward_.begin());
-  std::copy(s.next_obs().begin(), s.next_obs().end(), next_obs_.begin());
-  std::copy(s.done().begin(), s.done().end(), done_.begin());
+  if (s.chunks_size() > 0)
+    for (const auto& c : s.chunks()) copy_range_locked(c, c.first_slot());
+  else
+    copy_range_locked(s, 0);
   if (cfg_.prioritized) {
-    tree_ = SumTree(cfg_.capacity);
-    for (std::uint64_t i = 0; i < n; ++i) tree_.set(i, s.priority(static_cast<int>(i)));
     max_priority_ = s.max_priority();
     // Generations are not saved: a restarted replay is a new instance, so no sample taken
     // before names its items. The restored ones get distinct numbers below every new insert's.

@@ -1,5 +1,6 @@
 #include "replay_node.h"
 
+#include <google/protobuf/text_format.h>
 #include <spdlog/spdlog.h>
 
 #include <malloc.h>
@@ -25,8 +26,28 @@ replay::FlowGate::Config gate_config(const config::Distributed& dc) {
   g.limits.max_backlog = dc.max_update_backlog();
   g.liveness_timeout_s = dc.liveness_timeout_s();
   g.keep_flying = dc.on_learner_loss() == config::Distributed::KEEP_FLYING;
-  g.outage_cap = 4 * dc.max_update_backlog();
+  g.outage_backlog = dc.outage_update_backlog();
+  g.forgive_beyond = g.outage_backlog == 0 ? 4 * dc.max_update_backlog() : 0;
   return g;
+}
+
+// A snapshot holds transitions, priorities and a schedule that mean something only under the
+// config that wrote them (capacity, n-step, batch size, updates per step...): the same rule as
+// the learner's --resume. Snapshots written before the config was recorded carry none.
+void check_snapshot_config(const config::ReplaySnapshot& snap, const config::Experiment& now,
+                           const std::string& path) {
+  if (!snap.has_config()) {
+    spdlog::warn("replay: {} records no config; reloading it unchecked", path);
+    return;
+  }
+  config::Experiment saved;
+  if (!google::protobuf::TextFormat::ParseFromString(snap.config(), &saved))
+    throw CheckpointError(path + ": its config does not parse");
+  try {
+    check_resume_config(saved, now);
+  } catch (const ConfigMismatch& e) {
+    throw ConfigMismatch(path + ": " + e.what() + " (or start the replay with --fresh to discard its snapshots)");
+  }
 }
 
 replay::ReplayConfig replay_config_of(const config::Experiment& cfg) {
@@ -40,7 +61,7 @@ replay::ReplayConfig replay_config_of(const config::Experiment& cfg) {
 SampleServer::SampleServer(dds::Participant& p, replay::ReplayBuffer& buffer, Shared& sh, std::uint64_t seed,
                            std::size_t max_pending, std::uint64_t instance)
     : requests_(p), batches_(p), priorities_(p), buffer_(buffer), sh_(sh), instance_(instance), rng_(seed),
-      pending_(max_pending) {}
+      pending_(max_pending), max_pending_(max_pending) {}
 
 bool SampleServer::from_learner(const PeerId& from, const char* what) {
   const auto& peer = binding_.peer();
@@ -78,7 +99,16 @@ void SampleServer::take_requests() {
     if (!from_learner(from, "sample request")) continue;
     pending_.push(req);  // the newest requests_in_flight are kept (RequestQueue)
     std::lock_guard<std::mutex> lock(sh_.mu);
-    sh_.learner_version = std::max(sh_.learner_version, req.learner_version());
+    const std::uint64_t served = sh_.served;
+    // (Twice the credit: re-sent requests can be answered as well as the ones they repeat.)
+    sh_.served = replay::served_for_learner(served, sh_.forgiven, req.learner_updates(),
+                                            2 * max_pending_ * req.num_batches());
+    if (sh_.served < served) {
+      sh_.reowed += served - sh_.served;
+      spdlog::info("replay: the learner reports {} updates, {} served: {} owed again (it resumed from a checkpoint)",
+                   req.learner_updates(), served, served - sh_.served);
+    }
+    sh_.learner_version = req.learner_version();  // a resumed learner's may be lower
     sh_.gate.learner_heard(clock_type::now());
   }
 }
@@ -97,7 +127,9 @@ std::uint32_t SampleServer::claim_batches() {
   sh_.cv.wait_for(lock, ms(20), [&] { return sh_.schedule.scheduled() > sh_.served; });
   // Updates owed while no learner was there are capped (FlowGate): a returning learner resumes
   // the data-to-update ratio instead of replaying the whole outage.
+  const std::uint64_t before = sh_.served;
   sh_.served = sh_.gate.served_for_return(sh_.schedule.scheduled(), sh_.served);
+  sh_.forgiven += sh_.served - before;
   const std::uint32_t k = Requests::claim(sh_.schedule.scheduled(), sh_.served, pending_.front().num_batches());
   if (k == 0) {
     sh_.gate.learner_heard(clock_type::now());  // its request waits for data: the learner is there
@@ -206,16 +238,20 @@ std::unique_ptr<CheckpointRotation> ReplayNode::open_snapshots() {
     try {
       const auto t_load = clock_type::now();
       read_checkpoint(it->second, "replay", snap);
+      check_snapshot_config(snap, cfg_, it->second);
       buffer_.restore_state(snap.replay());
       sh_.schedule.restore_state(snap.schedule());
       load_normalizer(snap.normalizer(), sh_.normalizer, "replay normalizer");
       sh_.served = snap.served_updates();
+      sh_.forgiven = snap.forgiven_updates();
       sh_.episodes = snap.episodes();
       restored_rejected_ = snap.rejected();
       seqs_.restore(snap.actors());
       spdlog::info("replay: reloaded {} ({} transitions, {} inserted in all, {} updates served) in {:.0f} ms",
                    it->second, buffer_.size(), buffer_.stats().inserted, sh_.served, 1e3 * seconds_since(t_load));
       break;
+    } catch (const ConfigMismatch&) {
+      throw;  // every older snapshot has the same config: not a corruption to step over
     } catch (const CheckpointError& e) {
       spdlog::error("replay: cannot reload {}: {}", it->second, e.what());
       if (std::next(it) == all.rend())
@@ -268,19 +304,19 @@ std::pair<bool, std::uint64_t> ReplayNode::accepting() {
 
 // The state is copied here (the ingest thread owns the schedule, normaliser and sequence
 // numbers; the buffer copy holds its lock briefly), with the actor positions it holds.
+// The snapshot's moment, taken on the ingest thread: everything but the transitions (the
+// buffer's header, schedule, normaliser, counters) and the actor positions that say which
+// batches it holds. The transitions are streamed from the live buffer afterwards.
 ReplayNode::Snapshot ReplayNode::take_snapshot() {
-  // One message, reused: Clear() keeps the capacity of its arrays, so after the first snapshot
-  // neither thread allocates two buffer copies again (steady resident size).
-  if (!snap_buf_) snap_buf_ = std::make_shared<config::ReplaySnapshot>();
-  auto snap = snap_buf_;
-  snap->Clear();
+  auto snap = std::make_shared<config::ReplaySnapshot>();
   snap->set_config(to_text(cfg_));
-  *snap->mutable_replay() = buffer_.save_state();
+  *snap->mutable_replay() = buffer_.save_header();
   {
     std::lock_guard<std::mutex> lock(sh_.mu);
     *snap->mutable_schedule() = sh_.schedule.save_state();
     *snap->mutable_normalizer() = save_normalizer(sh_.normalizer);
     snap->set_served_updates(sh_.served);
+    snap->set_forgiven_updates(sh_.forgiven);
     snap->set_episodes(sh_.episodes);
     snap->set_rejected(rejected_locked());
   }
@@ -289,19 +325,49 @@ ReplayNode::Snapshot ReplayNode::take_snapshot() {
   return {snap, positions};
 }
 
+// Streams the snapshot to disk (SealedFileWriter): the small fields, then the buffer's header
+// and its transitions as ReplayChunks of kSnapshotChunkSlots slots, each copied under the
+// buffer's lock and written before the next is copied. Peak memory: the buffer plus one chunk.
 void ReplayNode::write_snapshot(const Snapshot& s) {
+  constexpr std::uint64_t kSnapshotChunkSlots = 8192;
   const auto t_w = clock_type::now();
-  const std::string path = snapshots_->path(s.first->replay().inserted());
-  write_checkpoint(path, "replay", *s.first);
+  const config::ReplayState& head = s.first->replay();
+  const std::string path = snapshots_->path(head.inserted());
+  config::ReplaySnapshot rest = *s.first;
+  rest.clear_replay();
+  const std::string rest_bytes = rest.SerializeAsString(), head_bytes = head.SerializeAsString();
+  const std::uint64_t n = head.size();
+  std::uint64_t replay_size = head_bytes.size();
+  for (std::uint64_t first = 0; first < n; first += kSnapshotChunkSlots) {
+    const std::uint64_t c = buffer_.chunk_byte_size(first, std::min(kSnapshotChunkSlots, n - first));
+    replay_size += length_delimited_key(18, c).size() + c;
+  }
+  const std::string replay_key = length_delimited_key(2, replay_size);
+  SealedFileWriter out(path, "replay", rest_bytes.size() + replay_key.size() + replay_size);
+  out.write(rest_bytes);
+  out.write(replay_key);
+  out.write(head_bytes);
+  config::ReplayChunk chunk;  // reused: its arrays keep their capacity
+  std::string bytes;
+  for (std::uint64_t first = 0; first < n; first += kSnapshotChunkSlots) {
+    const std::uint64_t count = std::min(kSnapshotChunkSlots, n - first);
+    buffer_.save_chunk(first, count, chunk);
+    bytes.clear();
+    chunk.AppendToString(&bytes);
+    if (bytes.size() != buffer_.chunk_byte_size(first, count))
+      throw CheckpointError("replay snapshot: a chunk of " + std::to_string(bytes.size()) + " bytes, " +
+                            std::to_string(buffer_.chunk_byte_size(first, count)) + " expected");
+    out.write(length_delimited_key(18, bytes.size()));
+    out.write(bytes);
+  }
+  out.commit();
   snapshots_->prune();
   {
     std::lock_guard<std::mutex> lock(durable_mu_);
     newly_durable_ = *s.second;
   }
-  spdlog::info("replay: snapshot {} ({} transitions) written in {:.0f} ms", path, s.first->replay().size(),
-               1e3 * seconds_since(t_w));
+  spdlog::info("replay: snapshot {} ({} transitions) written in {:.0f} ms", path, n, 1e3 * seconds_since(t_w));
 }
-
 
 // Serialised and written by the writer thread so ingestion continues; a period is skipped while
 // one is being written. One long-lived writer thread: a thread per snapshot can land in another
@@ -493,9 +559,9 @@ void ReplayNode::log_stop() const {
   const double ingest_s = std::chrono::duration<double>(last_insert_ - first_insert_).count();
   const double row_bytes = (2.0 * rc_.obs_dim + rc_.action_dim + 2) * sizeof(float);
   spdlog::info("replay server stopping: {} transitions stored, {} sampled, {} batches rejected, {} refused by the "
-               "limiter, {} capped; ingest {:.0f} transitions/s over {:.1f} s; storage {:.1f} MiB for {} slots ({} B "
-               "each), peak RSS {:.1f} MiB",
-               st.inserted, st.sampled, bad_batches_.total(), refused_, capped_,
+               "limiter, {} capped; {} updates served, {} of them owed again after learner rollbacks; ingest {:.0f} "
+               "transitions/s over {:.1f} s; storage {:.1f} MiB for {} slots ({} B each), peak RSS {:.1f} MiB",
+               st.inserted, st.sampled, bad_batches_.total(), refused_, capped_, sh_.served, sh_.reowed,
                ingest_s > 0 ? static_cast<double>(st.inserted - first_count_) / ingest_s : 0.0, ingest_s,
                row_bytes * static_cast<double>(rc_.capacity) / (1 << 20), rc_.capacity, row_bytes,
                peak_rss_mib());

@@ -67,9 +67,11 @@ struct Shared {
   nn::RunningNormalizer normalizer;  // over every ingested observation (RUNNING mode)
   bool running_norm = false;
   std::vector<double> static_mean, static_std;  // the environment's (STATIC mode)
-  std::uint64_t served = 0;                     // mini-batches sent
+  std::uint64_t served = 0;                     // scheduled updates accounted for: sent, or forgiven
   std::uint64_t episodes = 0;
   std::uint64_t learner_version = 0;            // from the latest request
+  std::uint64_t reowed = 0;                     // served updates owed again (learner rollbacks)
+  std::uint64_t forgiven = 0;                   // of `served`: an outage's debt beyond the cap, never sent
   // The serve thread's counters, copied here for the stats.
   std::uint64_t rejected_requests = 0, rejected_priorities = 0, stale_priorities = 0, foreign_messages = 0;
   std::uint32_t foreign_writers = 0;
@@ -108,6 +110,7 @@ class SampleServer {
   msg::SampleBatch out_;
   using Requests = replay::RequestQueue<msg::SampleRequest>;
   Requests pending_;
+  const std::size_t max_pending_;  // distributed.requests_in_flight
 };
 
 class ReplayNode {
@@ -179,7 +182,6 @@ class ReplayNode {
 
   std::thread server_, snapshot_writer_;
   std::atomic<bool> snapshot_busy_{false};
-  std::shared_ptr<config::ReplaySnapshot> snap_buf_;  // reused by every snapshot
   std::mutex writer_mu_;
   std::condition_variable writer_cv_;
   std::optional<Snapshot> writer_pending_;

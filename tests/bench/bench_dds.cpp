@@ -1,6 +1,6 @@
 // DDS transport throughput for transition batches (64 transitions of obs 13 / action 3 per
 // sample) from a writer participant to a reader participant in this process, over shared
-// memory (skyforge_local) and UDP loopback (skyforge_udp_only), with the project's QoS
+// memory (skyforge_local_shm) and UDP loopback (skyforge_udp_only), with the project's QoS
 // profiles; and weight-message (0.6 MB) round trips. items_per_second = transitions.
 // Run: SKYFORGE_QOS_FILE=deploy/qos/skyforge_qos.xml build/release/tests/bench_dds
 #include <benchmark/benchmark.h>
@@ -75,7 +75,7 @@ void transitions(benchmark::State& state, const char* profile, int offset) {
   state.counters["write_timeouts"] = static_cast<double>(timeouts);
 }
 
-void BM_dds_transitions_shm(benchmark::State& s) { transitions(s, "skyforge_local", 0); }
+void BM_dds_transitions_shm(benchmark::State& s) { transitions(s, "skyforge_local_shm", 0); }
 void BM_dds_transitions_udp(benchmark::State& s) { transitions(s, "skyforge_udp_only", 1); }
 BENCHMARK(BM_dds_transitions_shm)->Arg(1)->Arg(64)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_dds_transitions_udp)->Arg(1)->Arg(64)->UseRealTime()->MinTime(2.0);

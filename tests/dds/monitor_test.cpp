@@ -135,8 +135,10 @@ TEST(Monitor, RecordsStatsRejectsBadVersionExitsCleanly) {
   fs::create_directories(dir);
   const std::string csv_dir = (dir / "csv").string(), out_path = (dir / "stdout.txt").string();
 
+  // Over shared memory (not the default UDP), so that the clean-stop check below has files to check.
   const char* argv[] = {SKYFORGE_MONITOR_BIN, "--quiet", "--csv-dir", csv_dir.c_str(), "--domain", domain_arg.c_str(),
-                        "--qos", SKYFORGE_QOS_FILE, "--duration", "6", "--log-level", "warn", nullptr};
+                        "--qos", SKYFORGE_QOS_FILE, "--profile", "skyforge_local_shm", "--duration", "6",
+                        "--log-level", "warn", nullptr};
   posix_spawn_file_actions_t actions;
   ASSERT_EQ(0, posix_spawn_file_actions_init(&actions));
   ASSERT_EQ(0, posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_path.c_str(),
@@ -153,6 +155,7 @@ TEST(Monitor, RecordsStatsRejectsBadVersionExitsCleanly) {
     DomainOptions o;
     o.domain_id = domain;
     o.profiles_file = SKYFORGE_QOS_FILE;
+    o.participant_profile = "skyforge_local_shm";
     o.name = "skyforge_test";
     Participant p(o);
     Writer<msg::ActorStats, msg::ActorStatsPubSubType> actors(p, kActorStatsTopic, "stats_writer");
@@ -238,7 +241,8 @@ TEST(Monitor, RecordsStatsRejectsBadVersionExitsCleanly) {
   { std::ofstream(actors_csv, std::ios::app) << "1.5,4,0"; }  // a torn row, no newline
   {
     const char* argv2[] = {SKYFORGE_MONITOR_BIN, "--quiet", "--csv-dir", csv_dir.c_str(), "--domain",
-                           domain_arg.c_str(), "--qos", SKYFORGE_QOS_FILE, "--duration", "1", "--log-level", "warn",
+                           domain_arg.c_str(), "--qos", SKYFORGE_QOS_FILE, "--profile", "skyforge_local_shm",
+                           "--duration", "1", "--log-level", "warn",
                            nullptr};
     pid_t pid2 = 0;
     ASSERT_EQ(0, posix_spawn(&pid2, SKYFORGE_MONITOR_BIN, nullptr, nullptr, const_cast<char**>(argv2), environ));
@@ -253,6 +257,10 @@ TEST(Monitor, RecordsStatsRejectsBadVersionExitsCleanly) {
   const std::string text = read_all(actors_csv);
   EXPECT_EQ(text.find("t_s,", 1), std::string::npos) << "a second header was written";
   EXPECT_EQ(text.back(), '\n');
+  bool marked = false;  // the restart marker row: the rows after it are the new monitor's
+  for (const auto& row : read_csv(fs::path(csv_dir) / "participants.csv"))
+    marked = marked || (row.at("name") == "monitor" && row.at("status") == "restarted");
+  EXPECT_TRUE(marked) << read_all(fs::path(csv_dir) / "participants.csv");
 
   // Clean shutdown leaves no shared-memory files behind.
   for (const auto& f : ours) EXPECT_FALSE(fs::exists("/dev/shm/" + f)) << "left behind: /dev/shm/" << f;

@@ -15,7 +15,7 @@ FlowGate::Config config(bool keep_flying) {
   c.limits.max_backlog = 600;
   c.liveness_timeout_s = 3.0;
   c.keep_flying = keep_flying;
-  c.outage_cap = 2400;
+  c.forgive_beyond = 2400;
   return c;
 }
 
@@ -56,6 +56,23 @@ TEST(FlowGate, KeepFlyingOpensTheGateOnceTheLearnerIsSilentAndPauseDoesNot) {
   }
 }
 
+// KEEP_FLYING with an outage backlog: the actors fly ahead of a silent learner until that many
+// updates are owed, then pause; nothing is forgiven when it returns.
+TEST(FlowGate, KeepFlyingStopsAtTheOutageBacklogAndForgivesNothing) {
+  FlowGate::Config c = config(true);
+  c.outage_backlog = 20000;
+  c.forgive_beyond = 0;
+  FlowGate g(c);
+  const FlowGate::time_point t0{};
+  g.learner_heard(t0);
+  EXPECT_TRUE(g.decide(19999, 0, t0 + 4s).accept);   // absent, 19999 owed: fly on
+  EXPECT_FALSE(g.decide(20000, 0, t0 + 5s).accept);  // the outage backlog reached: pause
+  g.learner_heard(t0 + 6s);
+  EXPECT_EQ(g.served_for_return(20100, 0), 0u);  // owed in full
+  EXPECT_FALSE(g.decide(20100, 0, t0 + 6100ms).accept);  // and paid before the actors go on
+  EXPECT_TRUE(g.decide(20100, 19600, t0 + 9s).accept);
+}
+
 TEST(FlowGate, AReturningLearnerIsOwedAtMostTheOutageCapOnce) {
   FlowGate g(config(true));
   const FlowGate::time_point t0{};
@@ -67,6 +84,20 @@ TEST(FlowGate, AReturningLearnerIsOwedAtMostTheOutageCapOnce) {
   EXPECT_EQ(g.served_for_return(20000, 7600), 7600u);         // once per outage
   g.decide(30000, 7600, t0 + 10s);                            // absent again
   EXPECT_EQ(g.served_for_return(9000, 8000), 8000u);          // under the cap: unchanged
+}
+
+// A learner that resumed from an older checkpoint than what its predecessor was sent: those
+// mini-batches are owed again; a learner within what can be in flight changes nothing; an
+// outage's forgiven debt stays forgiven.
+TEST(FlowGate, ALearnerThatRolledBackIsOwedWhatItsPredecessorConsumed) {
+  EXPECT_EQ(served_for_learner(10'000, 0, 9'800, 256), 10'000u);  // 200 in flight: steady state
+  EXPECT_EQ(served_for_learner(10'000, 0, 9'200, 256), 9'456u);   // resumed at 9.2k: 544 owed again
+  EXPECT_EQ(served_for_learner(5'000, 0, 9'000, 256), 5'000u);    // a replay behind the learner: unchanged
+  EXPECT_EQ(served_for_learner(0, 0, 0, 256), 0u);
+  // An outage's debt beyond the cap was forgiven (60k accounted for, never sent): only what
+  // was sent and lost with the old learner is owed again, not the forgiven part.
+  EXPECT_EQ(served_for_learner(140'000, 60'000, 73'000, 256), 73'256u + 60'000u);
+  EXPECT_EQ(served_for_learner(140'000, 60'000, 80'000, 256), 140'000u);
 }
 
 }  // namespace

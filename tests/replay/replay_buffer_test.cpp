@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "skyforge/common/checkpoint.h"
 #include "skyforge/replay/replay.h"
 
 namespace skyforge::replay {
@@ -545,6 +546,94 @@ TEST(PrioritizedReplay, RestoredItemsGetGenerationsNoNewInsertReuses) {
   EXPECT_EQ(seen.size(), gens.size()) << "one generation per slot, never shared";
   EXPECT_EQ(gens.size(), 8u);
   EXPECT_EQ(*gens.rbegin(), 7u);
+}
+
+// A streamed snapshot (save_header() + save_chunk() per slot range) restores to exactly the
+// state save_state() gives, and each chunk's size is the one announced before it was copied.
+TEST(ReplaySnapshot, ChunksRestoreTheSameStateAsTheFlatArrays) {
+  for (const bool prioritized : {false, true}) {
+    auto cfg = small_config(50, prioritized);
+    ReplayBuffer a(cfg);
+    ASSERT_EQ(insert_ids(a, 0, 73), Status::kOk);  // wrapped: next 23, full
+    if (prioritized) {
+      const std::vector<std::uint64_t> slot{3, 17, 40};
+      const std::vector<std::uint64_t> gen{53, 67, 40};
+      ASSERT_EQ(a.update_priorities(slot, gen, std::vector<double>{0.5, 7.0, 2.25}), 0u);
+    }
+    config::ReplayState streamed = a.save_header();
+    EXPECT_EQ(streamed.obs_size(), 0);
+    for (std::uint64_t first = 0; first < streamed.size(); first += 16) {
+      const std::uint64_t count = std::min<std::uint64_t>(16, streamed.size() - first);
+      auto* c = streamed.add_chunks();
+      a.save_chunk(first, count, *c);
+      EXPECT_EQ(c->ByteSizeLong(), a.chunk_byte_size(first, count)) << first;
+    }
+    ReplayBuffer from_chunks(cfg), from_flat(cfg);
+    from_chunks.restore_state(streamed);
+    from_flat.restore_state(a.save_state());
+    EXPECT_EQ(from_chunks.save_state().SerializeAsString(), a.save_state().SerializeAsString()) << prioritized;
+    EXPECT_EQ(from_flat.save_state().SerializeAsString(), a.save_state().SerializeAsString()) << prioritized;
+    Rng r1(9), r2(9);
+    Batch b1, b2;
+    ASSERT_EQ(from_chunks.sample(32, r1, b1, 0ms), Status::kOk);
+    ASSERT_EQ(from_flat.sample(32, r2, b2, 0ms), Status::kOk);
+    EXPECT_EQ(checked_ids(b1), checked_ids(b2));
+  }
+}
+
+// Inserts go on between the header and the chunks: a slot overwritten meanwhile is saved with
+// its newer transition, whole, and the ring restarts at the header's position.
+TEST(ReplaySnapshot, ASlotOverwrittenAfterTheHeaderIsSavedWhole) {
+  auto cfg = small_config(10);
+  ReplayBuffer a(cfg);
+  ASSERT_EQ(insert_ids(a, 0, 10), Status::kOk);
+  config::ReplayState s = a.save_header();
+  ASSERT_EQ(insert_ids(a, 100, 2), Status::kOk);  // overwrites slots 0 and 1
+  a.save_chunk(0, 10, *s.add_chunks());
+  ReplayBuffer b(cfg);
+  b.restore_state(s);
+  EXPECT_EQ(b.stats().inserted, 10u);
+  Rng rng(1);
+  Batch batch;
+  ASSERT_EQ(b.sample(200, rng, batch, 0ms), Status::kOk);
+  std::set<std::uint64_t> ids;
+  for (auto id : checked_ids(batch)) ids.insert(id);
+  EXPECT_TRUE(ids.count(100) && ids.count(101) && !ids.count(0) && !ids.count(1));
+  ASSERT_EQ(insert_ids(b, 200, 2), Status::kOk);  // the ring goes on at slot 0, as at the header
+  ASSERT_EQ(b.sample(400, rng, batch, 0ms), Status::kOk);
+  ids.clear();
+  for (auto id : checked_ids(batch)) ids.insert(id);
+  EXPECT_TRUE(ids.count(200) && ids.count(201) && !ids.count(100) && !ids.count(101));
+}
+
+TEST(ReplaySnapshot, ChunksThatDoNotTileTheSlotsAreRefused) {
+  auto cfg = small_config(20);
+  ReplayBuffer a(cfg);
+  ASSERT_EQ(insert_ids(a, 0, 12), Status::kOk);
+  auto expect_refused = [&](const config::ReplayState& s, const char* why) {
+    ReplayBuffer b(cfg);
+    try {
+      b.restore_state(s);
+      ADD_FAILURE() << "accepted: " << why;
+    } catch (const CheckpointError& e) {
+      EXPECT_NE(std::string(e.what()).find("replay state"), std::string::npos) << e.what();
+    }
+  };
+  config::ReplayState gap = a.save_header();
+  a.save_chunk(0, 5, *gap.add_chunks());
+  a.save_chunk(6, 6, *gap.add_chunks());
+  expect_refused(gap, "a gap at slot 5");
+  config::ReplayState short_of = a.save_header();
+  a.save_chunk(0, 11, *short_of.add_chunks());
+  expect_refused(short_of, "11 of 12 slots");
+  config::ReplayState both = a.save_state();
+  a.save_chunk(0, 12, *both.add_chunks());
+  expect_refused(both, "flat arrays and chunks");
+  config::ReplayState torn = a.save_header();
+  a.save_chunk(0, 12, *torn.add_chunks());
+  torn.mutable_chunks(0)->mutable_obs()->RemoveLast();
+  expect_refused(torn, "a chunk array one value short");
+  EXPECT_THROW(a.save_chunk(5, 8, *torn.add_chunks()), std::out_of_range);
 }
 
 }  // namespace

@@ -221,6 +221,77 @@ TEST(CheckpointRotation, KeepsTheNewestK) {
   std::filesystem::remove_all(dir.parent_path());
 }
 
+// A crash that corrupts the newest checkpoint of a directory costs one checkpoint, not the run;
+// a file named explicitly is never swapped for another.
+TEST(CheckpointRotation, ResumeFallsBackFromACorruptNewestCheckpoint) {
+  const auto dir = temp_dir() / "fallback" / "checkpoints";
+  std::filesystem::create_directories(dir);
+  CheckpointRotation rot(dir, "learner_", 3);
+  config::RngState a, b, c;
+  a.set_spare(1);
+  b.set_spare(2);
+  c.set_spare(3);
+  write_checkpoint(rot.path(10), "learner", a);
+  write_checkpoint(rot.path(20), "learner", b);
+  write_checkpoint(rot.path(30), "learner", c);
+  std::string bytes = read_file(rot.path(30));
+  bytes[bytes.size() / 2] ^= 0x01;  // one flipped bit in the newest
+  write_file_atomic(rot.path(30), bytes);
+  write_file_atomic(rot.path(20), bytes.substr(0, 5));  // the one before it torn
+
+  config::RngState got;
+  EXPECT_EQ(read_resume_checkpoint(dir.parent_path().string(), "learner_", "learner", got), rot.path(10));
+  EXPECT_EQ(got.spare(), 1.0);
+  EXPECT_THROW(read_resume_checkpoint(rot.path(30), "learner_", "learner", got), CheckpointError);
+  EXPECT_THROW(read_resume_checkpoint(rot.path(10), "learner_", "trainer", got), CheckpointError);  // wrong kind
+
+  std::filesystem::remove(rot.path(10));
+  try {
+    read_resume_checkpoint(dir.string(), "learner_", "learner", got);
+    ADD_FAILURE() << "a directory of corrupt checkpoints was accepted";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("no usable"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir.parent_path().parent_path());
+}
+
+// A checkpoint streamed in pieces is byte for byte the one write_checkpoint writes, and one
+// whose pieces do not add up to the announced size never appears at its path.
+TEST(SealedFileWriter, WritesWhatWriteCheckpointWrites) {
+  const auto dir = temp_dir() / "sealed";
+  std::filesystem::create_directories(dir);
+  config::RngState st;
+  for (std::uint64_t w : {1ull, 0xFFFFFFFFFFull, 3ull, 4ull}) st.add_s(w);
+  st.set_spare(0.25);
+  const std::string payload = st.SerializeAsString();
+  write_checkpoint((dir / "a.ckpt").string(), "replay", st);
+  {
+    SealedFileWriter w((dir / "b.ckpt").string(), "replay", payload.size());
+    w.write(payload.substr(0, 7));
+    w.write(payload.substr(7));
+    w.commit();
+  }
+  EXPECT_EQ(read_file((dir / "a.ckpt").string()), read_file((dir / "b.ckpt").string()));
+  EXPECT_EQ(crc32c_extend(crc32c(payload.substr(0, 7)), payload.substr(7)), crc32c(payload));
+  config::RngState back;
+  read_checkpoint((dir / "b.ckpt").string(), "replay", back);
+  EXPECT_EQ(back.spare(), 0.25);
+
+  {
+    SealedFileWriter w((dir / "c.ckpt").string(), "replay", payload.size());
+    w.write(payload.substr(1));
+    EXPECT_THROW(w.commit(), CheckpointError);  // one byte short
+    EXPECT_THROW(w.write("xy"), CheckpointError);  // now one byte long
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "c.ckpt"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "c.ckpt.tmp"));
+  std::string key = length_delimited_key(18, 300);
+  EXPECT_EQ(key, std::string("\x92\x01\xAC\x02", 4));  // field 18, wire type 2; varint 300
+  EXPECT_EQ(varint_size(127), 1u);
+  EXPECT_EQ(varint_size(128), 2u);
+  std::filesystem::remove_all(dir.parent_path());
+}
+
 TEST(Crc32c, KnownVector) {
   EXPECT_EQ(crc32c("123456789"), 0xE3069283u);  // the standard CRC-32C check value
   EXPECT_EQ(crc32c(""), 0u);

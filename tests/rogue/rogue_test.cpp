@@ -277,6 +277,9 @@ const std::vector<BadWeights>& bad_weights() {
 // ---- the test ----
 
 TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
+  // Over shared memory (not the default UDP): the check at the end that a clean stop leaves
+  // none of the children's /dev/shm files needs children that make some.
+  constexpr const char* kShmProfile = "skyforge_local_shm";
   const int domain = 20 + static_cast<int>((::getpid() + 131) % 200);
   const std::string dom = std::to_string(domain);
   char tmpl[] = "/tmp/skyforge_rogue_XXXXXX";
@@ -284,8 +287,8 @@ TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
   const std::string tmp = tmpl;
   // The paper arm under td3_small: the good batches and weights below have its 13 observations.
   const std::vector<std::string> common = {
-      "--domain", dom, "--qos", SKYFORGE_QOS_FILE, "--config", SKYFORGE_SOURCE_DIR "/deploy/configs/td3_small.pbtxt",
-      "--set", "arm: PAPER",
+      "--domain", dom, "--qos", SKYFORGE_QOS_FILE, "--profile", kShmProfile,
+      "--config", SKYFORGE_SOURCE_DIR "/deploy/configs/td3_small.pbtxt", "--set", "arm: PAPER",
       "--set", "distributed { num_actors: 1 stats_period_s: 0.1 max_update_backlog: 0 }",
       "--set", "replay { capacity: 20000 min_size_to_sample: 100 }", "--set", "schedule { warmup_steps: 0 }",
       "--log-level", "info"};
@@ -307,6 +310,7 @@ TEST(Rogue, ReplayAndActorRejectEverythingARogueParticipantSends) {
     DomainOptions o;
     o.domain_id = domain;
     o.profiles_file = SKYFORGE_QOS_FILE;
+    o.participant_profile = kShmProfile;
     o.name = "rogue";
     Participant p(o);
     o.name = "rogue_garbage";

@@ -25,9 +25,9 @@ replay --profile skyforge_lan --insecure; rc=$?
 [[ $rc -eq 0 ]] || fail "skyforge_lan --insecure: exit $rc: $(cat "$tmp/out")"
 SKYFORGE_INSECURE=1 replay --profile skyforge_lan; rc=$?
 [[ $rc -eq 0 ]] || fail "skyforge_lan with SKYFORGE_INSECURE=1: exit $rc: $(cat "$tmp/out")"
-for p in skyforge_local skyforge_udp_only; do
+for p in skyforge_local skyforge_local_shm skyforge_udp_only; do
   replay --profile "$p"; rc=$?
   [[ $rc -eq 0 ]] || fail "$p (loopback) in plain mode: exit $rc: $(cat "$tmp/out")"
 done
-echo "allowed: skyforge_lan with --insecure or SKYFORGE_INSECURE=1; skyforge_local and skyforge_udp_only in plain mode"
+echo "allowed: skyforge_lan with --insecure or SKYFORGE_INSECURE=1; skyforge_local, skyforge_local_shm and skyforge_udp_only in plain mode"
 echo PASS

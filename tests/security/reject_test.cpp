@@ -144,10 +144,14 @@ class SecurityReject : public ::testing::Test {
     fs::remove_all(tmp_, ec);
   }
 
+  // Over shared memory (not the default UDP): the check that a clean stop leaves no /dev/shm
+  // file of this test's processes needs processes that make some.
+  static constexpr const char* kProfile = "skyforge_local_shm";
   DomainOptions options(const std::string& name, const std::string& dir, const std::string& role) const {
     DomainOptions o;
     o.domain_id = domain_;
     o.profiles_file = SKYFORGE_QOS_FILE;
+    o.participant_profile = kProfile;
     o.name = name;
     if (!dir.empty()) {
       o.security_dir = (tmp_ / dir).string();
@@ -157,7 +161,8 @@ class SecurityReject : public ::testing::Test {
   }
   std::vector<std::string> process_args(const char* bin) const {
     // The paper arm: the weights and batches this test publishes have its 13 observations.
-    return {bin, "--domain", std::to_string(domain_), "--qos", SKYFORGE_QOS_FILE, "--security", (tmp_ / "good").string(),
+    return {bin, "--domain", std::to_string(domain_), "--qos", SKYFORGE_QOS_FILE, "--profile", kProfile,
+            "--security", (tmp_ / "good").string(),
             "--set", "arm: PAPER", "--set", "distributed { stats_period_s: 0.2 }"};
   }
 

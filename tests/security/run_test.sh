@@ -23,8 +23,10 @@ SKYFORGE_BIN="$bin" "$src/deploy/launch.sh" --secure "$tmp/nowhere" --domain "$d
 sets=(--set 'trainer { num_envs: 8 total_steps: 400000 eval_interval_steps: 0 checkpoint_interval_steps: 0 }'
       --set 'distributed { weights_every_updates: 50 stats_period_s: 0.25 }')
 t0=$SECONDS
+# Over shared memory (not the default UDP): DDS Security on that transport too, and a leftover
+# check below that has files to check.
 SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" --actors 2 \
-  --domain "$domain" --run-dir "$run" --secure "$sec" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
+  --domain "$domain" --run-dir "$run" --secure "$sec" --profile skyforge_local_shm "${sets[@]}" > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
 
 ready() {  # both actors with policy versions that moved, replay storing, learner updating

@@ -33,6 +33,13 @@ class CheckpointError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A checkpoint that opens but was written under a config that gives its state another meaning
+// (check_resume_config). Not a corruption: an older checkpoint of the same run would not help.
+class ConfigMismatch : public CheckpointError {
+ public:
+  using CheckpointError::CheckpointError;
+};
+
 // CRC-32C (Castagnoli), as used by ext4, iSCSI and LevelDB.
 std::uint32_t crc32c(std::string_view bytes);
 
@@ -41,6 +48,39 @@ std::string seal_checkpoint(std::string_view kind, const google::protobuf::Messa
 // Parses sealed bytes into `payload`; `source` names them in errors (usually the path).
 void open_checkpoint(std::string_view bytes, std::string_view kind, google::protobuf::MessageLite& payload,
                      const std::string& source);
+
+// CRC-32C continued over more bytes: crc32c(a + b) == crc32c_extend(crc32c(a), b).
+std::uint32_t crc32c_extend(std::uint32_t crc, std::string_view bytes);
+
+// Writes a sealed `kind` checkpoint whose payload is too large to hold twice in memory: the
+// caller gives the payload's exact size up front, then its bytes in pieces (a protobuf message
+// serialised field by field); the file is byte for byte what write_checkpoint would write for
+// the same payload (read_checkpoint reads it). Atomic like write_file_atomic: nothing is at
+// `path` until commit(); a writer destroyed before commit() removes its temporary file.
+// Throws std::runtime_error naming the path on an I/O error, CheckpointError when the pieces do
+// not add up to the announced size.
+class SealedFileWriter {
+ public:
+  SealedFileWriter(std::string path, std::string_view kind, std::uint64_t payload_size);
+  ~SealedFileWriter();
+  SealedFileWriter(const SealedFileWriter&) = delete;
+  SealedFileWriter& operator=(const SealedFileWriter&) = delete;
+  void write(std::string_view payload_bytes);
+  void commit();
+
+ private:
+  void put(std::string_view bytes);  // to the file, unchecked
+  std::string path_, tmp_;
+  int fd_ = -1;
+  std::uint64_t size_, written_ = 0;
+  std::uint32_t crc_ = 0;
+};
+
+// Protobuf wire-format pieces for such payloads: a varint, and a length-delimited field's key
+// and length (what precedes `length` bytes of field `field`).
+void append_varint(std::string& out, std::uint64_t v);
+std::string length_delimited_key(int field, std::uint64_t length);
+std::size_t varint_size(std::uint64_t v);
 
 // Writes `bytes` to `path` atomically (tmp + fsync + rename + directory fsync). Throws
 // std::runtime_error naming the path and the system error.
@@ -72,10 +112,18 @@ class CheckpointRotation {
 // <prefix><n>.ckpt in PATH/checkpoints or PATH. Throws CheckpointError when there is none.
 std::string resolve_resume_path(const std::string& path, const std::string& prefix);
 
+// Reads the `kind` checkpoint that `--resume PATH` means into `payload` and returns its path.
+// PATH a file: that file, or a CheckpointError. PATH a directory: its newest <prefix><n>.ckpt
+// that opens (envelope, CRC-32C, payload); each newer one that does not is reported as a
+// warning and the one before it tried, so a crash that corrupted the newest file costs one
+// checkpoint period, not the run. Throws CheckpointError when none opens (naming each reason).
+std::string read_resume_checkpoint(const std::string& path, const std::string& prefix, std::string_view kind,
+                                   google::protobuf::MessageLite& payload);
+
 // Refuses to resume a run under a config that changes what the state means: every setting
 // must match the checkpoint's except the ones that only say how long or how loudly to run
 // (trainer.total_steps, max_wall_time_s, progress/metrics/eval/checkpoint intervals, run_dir,
-// stop_at_success; distributed timing). The error names the first differing field.
+// stop_at_success; distributed timing). The ConfigMismatch names the first differing field.
 void check_resume_config(const config::Experiment& saved, const config::Experiment& now);
 
 // Common component states.

@@ -4,12 +4,15 @@
 // clock: tests step it by hand).
 //   - Actors may publish while the rate limiter's update backlog cap allows it
 //     (RateLimiter::backlog_allows: within `max_backlog` updates of the schedule, 0 = no limit);
-//     with KEEP_FLYING also while the learner is absent.
+//     with KEEP_FLYING also while the learner is absent, as long as fewer than `outage_backlog`
+//     updates are owed (0 = without limit); past that the actors pause until it is back, and
+//     it is owed all of it: learning per transition is kept through the outage.
 //   - The learner is absent when it was heard once (a sample request, or one waiting for data)
 //     and not for `liveness_timeout_s`; none is expected before its first request.
-//   - Updates owed for an outage are capped at `outage_cap` (4 x max_backlog in the replay) when
-//     the learner is served again: it resumes the data-to-update ratio instead of replaying the
-//     whole outage.
+//   - With `forgive_beyond` > 0 (the replay sets it only for an unbounded outage_backlog), the
+//     updates owed for an outage beyond it are forgiven when the learner is served again: it
+//     resumes the data-to-update ratio instead of replaying the whole outage, and learns less
+//     per transition.
 #pragma once
 
 #include <chrono>
@@ -26,7 +29,8 @@ class FlowGate {
     RateLimiter limits;  // the rate authority; only its update backlog cap applies here
     double liveness_timeout_s = 3.0;
     bool keep_flying = true;
-    std::uint64_t outage_cap = 0;  // 0 = none
+    std::uint64_t outage_backlog = 0;  // KEEP_FLYING flies ahead of an absent learner up to this; 0 = none
+    std::uint64_t forgive_beyond = 0;  // 0 = owe everything
   };
   struct Decision {
     bool accept = false;
@@ -41,7 +45,7 @@ class FlowGate {
   void learner_heard(time_point now);
   Decision decide(std::uint64_t scheduled, std::uint64_t served, time_point now);
   // Before serving: the served count to use, with the updates owed for an outage that just
-  // ended capped (once per outage).
+  // ended beyond forgive_beyond forgiven (once per outage).
   std::uint64_t served_for_return(std::uint64_t scheduled, std::uint64_t served);
 
  private:
@@ -49,5 +53,18 @@ class FlowGate {
   bool heard_ = false, absent_ = false, was_absent_ = false;
   time_point last_heard_{};
 };
+
+// The served count after a request that says the learner has done `learner_updates` updates.
+// `served` counts the updates the schedule has accounted for: the mini-batches sent plus the
+// `forgiven` ones (an outage's debt beyond the cap, served_for_return). At most `in_flight`
+// sent mini-batches can be on their way or waiting to be applied. A learner that resumed from
+// an older checkpoint reports fewer: the mini-batches its predecessor consumed since are owed
+// again (and paid within the update backlog like any other debt). Never raises the count: a
+// restarted replay behind the learner serves a little more rather than starve a learner.
+inline std::uint64_t served_for_learner(std::uint64_t served, std::uint64_t forgiven, std::uint64_t learner_updates,
+                                        std::uint64_t in_flight) {
+  const std::uint64_t sent = served > forgiven ? served - forgiven : 0;
+  return sent > learner_updates + in_flight ? served - (sent - learner_updates - in_flight) : served;
+}
 
 }  // namespace skyforge::replay

@@ -118,11 +118,27 @@ class ReplayBuffer {
   // size than this buffer's capacity (CheckpointError); a smaller capacity than the state's is
   // refused too, a larger one is fine (the ring then continues at `size`).
   config::ReplayState save_state() const;
-  void restore_state(const config::ReplayState& s);
+  void restore_state(const config::ReplayState& s);  // flat arrays or chunks
+  // A snapshot that never holds the transitions twice, in two steps: save_header() is
+  // save_state() without the transitions (ring position, size, counters: the snapshot's
+  // moment), then save_chunk() copies slots [first, first + count) of every array under the
+  // lock, one range at a time, while inserts go on. A slot overwritten between the two steps is
+  // saved with its newer transition (each transition whole); restore_state() puts the ring back
+  // at the header's position, so the first inserts after a reload overwrite those slots again.
+  config::ReplayState save_header() const;
+  void save_chunk(std::uint64_t first, std::uint64_t count, config::ReplayChunk& out) const;
+  // The serialised size of that chunk (what ByteSizeLong() gives once it is filled), known
+  // before copying it, for a stream that announces its length first.
+  std::size_t chunk_byte_size(std::uint64_t first, std::uint64_t count) const;
   const ReplayConfig& config() const { return cfg_; }
 
  private:
   bool can_insert_locked(std::size_t n) const;
+  config::ReplayState header_locked() const;
+  template <class Range>
+  void check_range(const Range& r, std::uint64_t count) const;  // restore_state()'s checks of one range
+  template <class Range>
+  void copy_range_locked(const Range& r, std::uint64_t first);
   bool can_sample_locked(std::size_t n) const;
   // The passes of sample(), under the lock (replay.cpp says what each does).
   double choose_slots_locked(std::size_t n, bool by_priority, Rng& rng, std::uint64_t* index) const;

@@ -85,7 +85,7 @@ inline void add_process_options(CLI::App& app, ProcessOptions& o) {
   app.add_option("--set", o.sets, "Config snippet laid over the file (repeatable)");
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--qos", o.qos_file, "QoS profile file (default: $SKYFORGE_QOS_FILE or deploy/qos/skyforge_qos.xml)");
-  app.add_option("--profile", o.profile, "Participant profile in the QoS file (skyforge_local, skyforge_udp_only, ...)");
+  app.add_option("--profile", o.profile, "Participant profile in the QoS file (skyforge_local, skyforge_local_shm, skyforge_lan, ...)");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off");
   app.add_option("--security", o.security_dir,
                  "Secure mode: DDS Security files made by deploy/security.sh (default: $SKYFORGE_SECURITY_DIR; "
@@ -98,7 +98,7 @@ inline void add_process_options(CLI::App& app, ProcessOptions& o) {
 // (shared memory and 127.0.0.1). Any other profile (skyforge_lan, skyforge_ds_client, one of
 // the user's) is taken to reach other hosts.
 inline bool loopback_profile(const std::string& profile) {
-  return profile == "skyforge_local" || profile == "skyforge_udp_only";
+  return profile == "skyforge_local" || profile == "skyforge_local_shm" || profile == "skyforge_udp_only";
 }
 
 // Plain mode lets any participant that reaches the domain publish on every topic: feed the
