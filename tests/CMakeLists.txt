@@ -87,11 +87,14 @@ add_test(NAME fault_chaos COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/chaos_test.s
 set_tests_properties(fault_chaos PROPERTIES TIMEOUT 420 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 # kill -9 the learner (resumes from its checkpoint; actors fly on, or pause with PAUSE) or the
 # replay (reloads its snapshot); an actor stopped with SIGSTOP is reported silent by the
-# learner (fault/process_kill_test.sh).
-foreach(mode learner replay pause silent)
+# learner; a learner stopped with SIGSTOP is restarted by the launcher's watchdog
+# (fault/process_kill_test.sh).
+foreach(mode learner replay pause silent watchdog)
   set(name fault_${mode}_kill)
   if(mode STREQUAL "silent")
     set(name fault_silent_actor)
+  elseif(mode STREQUAL "watchdog")
+    set(name fault_watchdog)
   elseif(mode STREQUAL "pause")
     set(name fault_learner_kill_pause)
   endif()

@@ -16,12 +16,15 @@
 #            once the learner is silent for the liveness timeout, and go on when it is back.
 #   silent   SIGSTOP an actor: the learner reports it silent within the liveness timeout (3 s)
 #            and the monitor's learner stats count it; after SIGCONT it is reported back.
+#   watchdog SIGSTOP the learner and leave it stopped: alive, but no stats and no updates. The
+#            launcher's watchdog (--watchdog 6 here) reports it and restarts it (SIGKILL, then
+#            --resume); training goes on.
 # Prints detection time, recovery time and what was lost (updates or transitions).
 #   process_kill_test.sh BIN_DIR SOURCE_DIR MODE
 set -uo pipefail
 bin="$1" src="$2" mode="$3"
 source "$(dirname "${BASH_SOURCE[0]}")/../e2e/run_lib.sh"
-case "$mode" in learner) setup_run 31 ;; replay) setup_run 47 ;; silent) setup_run 59 ;; pause) setup_run 71 ;; *) echo "mode?"; exit 2 ;; esac
+case "$mode" in learner) setup_run 31 ;; replay) setup_run 47 ;; silent) setup_run 59 ;; pause) setup_run 71 ;; watchdog) setup_run 89 ;; *) echo "mode?"; exit 2 ;; esac
 now_ms() { date +%s%3N; }
 pid_of() {  # the running skyforge_$1 of this domain (with --actor-id $2 for an actor)
   local pat="skyforge_$1\x00.*--domain\x00${domain}\x00"
@@ -45,8 +48,11 @@ sets=(--set 'trainer { total_steps: 100000000 eval_interval_steps: 0 checkpoint_
 delay=0
 [[ "$mode" == learner || "$mode" == pause ]] && delay=5
 [[ "$mode" == pause ]] && sets+=(--set 'distributed { on_learner_loss: PAUSE }')
+watchdog=300
+[[ "$mode" == watchdog ]] && watchdog=6
 SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" \
-  --actors 2 --domain "$domain" --run-dir "$run" --restart-delay "$delay" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
+  --actors 2 --domain "$domain" --run-dir "$run" --restart-delay "$delay" --watchdog "$watchdog" "${sets[@]}" \
+  > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
 
 # A learner checkpoint with updates in it (learner_0.ckpt is written before the replay has
@@ -167,6 +173,22 @@ silent)
   t_back=$(now_ms)
   echo "silent actor: reported by the learner $(( t_detect - t_stop )) ms after SIGSTOP (timeout 3 s)," \
        "back $(( t_back - t_cont )) ms after SIGCONT"
+  ;;
+watchdog)
+  victim=$(pid_of learner)
+  upd_stop=$(max_of "$run/monitor/learner.csv" updates)
+  t_stop=$(now_ms); kill -STOP "$victim"; stopped_pid=$victim
+  wait_for 20 grep -q "watchdog: no learner stats for [0-9]* s; restarting the learner" "$tmp/launch.log" ||
+    fail "the watchdog did not restart the stopped learner: $(tail -3 "$tmp/launch.log")"
+  t_detect=$(now_ms); stopped_pid=""
+  wait_for 10 grep -q "learner exited with status 137; restarting it .* with --resume" "$tmp/launch.log" ||
+    fail "the stopped learner was not restarted with --resume"
+  wait_for 30 restarted_says learner "resumed from" || fail "the restarted learner did not resume"
+  wait_for 30 above "$run/monitor/learner.csv" updates "$(( upd_stop + 1000 ))" ||
+    fail "training did not go on past $upd_stop updates"
+  t_back=$(now_ms)
+  echo "stopped learner: the watchdog (6 s) restarted it $(( t_detect - t_stop )) ms after SIGSTOP;" \
+       "updates past the stop again $(( t_back - t_stop )) ms after it"
   ;;
 esac
 
