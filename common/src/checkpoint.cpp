@@ -9,8 +9,12 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <optional>
+#include <limits>
 
+#include <google/protobuf/io/zero_copy_stream_impl.h>
 #include <google/protobuf/util/message_differencer.h>
+#include <google/protobuf/wire_format_lite.h>
 #include <spdlog/spdlog.h>
 
 namespace skyforge {
@@ -170,6 +174,86 @@ void SealedFileWriter::commit() {
     throw std::runtime_error("cannot rename '" + tmp_ + "' to '" + path_ + "': " + errno_text());
   }
   fsync_dir(std::filesystem::path(path_).parent_path());
+}
+
+namespace {
+using google::protobuf::io::CodedInputStream;
+using google::protobuf::io::FileInputStream;
+constexpr int kReadBlock = 1 << 20;
+
+int open_for_reading(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw CheckpointError("cannot open '" + path + "': " + errno_text());
+  return fd;
+}
+}  // namespace
+
+// One pass: kind (1), schema_version (2), the payload (3) read through for its CRC-32C, the
+// recorded CRC (4); fields in any order, unknown ones skipped, as protobuf would parse them.
+SealedFileReader::SealedFileReader(std::string path, std::string_view kind) : path_(std::move(path)), kind_(kind) {
+  const int fd = open_for_reading(path_);
+  std::optional<std::string> got_kind;
+  std::optional<std::uint32_t> version, recorded;
+  std::optional<std::uint32_t> crc;
+  {
+    FileInputStream file(fd, kReadBlock);
+    CodedInputStream in(&file);
+    in.SetTotalBytesLimit(std::numeric_limits<int>::max());
+    std::string block;
+    bool ok = true;
+    for (std::uint32_t tag; ok && (tag = in.ReadTag()) != 0;) {
+      std::uint32_t v = 0;
+      switch (tag) {
+        case (1 << 3) | 2:
+          got_kind.emplace();
+          ok = in.ReadVarint32(&v) && v <= 256 && in.ReadString(&*got_kind, static_cast<int>(v));
+          break;
+        case (2 << 3) | 0: ok = in.ReadVarint32(&v); version = v; break;
+        case (4 << 3) | 5: ok = in.ReadLittleEndian32(&v); recorded = v; break;
+        case (3 << 3) | 2: {
+          ok = in.ReadVarint32(&v);
+          offset_ = static_cast<std::uint64_t>(in.CurrentPosition());
+          size_ = v;
+          std::uint32_t c = 0;
+          for (std::uint64_t left = size_; ok && left > 0;) {
+            const int n = static_cast<int>(std::min<std::uint64_t>(left, kReadBlock));
+            block.resize(static_cast<std::size_t>(n));
+            ok = in.ReadRaw(block.data(), n);
+            c = crc32c_extend(c, block);
+            left -= static_cast<std::uint64_t>(n);
+          }
+          crc = c;
+          break;
+        }
+        default: ok = google::protobuf::internal::WireFormatLite::SkipField(&in, tag);
+      }
+    }
+    ::close(fd);
+    if (!ok || !got_kind || !crc || !recorded)
+      throw CheckpointError(path_ + ": not a Skyforge checkpoint (unreadable envelope: truncated or another format)");
+  }
+  if (*got_kind != kind)
+    throw CheckpointError(path_ + ": a '" + *got_kind + "' checkpoint, expected a '" + kind_ + "' one");
+  if (version.value_or(0) != kCheckpointSchemaVersion)
+    throw CheckpointError(path_ + ": checkpoint schema version " + std::to_string(version.value_or(0)) +
+                          ", this build reads version " + std::to_string(kCheckpointSchemaVersion));
+  if (*crc != *recorded)
+    throw CheckpointError(path_ + ": checksum mismatch (the file is corrupt): CRC-32C " + std::to_string(*crc) +
+                          ", recorded " + std::to_string(*recorded));
+}
+
+SealedFileReader::Stream::Stream(const SealedFileReader& r) : fd_(open_for_reading(r.path_)) {
+  file_ = std::make_unique<FileInputStream>(fd_, kReadBlock);
+  if (!file_->Skip(static_cast<int>(r.offset_))) throw CheckpointError(r.path_ + ": shorter than its envelope says");
+  coded_ = std::make_unique<CodedInputStream>(file_.get());
+  coded_->SetTotalBytesLimit(std::numeric_limits<int>::max());
+  coded_->PushLimit(static_cast<int>(r.size_));
+}
+
+SealedFileReader::Stream::~Stream() {
+  coded_.reset();
+  file_.reset();
+  ::close(fd_);
 }
 
 void write_file_atomic(const std::string& path, std::string_view bytes) {

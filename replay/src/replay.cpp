@@ -519,12 +519,34 @@ void ReplayBuffer::copy_range_locked(const Range& r, std::uint64_t first) {
   std::copy(r.next_obs().begin(), r.next_obs().end(), at(next_obs_, first, od));
   std::copy(r.done().begin(), r.done().end(), at(done_, first, 1));
   if (!cfg_.prioritized) return;
-  if (first == 0) tree_ = SumTree(cfg_.capacity);
   for (int i = 0; i < r.priority_size(); ++i) tree_.set(first + static_cast<std::uint64_t>(i), r.priority(i));
 }
 
 void ReplayBuffer::restore_state(const config::ReplayState& s) {
+  restore_begin(s);
+  if (s.chunks_size() > 0) {
+    if (s.obs_size() != 0 || s.action_size() != 0 || s.reward_size() != 0 || s.next_obs_size() != 0 ||
+        s.done_size() != 0 || s.priority_size() != 0)
+      throw CheckpointError("replay state: both flat arrays and chunks");
+    for (const auto& c : s.chunks()) restore_chunk(c);
+  } else {
+    check_range(s, s.size());
+    std::lock_guard lock(mu_);
+    copy_range_locked(s, 0);
+    restored_slots_ = s.size();
+  }
+  restore_end();
+}
+
+void ReplayBuffer::restore_begin(const config::ReplayState& s) {
   auto fail = [](const std::string& why) { throw CheckpointError("replay state: " + why); };
+  {
+    std::lock_guard lock(mu_);
+    restoring_.reset();
+    size_ = next_ = 0;
+    stats_.size = 0;
+    if (cfg_.prioritized) tree_ = SumTree(cfg_.capacity);
+  }
   if (s.obs_dim() != cfg_.obs_dim || s.action_dim() != cfg_.action_dim)
     fail("transitions of " + std::to_string(s.obs_dim()) + "/" + std::to_string(s.action_dim()) +
          " observation/action values, this replay stores " + std::to_string(cfg_.obs_dim) + "/" +
@@ -537,29 +559,43 @@ void ReplayBuffer::restore_state(const config::ReplayState& s) {
   if (s.inserted() < n) fail("inserted " + std::to_string(s.inserted()) + " is below its size of " + std::to_string(n));
   if (s.capacity() > cfg_.capacity)
     fail("capacity " + std::to_string(s.capacity()) + " is larger than this replay's " + std::to_string(cfg_.capacity));
-  // The transitions: the flat arrays (one range from slot 0) or the chunks, contiguous from 0.
-  if (s.chunks_size() > 0) {
-    if (s.obs_size() != 0 || s.action_size() != 0 || s.reward_size() != 0 || s.next_obs_size() != 0 ||
-        s.done_size() != 0 || s.priority_size() != 0)
-      fail("both flat arrays and chunks");
-    std::uint64_t slot = 0;
-    for (const auto& c : s.chunks()) {
-      if (c.first_slot() != slot || c.count() > n - slot)
-        fail("chunk at slot " + std::to_string(c.first_slot()) + " of " + std::to_string(c.count()) +
-             " transitions does not continue at slot " + std::to_string(slot) + " of " + std::to_string(n));
-      check_range(c, c.count());
-      slot += c.count();
-    }
-    if (slot != n) fail("chunks cover " + std::to_string(slot) + " of its " + std::to_string(n) + " transitions");
-  } else {
-    check_range(s, n);
-  }
   if (cfg_.prioritized && (!(s.max_priority() > 0) || !std::isfinite(s.max_priority()))) fail("invalid priorities");
+  config::ReplayState header = s;
+  header.clear_chunks();
   std::lock_guard lock(mu_);
-  if (s.chunks_size() > 0)
-    for (const auto& c : s.chunks()) copy_range_locked(c, c.first_slot());
-  else
-    copy_range_locked(s, 0);
+  restoring_ = std::move(header);
+  restored_slots_ = 0;
+}
+
+void ReplayBuffer::restore_chunk(const config::ReplayChunk& c) {
+  if (!restoring_) throw CheckpointError("replay state: a chunk without a header");
+  const std::uint64_t n = restoring_->size(), slot = restored_slots_;
+  if (c.first_slot() != slot || c.count() > n - slot) {
+    restoring_.reset();
+    throw CheckpointError("replay state: chunk at slot " + std::to_string(c.first_slot()) + " of " +
+                          std::to_string(c.count()) + " transitions does not continue at slot " + std::to_string(slot) +
+                          " of " + std::to_string(n));
+  }
+  try {
+    check_range(c, c.count());
+  } catch (const CheckpointError&) {
+    restoring_.reset();
+    throw;
+  }
+  std::lock_guard lock(mu_);
+  copy_range_locked(c, c.first_slot());
+  restored_slots_ += c.count();
+}
+
+void ReplayBuffer::restore_end() {
+  if (!restoring_) throw CheckpointError("replay state: not being restored");
+  const config::ReplayState s = std::move(*restoring_);
+  restoring_.reset();
+  const std::uint64_t n = s.size();
+  if (restored_slots_ != n)
+    throw CheckpointError("replay state: chunks cover " + std::to_string(restored_slots_) + " of its " +
+                          std::to_string(n) + " transitions");
+  std::lock_guard lock(mu_);
   if (cfg_.prioritized) {
     max_priority_ = s.max_priority();
     // Generations are not saved: a restarted replay is a new instance, so no sample taken

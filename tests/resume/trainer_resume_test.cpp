@@ -255,14 +255,20 @@ TEST(CheckpointRotation, ResumeFallsBackFromACorruptNewestCheckpoint) {
   std::filesystem::remove_all(dir.parent_path().parent_path());
 }
 
+// A small payload for the envelope tests.
+config::RngState small_state(std::uint64_t word, double spare) {
+  config::RngState st;
+  for (std::uint64_t w : {std::uint64_t{1}, word, std::uint64_t{3}, std::uint64_t{4}}) st.add_s(w);
+  st.set_spare(spare);
+  return st;
+}
+
 // A checkpoint streamed in pieces is byte for byte the one write_checkpoint writes, and one
 // whose pieces do not add up to the announced size never appears at its path.
 TEST(SealedFileWriter, WritesWhatWriteCheckpointWrites) {
   const auto dir = temp_dir() / "sealed";
   std::filesystem::create_directories(dir);
-  config::RngState st;
-  for (std::uint64_t w : {1ull, 0xFFFFFFFFFFull, 3ull, 4ull}) st.add_s(w);
-  st.set_spare(0.25);
+  const config::RngState st = small_state(0xFFFFFFFFFFull, 0.25);
   const std::string payload = st.SerializeAsString();
   write_checkpoint((dir / "a.ckpt").string(), "replay", st);
   {
@@ -289,6 +295,40 @@ TEST(SealedFileWriter, WritesWhatWriteCheckpointWrites) {
   EXPECT_EQ(key, std::string("\x92\x01\xAC\x02", 4));  // field 18, wire type 2; varint 300
   EXPECT_EQ(varint_size(127), 1u);
   EXPECT_EQ(varint_size(128), 2u);
+  std::filesystem::remove_all(dir.parent_path());
+}
+
+// The streaming reader checks what read_checkpoint checks (kind, schema, CRC) in one pass and
+// then gives the payload as a stream, as many times as asked.
+TEST(SealedFileReader, ChecksTheEnvelopeAndStreamsThePayload) {
+  const auto dir = temp_dir() / "reader";
+  std::filesystem::create_directories(dir);
+  const config::RngState st = small_state(7, 1.5);
+  const std::string path = (dir / "a.ckpt").string();
+  write_checkpoint(path, "replay", st);
+  const SealedFileReader r(path, "replay");
+  EXPECT_EQ(r.payload_size(), st.ByteSizeLong());
+  for (int pass = 0; pass < 2; ++pass) {
+    config::RngState back;
+    r.payload([&](google::protobuf::io::CodedInputStream& in) { return back.MergePartialFromCodedStream(&in); });
+    EXPECT_EQ(back.SerializeAsString(), st.SerializeAsString()) << pass;
+  }
+  auto refused = [&](const std::string& p, std::string_view kind, const char* why) {
+    try {
+      SealedFileReader bad(p, kind);
+      ADD_FAILURE() << "accepted: " << why;
+    } catch (const CheckpointError& e) {
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+    }
+  };
+  refused(path, "learner", "another kind");
+  std::string bytes = read_file(path);
+  bytes[bytes.size() - 8] ^= 0x10;  // in the payload
+  write_file_atomic((dir / "flip.ckpt").string(), bytes);
+  refused((dir / "flip.ckpt").string(), "replay", "a flipped bit");
+  write_file_atomic((dir / "torn.ckpt").string(), read_file(path).substr(0, 12));
+  refused((dir / "torn.ckpt").string(), "replay", "a torn file");
+  refused((dir / "none.ckpt").string(), "replay", "no file");
   std::filesystem::remove_all(dir.parent_path());
 }
 

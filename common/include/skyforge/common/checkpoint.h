@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <span>
 #include <stdexcept>
@@ -17,6 +18,8 @@
 #include <string_view>
 #include <vector>
 
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream.h>
 #include <google/protobuf/message_lite.h>
 
 #include "skyforge/common/rng.h"
@@ -74,6 +77,41 @@ class SealedFileWriter {
   int fd_ = -1;
   std::uint64_t size_, written_ = 0;
   std::uint32_t crc_ = 0;
+};
+
+// Reads a sealed `kind` checkpoint too large to hold twice, without holding it whole: the
+// constructor checks the envelope (kind, schema version) and the payload's CRC-32C in one pass
+// over the file, 1 MiB at a time; each payload() call then opens the payload afresh as a
+// protobuf input stream limited to it, for the caller to parse piece by piece (a pass each).
+// Throws CheckpointError naming the path, as read_checkpoint does.
+class SealedFileReader {
+ public:
+  SealedFileReader(std::string path, std::string_view kind);
+  // Calls parse(stream) over the payload; parse returns false for a payload it cannot read.
+  template <class Parse>
+  void payload(Parse&& parse) const {
+    Stream s(*this);
+    if (!parse(s.coded()) || !s.coded().ConsumedEntireMessage())
+      throw CheckpointError(path_ + ": the " + kind_ + " checkpoint payload does not parse");
+  }
+  std::uint64_t payload_size() const { return size_; }
+
+ private:
+  class Stream {  // the file opened at the payload, limited to it
+   public:
+    explicit Stream(const SealedFileReader& r);
+    ~Stream();
+    Stream(const Stream&) = delete;
+    Stream& operator=(const Stream&) = delete;
+    google::protobuf::io::CodedInputStream& coded() { return *coded_; }
+
+   private:
+    int fd_ = -1;
+    std::unique_ptr<google::protobuf::io::ZeroCopyInputStream> file_;
+    std::unique_ptr<google::protobuf::io::CodedInputStream> coded_;
+  };
+  std::string path_, kind_;
+  std::uint64_t offset_ = 0, size_ = 0;
 };
 
 // Protobuf wire-format pieces for such payloads: a varint, and a length-delimited field's key

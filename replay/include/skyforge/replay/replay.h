@@ -12,6 +12,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -119,6 +120,14 @@ class ReplayBuffer {
   // refused too, a larger one is fine (the ring then continues at `size`).
   config::ReplayState save_state() const;
   void restore_state(const config::ReplayState& s);  // flat arrays or chunks
+  // The same in steps, for a snapshot read chunk by chunk (never whole in memory):
+  // restore_begin() checks the header (save_header()'s fields; its own chunks, if any, are
+  // ignored) and empties the buffer, restore_chunk() adds the next slot range, restore_end()
+  // checks that the ranges covered the header's size and makes the state current. A
+  // CheckpointError at any step leaves the buffer empty until the next restore_begin().
+  void restore_begin(const config::ReplayState& header);
+  void restore_chunk(const config::ReplayChunk& chunk);
+  void restore_end();
   // A snapshot that never holds the transitions twice, in two steps: save_header() is
   // save_state() without the transitions (ring position, size, counters: the snapshot's
   // moment), then save_chunk() copies slots [first, first + count) of every array under the
@@ -154,6 +163,8 @@ class ReplayBuffer {
   double max_priority_;
   RateLimiter limiter_;  // asked before every insert and sample
   std::size_t next_ = 0, size_ = 0;
+  std::optional<config::ReplayState> restoring_;  // restore_begin()'s header, until restore_end()
+  std::uint64_t restored_slots_ = 0;
   ReplayStats stats_;
   bool closed_ = false;
 };
