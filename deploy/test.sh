@@ -11,7 +11,7 @@ usage: bash deploy/test.sh [CTEST_ARGS...]
   (default: the core count) at a time. Arguments go to ctest, e.g.
     bash deploy/test.sh -R '^fault_'      one area (sim_, nn_, td3_, replay_, dds_, fault_, ...)
     bash deploy/test.sh -E '^soak_'       all but one area
-  On 2 cores the whole suite takes about 12 minutes after the build.
+  On 2 cores the whole suite takes about 11 minutes after the build (632 s on 2026-12-18).
 USAGE
     exit 0 ;;
 esac

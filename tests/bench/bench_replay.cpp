@@ -8,8 +8,10 @@
 #include <malloc.h>
 #endif
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "skyforge/common/checkpoint.h"
@@ -221,6 +223,59 @@ void BM_replay_snapshot_restore(benchmark::State& state) {
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * kCapacity));
 }
 BENCHMARK(BM_replay_snapshot_restore)->Unit(benchmark::kMillisecond);
+
+// The streamed snapshot skyforge_replay writes and reloads (save_header + save_chunk of
+// 8192-slot ranges, each serialised into one reused buffer; restore_begin/chunk/end from the
+// chunks): what it costs without the disk, and the most it holds beside the buffer at a time
+// (counter extra_MB: one chunk and its bytes, against the whole state the flat path copies).
+constexpr std::uint64_t kChunkSlots = 8192;
+
+void BM_replay_snapshot_stream_out(benchmark::State& state) {
+  ReplayBuffer rb(bench_config(state.range(0) != 0));
+  Rng rng(9);
+  fill(rb, rng);
+  skyforge::config::ReplayChunk chunk;
+  std::string bytes;
+  std::size_t extra = 0;
+  for (auto _ : state) {
+    const auto head = rb.save_header();
+    for (std::uint64_t first = 0; first < head.size(); first += kChunkSlots) {
+      rb.save_chunk(first, std::min(kChunkSlots, head.size() - first), chunk);
+      bytes.clear();
+      chunk.AppendToString(&bytes);
+      extra = std::max(extra, bytes.size() + chunk.SpaceUsedLong());
+      benchmark::DoNotOptimize(bytes.data());
+    }
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * kCapacity));
+  state.counters["extra_MB"] = static_cast<double>(extra) / 1e6;
+}
+BENCHMARK(BM_replay_snapshot_stream_out)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_replay_snapshot_stream_in(benchmark::State& state) {
+  ReplayBuffer rb(bench_config(false));
+  Rng rng(10);
+  fill(rb, rng);
+  const auto head = rb.save_header();
+  std::vector<std::string> chunks;  // the serialised chunks, as they lie in the file
+  skyforge::config::ReplayChunk chunk;
+  for (std::uint64_t first = 0; first < head.size(); first += kChunkSlots) {
+    rb.save_chunk(first, std::min(kChunkSlots, head.size() - first), chunk);
+    chunks.push_back(chunk.SerializeAsString());
+  }
+  ReplayBuffer target(bench_config(false));
+  for (auto _ : state) {
+    target.restore_begin(head);
+    for (const auto& c : chunks) {
+      chunk.Clear();
+      chunk.ParseFromString(c);
+      target.restore_chunk(chunk);
+    }
+    target.restore_end();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * kCapacity));
+}
+BENCHMARK(BM_replay_snapshot_stream_in)->Unit(benchmark::kMillisecond);
 
 void BM_sum_tree_find(benchmark::State& state) {
   SumTree t(kCapacity);
