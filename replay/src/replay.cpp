@@ -560,16 +560,15 @@ void ReplayBuffer::restore_begin(const config::ReplayState& s) {
   if (s.capacity() > cfg_.capacity)
     fail("capacity " + std::to_string(s.capacity()) + " is larger than this replay's " + std::to_string(cfg_.capacity));
   if (cfg_.prioritized && (!(s.max_priority() > 0) || !std::isfinite(s.max_priority()))) fail("invalid priorities");
-  config::ReplayState header = s;
-  header.clear_chunks();
   std::lock_guard lock(mu_);
-  restoring_ = std::move(header);
+  restoring_ = RestoreHeader{s.size(),         s.capacity(),     s.next(),         s.inserted(),
+                             s.sampled(),      s.insert_waits(), s.sample_waits(), s.max_priority()};
   restored_slots_ = 0;
 }
 
 void ReplayBuffer::restore_chunk(const config::ReplayChunk& c) {
   if (!restoring_) throw CheckpointError("replay state: a chunk without a header");
-  const std::uint64_t n = restoring_->size(), slot = restored_slots_;
+  const std::uint64_t n = restoring_->size, slot = restored_slots_;
   if (c.first_slot() != slot || c.count() > n - slot) {
     restoring_.reset();
     throw CheckpointError("replay state: chunk at slot " + std::to_string(c.first_slot()) + " of " +
@@ -589,28 +588,28 @@ void ReplayBuffer::restore_chunk(const config::ReplayChunk& c) {
 
 void ReplayBuffer::restore_end() {
   if (!restoring_) throw CheckpointError("replay state: not being restored");
-  const config::ReplayState s = std::move(*restoring_);
+  const RestoreHeader s = *restoring_;
   restoring_.reset();
-  const std::uint64_t n = s.size();
+  const std::uint64_t n = s.size;
   if (restored_slots_ != n)
     throw CheckpointError("replay state: chunks cover " + std::to_string(restored_slots_) + " of its " +
                           std::to_string(n) + " transitions");
   std::lock_guard lock(mu_);
   if (cfg_.prioritized) {
-    max_priority_ = s.max_priority();
+    max_priority_ = s.max_priority;
     // Generations are not saved: a restarted replay is a new instance, so no sample taken
     // before names its items. The restored ones get distinct numbers below every new insert's.
     std::fill(generation_.begin(), generation_.end(), 0);
-    for (std::uint64_t i = 0; i < n; ++i) generation_[i] = s.inserted() - n + i;
+    for (std::uint64_t i = 0; i < n; ++i) generation_[i] = s.inserted - n + i;
   }
   size_ = n;
   // A full ring of the same capacity continues where it was; otherwise writing resumes after
   // the restored transitions.
-  next_ = (n == cfg_.capacity && s.capacity() == cfg_.capacity) ? s.next() : n % cfg_.capacity;
-  stats_.inserted = s.inserted();
-  stats_.sampled = s.sampled();
-  stats_.insert_waits = s.insert_waits();
-  stats_.sample_waits = s.sample_waits();
+  next_ = (n == cfg_.capacity && s.capacity == cfg_.capacity) ? s.next : n % cfg_.capacity;
+  stats_.inserted = s.inserted;
+  stats_.sampled = s.sampled;
+  stats_.insert_waits = s.insert_waits;
+  stats_.sample_waits = s.sample_waits;
   stats_.size = size_;
   cv_.notify_all();
 }

@@ -163,7 +163,11 @@ class ReplayBuffer {
   double max_priority_;
   RateLimiter limiter_;  // asked before every insert and sample
   std::size_t next_ = 0, size_ = 0;
-  std::optional<config::ReplayState> restoring_;  // restore_begin()'s header, until restore_end()
+  struct RestoreHeader {  // restore_begin()'s header (scalars only: never the arrays), until restore_end()
+    std::uint64_t size, capacity, next, inserted, sampled, insert_waits, sample_waits;
+    double max_priority;
+  };
+  std::optional<RestoreHeader> restoring_;
   std::uint64_t restored_slots_ = 0;
   ReplayStats stats_;
   bool closed_ = false;
