@@ -70,7 +70,7 @@ for arm in $arms; do
     [[ -s "$run/checkpoints/policy_final.pb" ]] && continue
     mkdir -p "$run"
     echo "train $arm seed $s -> $run"
-    "$bin/learner/skyforge_train" -c "$cfg_dir/$arm.pbtxt" --seed "$s" --run-dir "$run" \
+    "$bin/learner/skyforge_train" -c "$cfg_dir/$arm.pbtxt" --seed "$s" --run-dir "$run" --overwrite \
       "${step_set[@]}" "${sets[@]}" --log-level warn > "$run/train.log" 2>&1 &
     running=$(( running + 1 ))
     if [[ $running -ge $jobs ]]; then wait -n; running=$(( running - 1 )); fi

@@ -13,6 +13,11 @@
 # --restart-delay S waits S seconds before each restart (default 0). --resume continues a
 # stopped run in --run-dir the same way.
 #
+# Run directory: --run-dir DIR, else the config's trainer.run_dir, else a fresh
+# runs/<name>/<UTC time> (runs/<name>/latest points at the newest; --resume with no --run-dir
+# continues it). A directory that already holds a run (metrics.csv, episodes.csv, eval.csv,
+# checkpoints/ or replay/) is refused unless --resume continues it or --overwrite replaces it.
+#
 # Watchdog (--watchdog S, default 300, 0 = off): a process that is alive but does nothing is
 # restarted as if it had been killed. Read from the monitor's CSVs once training has begun (the
 # learner reported an update): no learner stats for S seconds restarts the learner, no replay
@@ -25,7 +30,7 @@
 #   deploy/launch.sh -c deploy/configs/td3_small.pbtxt [--actors N] [--domain D] [--run-dir DIR]
 #                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
 #                    [--grace SECONDS] [--max-restarts N] [--restart-delay S] [--secure DIR] [--insecure]
-#                    [--resume] [--watchdog SECONDS]
+#                    [--resume | --overwrite] [--watchdog SECONDS]
 #
 # --secure DIR: DDS Security for every process (authentication, access control, encryption)
 # with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode"); actor <id> uses
@@ -42,7 +47,7 @@ set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15 max_restarts=10
-secure="" resume=0 restart_delay=0 insecure=0 watchdog=300
+secure="" resume=0 overwrite=0 restart_delay=0 insecure=0 watchdog=300
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
@@ -63,6 +68,7 @@ while [[ $# -gt 0 ]]; do
     --max-restarts) max_restarts="${2:?}"; shift 2 ;;
     --secure) secure="${2:?}"; shift 2 ;;
     --resume) resume=1; shift ;;
+    --overwrite) overwrite=1; shift ;;
     --insecure) insecure=1; shift ;;
     --restart-delay) restart_delay="${2:?}"; shift 2 ;;
     --watchdog) watchdog="${2:?}"; shift 2 ;;
@@ -123,14 +129,48 @@ secure_check() {
   done
 }
 [[ -n "$secure" ]] && secure_check
+# The run directory (learner/include/skyforge/learner/run_dir.h has the same rules): --run-dir,
+# else trainer.run_dir, else a fresh runs/<name>/<UTC time> with runs/<name>/latest pointing at
+# it (and --resume continues runs/<name>/latest). One that already holds a run is refused
+# unless --resume (continue it) or --overwrite (replace it). Checked before anything is created.
+run_files() {  # the run files in $1, space separated (none: empty)
+  local f held=""
+  for f in metrics.csv episodes.csv eval.csv; do [[ -e "$1/$f" ]] && held+="${held:+, }$f"; done
+  for f in checkpoints replay; do [[ -n "$(ls -A "$1/$f" 2>/dev/null)" ]] && held+="${held:+, }$f/"; done
+  printf '%s' "$held"
+}
+[[ $resume -eq 1 && $overwrite -eq 1 ]] && die "--resume and --overwrite exclude each other"
 if [[ -z "$run_dir" ]]; then
   run_dir=$(awk -F'"' '/^trainer \{/{t=1} t && /run_dir:/{print $2; exit}' <<<"$resolved")
-  [[ -n "$run_dir" ]] || run_dir="runs/${name:-skyforge}"
 fi
-# --resume: the run must be there (checked before anything is created in it).
-if [[ $resume -eq 1 ]]; then
+fresh_base=""
+if [[ -z "$run_dir" ]]; then
+  fresh_base="runs/${name:-skyforge}"
+  if [[ $resume -eq 1 ]]; then run_dir="$fresh_base"; fi
+fi
+# A base of timestamped runs means its latest run.
+if [[ -n "$run_dir" && -L "$run_dir/latest" && ! -e "$run_dir/checkpoints" ]]; then run_dir="$run_dir/latest"; fi
+if [[ $resume -eq 1 ]]; then  # the run must be there
   [[ -d "$run_dir" ]] || die "--resume: no run directory $run_dir"
   compgen -G "$run_dir/checkpoints/learner_*.ckpt" >/dev/null || die "--resume: no learner checkpoint in $run_dir/checkpoints"
+elif [[ -n "$run_dir" ]]; then
+  held="$(run_files "$run_dir")"
+  if [[ -n "$held" ]]; then
+    [[ $overwrite -eq 1 ]] || die "run directory $run_dir already holds a run ($held): pass --resume to continue it, --overwrite to replace it, or another --run-dir"
+    echo "skyforge: --overwrite: removing the run in $run_dir ($held)"
+    rm -rf "${run_dir:?}"/{checkpoints,replay,monitor,logs,eval} || die "--overwrite: cannot clear $run_dir"
+    rm -f "$run_dir"/{config.pbtxt,metrics.csv,episodes.csv,eval.csv}
+  fi
+else  # a fresh directory; mkdir is atomic, so two launches in one second get two names
+  mkdir -p "$fresh_base" || die "cannot create $fresh_base"
+  stamp="$(date -u +%Y%m%d-%H%M%S)" n=1
+  run_dir="$fresh_base/$stamp"
+  until mkdir "$run_dir" 2>/dev/null; do
+    n=$(( n + 1 )); run_dir="$fresh_base/$stamp-$n"
+    [[ $n -lt 100 ]] || die "cannot create a run directory under $fresh_base"
+  done
+  ln -sfn "$(basename "$run_dir")" "$fresh_base/.latest.$$" && mv -Tf "$fresh_base/.latest.$$" "$fresh_base/latest" ||
+    die "cannot point $fresh_base/latest at $run_dir"
 fi
 mkdir -p "$run_dir/logs" "$run_dir/monitor" || die "cannot create $run_dir"
 logs="$run_dir/logs"

@@ -5,8 +5,9 @@
 # Skyforge arm (35 deg tilt bound, 3.5 N thrust, drag, arrival = 0.5 s held within 5 cm, a
 # smoothness cost; docs/SIMULATOR.md "Two arms") on target reaching (stage C1),
 # deploy/configs/td3_small.pbtxt: 300k environment steps, about 2.5 min on 2 cores; the
-# 99 %-success / 2 cm target is reached after 15-40 s of it (docs/RESULTS.md). Results:
-# runs/td3_small/ (metrics.csv, eval.csv, episodes.csv, checkpoints/, logs/, monitor/).
+# 99 %-success / 2 cm target is reached after 15-40 s of it (docs/RESULTS.md). Results: a fresh
+# runs/td3_small/<UTC time>/ per run, runs/td3_small/latest pointing at the newest (metrics.csv,
+# eval.csv, episodes.csv, checkpoints/, logs/, monitor/).
 # Ctrl-C stops every process cleanly. Extra arguments go to launch.sh, e.g.
 # `bash deploy/run.sh --actors 4 --set 'trainer { total_steps: 200000 }'` or
 # `--config deploy/configs/td3_paper.pbtxt` (the paper arm). The single-process trainer is

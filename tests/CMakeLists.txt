@@ -36,6 +36,7 @@ skyforge_test(td3_learn_point_mass SOURCES learner/learn_point_mass_test.cpp DEP
               ARGS --gtest_filter=*TD3)
 skyforge_test(learn_curriculum SOURCES learner/curriculum_test.cpp DEPS skyforge::learner_core)
 skyforge_test(learn_cadence SOURCES learner/cadence_test.cpp DEPS skyforge::learner_core)
+skyforge_test(learn_run_dir SOURCES learner/run_dir_test.cpp DEPS skyforge::learner_core)
 skyforge_test(resume_actor_steps SOURCES learner/actor_steps_test.cpp DEPS skyforge::learner_core)
 skyforge_test(dds_request_credit SOURCES learner/request_credit_test.cpp DEPS skyforge::learner_core)
 skyforge_test(learn_mirror SOURCES learner/augment_test.cpp DEPS skyforge::learner_core)

@@ -16,6 +16,7 @@
 #include "skyforge/common/process.h"
 #include "skyforge/common/process_time.h"
 #include "skyforge/learner/cadence.h"
+#include "skyforge/learner/run_dir.h"
 #include "skyforge/learner/run_recorder.h"
 #include "skyforge/learner/trainer.h"
 
@@ -26,20 +27,24 @@ struct TrainOptions {
   std::string config_path, run_dir, log_level = "info", evaluate_path, resume_path;
   std::vector<std::string> sets;
   std::uint64_t seed = 0, steps = 0;
-  bool seed_given = false, steps_given = false, print_config = false;
+  bool seed_given = false, steps_given = false, print_config = false, overwrite = false;
 };
 
 void add_options(CLI::App& app, TrainOptions& o) {
   app.add_option("-c,--config", o.config_path, "Experiment config (protobuf text format)");
   app.add_option("--set", o.sets, "Config snippet laid over the file (repeatable)");
-  app.add_option("--run-dir", o.run_dir, "Output directory (default: trainer.run_dir or runs/<name>)");
+  app.add_option("--run-dir", o.run_dir,
+                 "Output directory; one that already holds a run is refused unless --resume or --overwrite "
+                 "(default: trainer.run_dir, else a fresh runs/<name>/<UTC time> with runs/<name>/latest pointing at it)");
+  app.add_flag("--overwrite", o.overwrite, "Replace the run that --run-dir already holds (its CSVs, checkpoints/, ...)");
   app.add_option("--seed", o.seed, "Experiment seed")->each([&o](const std::string&) { o.seed_given = true; });
   app.add_option("--steps", o.steps, "Total environment steps")->each([&o](const std::string&) { o.steps_given = true; });
   app.add_flag("--print-config", o.print_config, "Print the resolved config and exit");
   app.add_option("--evaluate", o.evaluate_path,
                  "Evaluate this policy checkpoint with the training evaluation protocol (trainer.eval_*) and exit");
   app.add_option("--resume", o.resume_path,
-                 "Continue a run from a state checkpoint (a state_<steps>.ckpt file, or a run directory: its newest). "
+                 "Continue a run from a state checkpoint (a state_<steps>.ckpt file, or a run directory: its newest; "
+                 "runs/<name> means runs/<name>/latest). "
                  "The run's own config is used; --config/--set/--steps may change only how long and how loudly it runs");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off");
 }
@@ -50,15 +55,18 @@ struct Setup {
   config::Experiment cfg;
   config::TrainerCheckpoint ckpt;  // --resume: the state to continue from
   std::string resume_file;
-  std::string run_dir;
+  std::string run_dir;     // empty: a fresh directory under fresh_base, made when training starts
+  std::string fresh_base;
+  RunDirUse use = RunDirUse::kFresh;
 };
 
 Setup resolve(TrainOptions o) {
   if (o.seed_given) o.sets.push_back("seed: " + std::to_string(o.seed));
   if (o.steps_given) o.sets.push_back("trainer { total_steps: " + std::to_string(o.steps) + " }");
   Setup s;
+  if (o.overwrite && !o.resume_path.empty()) throw ConfigError("--overwrite and --resume exclude each other");
   if (!o.resume_path.empty()) {
-    s.resume_file = read_resume_checkpoint(o.resume_path, "state_", "trainer", s.ckpt);
+    s.resume_file = read_resume_checkpoint(resolve_run_dir(o.resume_path).string(), "state_", "trainer", s.ckpt);
     std::vector<std::string> layered{s.ckpt.config()};
     if (!o.config_path.empty()) layered.push_back(read_file(o.config_path));
     layered.insert(layered.end(), o.sets.begin(), o.sets.end());
@@ -78,7 +86,9 @@ Setup resolve(TrainOptions o) {
     s.run_dir = (p.filename() == "checkpoints" ? p.parent_path() : p).string();
     if (s.run_dir.empty()) s.run_dir = ".";
   }
-  if (s.run_dir.empty()) s.run_dir = s.cfg.trainer().run_dir().empty() ? "runs/" + s.cfg.name() : s.cfg.trainer().run_dir();
+  if (s.run_dir.empty()) s.run_dir = s.cfg.trainer().run_dir();
+  if (s.run_dir.empty()) s.fresh_base = "runs/" + s.cfg.name();
+  s.use = !s.resume_file.empty() ? RunDirUse::kResume : o.overwrite ? RunDirUse::kOverwrite : RunDirUse::kFresh;
   return s;
 }
 
@@ -241,6 +251,10 @@ int main(int argc, char** argv) {
       return skyforge::kExitOk;
     }
     if (!opt.evaluate_path.empty()) return sl::evaluate_only(setup.cfg, opt.evaluate_path);
+    if (setup.run_dir.empty())
+      setup.run_dir = sl::fresh_run_dir(setup.fresh_base, std::time(nullptr)).string();
+    else
+      sl::prepare_run_dir(setup.run_dir, setup.use);
     skyforge::install_stop_signals();
     sl::TrainRun run(setup);
     return run.run();

@@ -7,7 +7,11 @@
 #   2. the replay exits 2 (a configuration error, which a restart would only repeat): the run
 #      stops at once (launcher exit 1, naming it), with no restart;
 #   3. --resume of a run directory that does not exist, or holds no learner checkpoint, exits 2
-#      naming why and creates nothing there.
+#      naming why and creates nothing there;
+#   4. a second launch into case 1's run directory is refused (exit 2, nothing touched), and
+#      --resume with --overwrite too;
+#   5. with no --run-dir, each launch gets a fresh runs/<name>/<UTC time> with a latest link,
+#      and --resume there means the latest run.
 #   launch_policy_test.sh BIN_DIR SOURCE_DIR
 set -uo pipefail
 bin="$1" src="$2"
@@ -82,4 +86,39 @@ rc=$?
 [[ $rc -eq 2 ]] && grep -q "no learner checkpoint" "$tmp/launch3b.log" || fail "case 3: exit $rc: $(cat "$tmp/launch3b.log")"
 [[ -z "$(ls -A "$tmp/empty_run")" ]] || fail "case 3: --resume wrote into an empty run directory: $(ls "$tmp/empty_run")"
 echo "case 3: --resume of a missing or empty run directory exits 2 and creates nothing"
+
+# ---- 4: a directory that holds a run is not reused ----
+before="$(md5sum "$run/metrics.csv" "$run/eval.csv")"
+SKYFORGE_BIN="$bin" "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" --run-dir "$run" --domain "$domain" \
+  > "$tmp/launch4.log" 2>&1
+rc=$?
+[[ $rc -eq 2 ]] && grep -q "already holds a run (metrics.csv, episodes.csv, eval.csv, checkpoints/" "$tmp/launch4.log" &&
+  grep -q -- "--overwrite" "$tmp/launch4.log" || fail "case 4: exit $rc: $(cat "$tmp/launch4.log")"
+[[ "$(md5sum "$run/metrics.csv" "$run/eval.csv")" == "$before" ]] || fail "case 4: the refused launch changed the run"
+SKYFORGE_BIN="$bin" "$src/deploy/launch.sh" --resume --overwrite --run-dir "$run" --domain "$domain" > "$tmp/launch4b.log" 2>&1
+rc=$?
+[[ $rc -eq 2 ]] && grep -q "exclude each other" "$tmp/launch4b.log" || fail "case 4: --resume --overwrite: exit $rc: $(cat "$tmp/launch4b.log")"
+left=$(left_processes); [[ -z "$left" ]] || fail "case 4: processes left: $left"
+echo "case 4: a second launch into a run's directory exits 2 and changes nothing"
+
+# ---- 5: default run directories (the case 2 binaries: the run stops at once) ----
+mkdir -p "$tmp/cwd"
+for k in 1 2; do
+  (cd "$tmp/cwd" && SKYFORGE_BIN="$tmp/bin2" "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" --actors 1 \
+     --domain "$domain" "${sets[@]}" > "$tmp/launch5_$k.log" 2>&1)
+  grep -q "run dir runs/td3_small/[0-9]\{8\}-[0-9]\{6\}" "$tmp/launch5_$k.log" || fail "case 5: launch $k: $(head -5 "$tmp/launch5_$k.log")"
+done
+n=$(ls "$tmp/cwd/runs/td3_small" | grep -c '^[0-9]\{8\}-[0-9]\{6\}')
+[[ $n -eq 2 ]] || fail "case 5: $n run directories after two launches: $(ls -la "$tmp/cwd/runs/td3_small")"
+newest="$(ls "$tmp/cwd/runs/td3_small" | grep '^[0-9]' | sort | tail -1)"
+[[ "$(readlink "$tmp/cwd/runs/td3_small/latest")" == "$newest" ]] || fail "case 5: latest does not point at $newest"
+(cd "$tmp/cwd" && SKYFORGE_BIN="$tmp/bin2" "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" --resume \
+   --actors 1 --domain "$domain" "${sets[@]}" > "$tmp/launch5r.log" 2>&1)
+# The stopped learner of launch 2 may or may not have written a checkpoint: either way --resume
+# must have looked at the latest run.
+grep -q -e "resuming the run in runs/td3_small/latest" -e "no learner checkpoint in runs/td3_small/latest/checkpoints" \
+  "$tmp/launch5r.log" || fail "case 5: --resume did not look at runs/td3_small/latest: $(cat "$tmp/launch5r.log")"
+left=$(left_processes); [[ -z "$left" ]] || fail "case 5: processes left: $left"
+remove_new_shm
+echo "case 5: two launches without --run-dir made runs/td3_small/{$(ls "$tmp/cwd/runs/td3_small" | grep '^[0-9]' | paste -sd,)}, latest -> $newest; --resume looks there"
 echo "PASS"

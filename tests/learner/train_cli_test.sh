@@ -26,5 +26,24 @@ printf 'not a policy' > "$tmp/bad.pb"
 [ $rc -ne 0 ] && grep -q "not a policy snapshot" "$tmp/out" || { cat "$tmp/out"; fail "corrupt checkpoint not rejected"; }
 "$train" --set 'agent { batch_size: 0 }' >"$tmp/out" 2>&1; rc=$?
 [ $rc -eq 2 ] && grep -q "agent.batch_size: must be >= 1" "$tmp/out" || { cat "$tmp/out"; fail "bad config not rejected"; }
+# Runs never mix: the same --run-dir again is refused (exit 2, nothing touched) unless
+# --overwrite; with no --run-dir each run gets a fresh runs/<name>/<time> and a latest link.
+before=$(md5sum "$tmp/run/metrics.csv")
+"$train" --set "$small" --steps 2000 --run-dir "$tmp/run" >"$tmp/out" 2>&1; rc=$?
+[ $rc -eq 2 ] && grep -q "already holds a run (metrics.csv, episodes.csv, eval.csv, checkpoints/)" "$tmp/out" &&
+  grep -q -- "--overwrite" "$tmp/out" || { cat "$tmp/out"; fail "a second run into the same directory was not refused"; }
+[ "$(md5sum "$tmp/run/metrics.csv")" = "$before" ] || fail "the refused run changed metrics.csv"
+"$train" --set "$small" --steps 1000 --run-dir "$tmp/run" --overwrite >"$tmp/out" 2>&1 || { cat "$tmp/out"; fail "--overwrite failed"; }
+[ "$(tail -1 "$tmp/run/eval.csv" | cut -d, -f1)" = 1000 ] && [ "$(grep -c . "$tmp/run/eval.csv")" -eq 2 ] || { cat "$tmp/run/eval.csv"; fail "--overwrite kept the old run's evaluations"; }
+"$train" --set "$small" --steps 1000 --resume "$tmp/run" --overwrite >"$tmp/out" 2>&1; rc=$?
+[ $rc -eq 2 ] && grep -q "exclude each other" "$tmp/out" || { cat "$tmp/out"; fail "--resume with --overwrite not refused"; }
 set -e
+(cd "$tmp" && "$train" --set "$small" --set 'name: "cli"' --steps 1000 2>"$tmp/log" &&
+   "$train" --set "$small" --set 'name: "cli"' --steps 1000 2>>"$tmp/log") || { cat "$tmp/log"; fail "default run dirs failed"; }
+[ "$(ls "$tmp/runs/cli" | grep -c '^[0-9]\{8\}-[0-9]\{6\}')" -eq 2 ] || { ls -la "$tmp/runs/cli"; fail "two default runs did not get two directories"; }
+latest=$(readlink "$tmp/runs/cli/latest")
+[ "$latest" = "$(ls "$tmp/runs/cli" | grep '^[0-9]' | sort | tail -1)" ] || fail "latest ($latest) is not the newest run"
+[ -s "$tmp/runs/cli/latest/checkpoints/policy_final.pb" ] || fail "the latest run has no final policy"
+(cd "$tmp" && "$train" --steps 2000 --resume runs/cli 2>"$tmp/log") || { cat "$tmp/log"; fail "--resume runs/cli (its latest run) failed"; }
+grep -q "resumed from runs/cli/latest/checkpoints/state_" "$tmp/log" || { cat "$tmp/log"; fail "--resume runs/cli did not continue the latest run"; }
 echo "learn_train_cli: all checks passed"
