@@ -322,9 +322,18 @@ while true; do
   watchdog_check
   sleep 0.2
 done
+# The learner's last lines (its final evaluation and summary) come while it stops: the view is
+# stopped first, so they are printed from the log afterwards, from where the view had got to
+# (the size taken before the view stops: a line may show twice, none is lost).
+shown=$(stat -c %s "$logs/learner.log" 2>/dev/null || echo 0)
 [[ -n "$view_pid" ]] && { kill -TERM "$view_pid" 2>/dev/null; wait "$view_pid" 2>/dev/null; }
 stop_all
 shm_clean
+if [[ $watch -eq 1 ]]; then  # the monitor view showed no learner lines: the summary alone
+  awk '/\[info\] summary$/ { s = 1; n = 0 } s { buf[n++] = $0 } END { for (i = 0; i < n; i++) print buf[i] }' "$logs/learner.log" 2>/dev/null
+else
+  tail -c +"$(( shown + 1 ))" "$logs/learner.log" 2>/dev/null
+fi
 if [[ -n "$failed" ]]; then
   echo "launch.sh: $failed (log: $logs); stopped the run" >&2
   status=1

@@ -312,6 +312,29 @@ void log_in_run_evaluation(const config::Experiment& cfg, const InRunEvaluation&
                r.crashes);
 }
 
+std::string final_summary(const config::Experiment& cfg, const InRunEvaluation& e, const std::string& policy_path) {
+  EvalSpec spec;
+  spec.trials = e.result.trials;
+  spec.stage = e.stage;
+  spec.seed = in_run_eval_seed(cfg);
+  spec.keep_trajectories = 0;
+  std::vector<std::pair<std::string, EvalSummary>> rows{{"policy (" + std::string(cfg.agent().algorithm() == config::Agent::TD3 ? "TD3" : "DDPG") + ")", e.result}};
+  for (const auto* gains : {&cfg.pid(), &cfg.pid_payload()}) {
+    PidBaseline b(cfg, *gains, static_cast<std::size_t>(spec.trials));
+    rows.emplace_back(b.name(), run_evaluation(cfg, b, spec).summary);
+  }
+  std::string out = fmt::format("final evaluation: {}, {} trials (seed {}), the same trials for every controller\n",
+                                cfg.curriculum().stage(e.stage).name(), spec.trials, spec.seed);
+  out += fmt::format("  {:<22} {:>7} {:>22} {:>7} {:>9} {:>10} {:>13}\n", "controller", "success", "settled error (m)",
+                     "crashes", "peak tilt", "peak speed", "time/waypoint");
+  for (const auto& [name, r] : rows)
+    out += fmt::format("  {:<22} {:>6.0f}% {:>11.4f} +- {:<7.4f} {:>7} {:>5.0f} deg {:>6.2f} m/s {:>13}\n", name,
+                       100 * r.success_rate, r.mean_error, r.precision, r.crashes, r.peak_tilt_deg, r.peak_speed_mps,
+                       r.successes > 0 ? fmt::format("{:.2f} s", r.mean_waypoint_time) : "-");
+  out += "  policy: " + policy_path;
+  return out;
+}
+
 EvalSummary evaluate_stage(const config::Experiment& cfg, const actor::Policy& policy, int stage, int trials,
                            std::uint64_t seed) {
   PolicyController c(policy, "policy");

@@ -67,6 +67,9 @@ LearnerNode::LearnerNode(const config::Experiment& cfg, const dds::ProcessOption
                agent_.is_td3() ? "TD3" : "DDPG", cfg.agent().actor_hidden(0),
                cfg.agent().actor_hidden(cfg.agent().actor_hidden_size() - 1), batch_size_, dc_.weights_every_updates(),
                cfg.curriculum().stage(curriculum_.stage()).name(), run_dir_);
+  spdlog::info("progress lines: env steps done/total (%), ep episodes, ret/succ/err over the recent training "
+               "episodes, stage, upd updates (per s), env steps/s, q mean critic value, actors heard, lag policy "
+               "versions between the acting and the learning policy (mean), wall time, ETA");
   for (const auto& a : ckpt_.actors()) actors_[a.actor_id()].steps.restore(a);
   if (resumed_)
     spdlog::info("resumed from {}: {} updates, policy version {}, {} env steps, stage {}", resume_file_,
@@ -146,7 +149,7 @@ void LearnerNode::policy_lag(double& mean, double& max) const {
   int k = 0;
   for (const auto& [id, a] : actors_) {
     if (!a.has_stats) continue;
-    const double lag = static_cast<double>(agent_.actor_updates()) - static_cast<double>(a.policy_version);
+    const double lag = a.lag_at_report;
     mean += lag;
     max = std::max(max, lag);
     ++k;
@@ -229,7 +232,7 @@ void LearnerNode::run_eval() {
   last_eval_step_ = env_steps_;
   const actor::Policy policy(agent_.actor(), norm_mean_, norm_std_);
   const int current = curriculum_.stage();
-  const auto e = sl::evaluate_in_run(cfg_, policy, current);
+  const auto& e = last_eval_ = sl::evaluate_in_run(cfg_, policy, current);
   rec_.eval(env_steps_, e.result, wall());
   sl::log_in_run_evaluation(cfg_, e, env_steps_);
   stop_success_ = stop_success_ || e.stop;
@@ -287,6 +290,9 @@ void LearnerNode::take_actor_stats() {
     auto& a = actors_[as.actor_id()];
     a.report(as.instance(), as.env_steps());
     a.policy_version = as.policy_version();
+    // Compared on arrival: against the learner's version at print time instead, a 1 Hz report
+    // would read as a whole stats period of updates behind (about 1000 at 2k actor updates/s).
+    a.lag_at_report = static_cast<double>(agent_.actor_updates()) - static_cast<double>(a.policy_version);
     a.has_stats = true;
     const auto heard = clock_type::now();
     if (!a.live) a.live.emplace(dc_.liveness_timeout_s(), heard);
@@ -399,7 +405,22 @@ void LearnerNode::cadence(clock_type::time_point now) {
   if (due.progress) print_progress();
 }
 
+// Before the first update the progress line says what the run waits for: the replay and the
+// actors to be discovered, then the warm-up transitions (replay.min_size_to_sample).
+std::string LearnerNode::startup_phase() const {
+  if (request_writer_.matched() == 0 || samples_.matched() == 0) return "waiting for the replay (discovery)";
+  if (actors_.empty()) return fmt::format("waiting for the actors (discovery, {} expected)", dc_.num_actors());
+  return fmt::format("warm-up: {} of {} transitions before the first update, {} of {} actors flying",
+                     sl::format_count(static_cast<double>(env_steps_)),
+                     sl::format_count(static_cast<double>(cfg_.replay().min_size_to_sample())), actors_.size(),
+                     dc_.num_actors());
+}
+
 void LearnerNode::print_progress() {
+  if (agent_.updates() == 0) {
+    spdlog::info("start-up: {} | {}", startup_phase(), sl::format_duration(wall()));
+    return;
+  }
   const double t = wall();
   const auto p = cadence_.progress(env_steps_, static_cast<std::uint64_t>(agent_.updates()), t);
   double lag_mean = 0, lag_max = 0;
@@ -441,6 +462,8 @@ int LearnerNode::run() {
   spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; run dir {}; peak RSS {:.1f} MiB",
                env_steps_, episodes_, agent_.updates(), sl::format_duration(wall()), final_path, run_dir_,
                peak_rss_mib());
+  // Through the log, so that it lands in logs/learner.log, which the launcher shows.
+  spdlog::info("summary\n{}", sl::final_summary(cfg_, last_eval_, final_path));
   return interrupted ? 130 : 0;
 }
 

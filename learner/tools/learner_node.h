@@ -33,6 +33,7 @@
 #include "skyforge/learner/augment.h"
 #include "skyforge/learner/cadence.h"
 #include "skyforge/learner/curriculum.h"
+#include "skyforge/learner/evaluation.h"
 #include "skyforge/learner/request_credit.h"
 #include "skyforge/learner/run_recorder.h"
 #include "skyforge/learner/td3.h"
@@ -50,6 +51,7 @@ struct ActorView {
   std::uint64_t total() const { return steps.total(); }
   void report(std::uint64_t inst, std::uint64_t env_steps) { steps.report(inst, env_steps); }
   std::uint64_t policy_version = 0;
+  double lag_at_report = 0;  // learner policy version minus policy_version when the stats arrived
   bool has_stats = false;
   // ActorStats is the actor's heartbeat; silence is counted from its first one.
   std::optional<Liveness> live;
@@ -81,6 +83,7 @@ class LearnerNode {
   void train_on(const msg::SampleBatch& sb);
   void cadence(clock_type::time_point now);
   void print_progress();
+  std::string startup_phase() const;
   void publish_stats(clock_type::time_point now);
   std::uint64_t total_env_steps() const;
   void policy_lag(double& mean, double& max) const;
@@ -129,6 +132,7 @@ class LearnerNode {
 
   std::uint64_t next_request_id_ = 0, weights_at_ = 0;
   std::uint64_t last_eval_step_ = ~0ull;  // env steps of the last evaluation (run_eval)
+  learner::InRunEvaluation last_eval_;     // the newest evaluation, for the end-of-run summary
   learner::RequestCredit credit_{dc_.requests_in_flight(), dc_.request_timeout_s(), t0_};
   double wait_s_ = 0.0, wait_at_stats_ = 0.0;
   clock_type::time_point next_stats_ = t0_, last_stats_ = t0_;

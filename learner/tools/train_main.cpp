@@ -132,6 +132,7 @@ class TrainRun {
   std::chrono::steady_clock::time_point t0_;
   std::unique_ptr<Cadence> cadence_;
   std::uint64_t last_eval_step_ = ~0ull;
+  InRunEvaluation last_eval_;  // the newest evaluation, for the end-of-run summary
   bool stop_success_ = false;
 };
 
@@ -179,7 +180,7 @@ void TrainRun::run_eval() {
   const auto& c = trainer_.counters();
   if (c.env_steps == last_eval_step_) return;
   last_eval_step_ = c.env_steps;
-  const auto e = evaluate_in_run(cfg_, trainer_.current_policy(), c.stage);
+  const auto& e = last_eval_ = evaluate_in_run(cfg_, trainer_.current_policy(), c.stage);
   rec_.eval(c.env_steps, e.result, wall());
   log_in_run_evaluation(cfg_, e, c.env_steps);
   stop_success_ = stop_success_ || e.stop;
@@ -231,6 +232,8 @@ int TrainRun::run() {
   const auto& c = trainer_.counters();
   spdlog::info("done: {} env steps, {} episodes, {} updates in {}; policy {}; metrics {}/metrics.csv", c.env_steps,
                c.episodes, c.updates, format_duration(wall()), final_path, run_dir_);
+  std::printf("%s\n", final_summary(cfg_, last_eval_, final_path).c_str());
+  std::fflush(stdout);
   return interrupted ? 130 : kExitOk;
 }
 

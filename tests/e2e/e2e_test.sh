@@ -60,6 +60,15 @@ grep -q "actor 0 stopping" "$run/logs/actor_0.log" || fail "actor 0 did not stop
 grep -q "actor 1 stopping" "$run/logs/actor_1.log" || fail "actor 1 did not stop cleanly"
 grep -q "interrupted: writing the final checkpoint" "$run/logs/learner.log" || fail "learner did not stop cleanly"
 [[ -s "$run/checkpoints/policy_final.pb" && -s "$run/metrics.csv" && -s "$run/episodes.csv" ]] || fail "run directory incomplete"
+# The end-of-run summary (final evaluation beside both PIDs on the same trials) and the policy.
+for w in "final evaluation:" "policy (TD3)" "PID nominal" "PID payload-tuned" "policy: $run/checkpoints/policy_final.pb"; do
+  grep -qF "$w" "$tmp/launch.log" || fail "the launcher's output lacks the summary line '$w'"
+done
+# Progress lines with percentage and ETA, and a policy lag of a few versions (measured when an
+# actor's stats arrive, not a stats period later).
+grep -q "\[info\] step .*(.*%).*lag [0-9]* | .* ETA " "$run/logs/learner.log" || fail "no progress line with % and ETA"
+lag=$(grep -o "lag [0-9]*" "$run/logs/learner.log" | tail -1 | cut -d' ' -f2)
+[[ -n "$lag" && $lag -lt 200 ]] || fail "policy lag $lag in the progress line (weights every 50 updates)"
 
 # Transitions arrived and were stored; nothing rejected.
 r="$run/monitor/replay.csv"

@@ -9,7 +9,11 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 small='agent { actor_hidden: [16, 16] critic_hidden: [16, 16] batch_size: 32 } replay { min_size_to_sample: 100 } trainer { eval_episodes: 4 }'
 
 "$train" --help | grep -q -- "--evaluate" || fail "--help lacks --evaluate"
-"$train" --set "$small" --steps 2000 --run-dir "$tmp/run" 2>"$tmp/log" || { cat "$tmp/log"; fail "training failed"; }
+"$train" --set "$small" --steps 2000 --run-dir "$tmp/run" >"$tmp/stdout" 2>"$tmp/log" || { cat "$tmp/log"; fail "training failed"; }
+# The end-of-run summary: the final evaluation beside both PIDs on the same trials, and the policy.
+for w in "final evaluation: C1" "policy (TD3)" "PID nominal" "PID payload-tuned" "policy: $tmp/run/checkpoints/policy_final.pb"; do
+  grep -qF "$w" "$tmp/stdout" || { cat "$tmp/stdout"; fail "the summary lacks '$w'"; }
+done
 for f in config.pbtxt metrics.csv eval.csv episodes.csv checkpoints/policy_final.pb checkpoints/policy_latest.pb; do
   [ -s "$tmp/run/$f" ] || fail "missing $f"
 done

@@ -175,6 +175,12 @@ InRunEvaluation evaluate_in_run(const config::Experiment& cfg, const actor::Poli
 // The log line of an in-run evaluation at `env_steps`.
 void log_in_run_evaluation(const config::Experiment& cfg, const InRunEvaluation& e, std::uint64_t env_steps);
 
+// The end-of-run summary both trainers print: the final evaluation `e` next to both PID
+// baselines (cfg.pid(), tuned for the dry mass, and cfg.pid_payload()) flown on exactly the same
+// trials (stage e.stage, trainer.eval_episodes trials from in_run_eval_seed), and the policy's
+// path. Several lines, no trailing newline.
+std::string final_summary(const config::Experiment& cfg, const InRunEvaluation& e, const std::string& policy_path);
+
 // The policy's actions fly `policy` with no exploration; the convenience both trainers use for
 // their periodic evaluations of stage `stage` (test mode, `trials` trials from `seed`).
 EvalSummary evaluate_stage(const config::Experiment& cfg, const actor::Policy& policy, int stage, int trials,
