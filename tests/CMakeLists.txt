@@ -62,6 +62,13 @@ target_compile_definitions(dds_replay_server PRIVATE SKYFORGE_QOS_FILE="${PROJEC
 skyforge_test(dds_monitor_state SOURCES dds/monitor_state_test.cpp ${PROJECT_SOURCE_DIR}/learner/tools/monitor_state.cpp
               DEPS skyforge_idl_types)
 target_include_directories(dds_monitor_state PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools)
+# skyforge_monitor --echo's JSON and field lists (pure, but the topic table needs the DDS layer).
+skyforge_test(dds_topic_json SOURCES dds/topic_json_test.cpp DEPS skyforge::dds)
+target_include_directories(dds_topic_json PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools)
+target_compile_definitions(dds_topic_json PRIVATE SKYFORGE_IDL_FILE="${PROJECT_SOURCE_DIR}/idl/skyforge.idl")
+# --list/--echo/--record/--replay on a live run (deploy/launch.sh).
+add_test(NAME dds_topic_tools COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dds/topic_tools_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(dds_topic_tools PROPERTIES TIMEOUT 180 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 skyforge_test(dds_monitor SOURCES dds/monitor_test.cpp DEPS skyforge::dds TIMEOUT 60)
 add_dependencies(dds_monitor skyforge_monitor)
 target_compile_definitions(dds_monitor PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"

@@ -248,5 +248,19 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_reader>
+
+    <!-- skyforge_monitor echo and record modes on the reliable data topics (transitions, episodes,
+         sample requests and batches, priorities): best effort, so an observer can never hold
+         back a writer's reliable window; it may miss samples under load, never slow the run. -->
+    <data_reader profile_name="observer_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
+      </topic>
+      <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_reader>
   </profiles>
 </dds>

@@ -1,9 +1,11 @@
-// skyforge_monitor: the live monitor of a run (learner/tools/monitor_node.h). Prints a one-line
-// summary on exit, which scripts grep:
+// skyforge_monitor: the live monitor of a run (learner/tools/monitor_node.h), and the topic
+// tools --echo, --list, --record, --replay (learner/tools/topic_tools.h). The monitor prints a
+// one-line summary on exit, which scripts grep:
 //   monitor: participants=<distinct names> actors=<n> replay=<yes|no> learner=<yes|no> rejected=<n>
 #include <cstdio>
 
 #include "monitor_node.h"
+#include "topic_tools.h"
 #include "skyforge/common/log.h"
 #include "skyforge/common/process.h"
 
@@ -12,6 +14,8 @@ int main(int argc, char** argv) {
   CLI::App app{"skyforge_monitor: live view of a Skyforge training run (DDS stats topics and participants)"};
   sm::Options opt;
   sm::add_options(app, opt);
+  sm::TopicToolOptions tools;
+  sm::add_topic_tool_options(app, tools);
   CLI11_PARSE(app, argc, argv);
   return skyforge::run_main<sm::UsageError>("skyforge_monitor", [&] {
     try {
@@ -20,6 +24,7 @@ int main(int argc, char** argv) {
       throw sm::UsageError(e.what());
     }
     skyforge::install_stop_signals();
+    if (tools.any()) return sm::run_topic_tool(tools, opt);
     std::string summary;
     int rc = 0;
     {

@@ -17,7 +17,18 @@ using eprosima::fastrtps::types::ReturnCode_t;
 
 std::string qos_file_from_env(const std::string& fallback) {
   const char* env = std::getenv("SKYFORGE_QOS_FILE");
-  return env && *env ? std::string(env) : fallback;
+  if (env && *env) return env;
+  // A relative default that the working directory lacks: the source tree's copy, found from the
+  // executable (build/<preset>/<area>/skyforge_x -> ../../../), so the tools run from anywhere.
+  std::error_code ec;
+  if (std::filesystem::path(fallback).is_relative() && !std::filesystem::exists(fallback, ec)) {
+    const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (!ec) {
+      const auto beside = exe.parent_path().parent_path().parent_path().parent_path() / fallback;
+      if (std::filesystem::exists(beside, ec)) return beside.string();
+    }
+  }
+  return fallback;
 }
 
 namespace {
