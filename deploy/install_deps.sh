@@ -1,7 +1,12 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages Skyforge builds and runs with, only those that are missing.
 # Run as root (or with sudo available). Safe to run repeatedly.
+# Then, where npm is present, ONNX Runtime for Node.js (deploy/install_onnxruntime_node.sh, about
+# 300 MB from the npm registry into ~/.cache/skyforge of the user running this) for the export_onnx
+# test's runtime check; best effort: without it that check is skipped. SKYFORGE_ONNXRUNTIME_NODE=0
+# leaves it out.
 set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 
 PACKAGES=(
   build-essential cmake ninja-build pkg-config
@@ -9,23 +14,32 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libfastrtps-dev fastddsgen fastdds-tools libssl-dev iproute2
   python3 python3-matplotlib python3-numpy python3-scipy
+  libonnx-dev python3-onnx
 )
 
-missing=()
-for p in "${PACKAGES[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if [ ${#missing[@]} -eq 0 ]; then
-  echo "install_deps: all ${#PACKAGES[@]} packages present"
-  exit 0
-fi
+install_packages() {
+  local missing=() p
+  for p in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -eq 0 ]; then
+    echo "install_deps: all ${#PACKAGES[@]} packages present"
+    return 0
+  fi
 
-SUDO=""
-if [ "$(id -u)" -ne 0 ]; then
-  command -v sudo >/dev/null || { echo "install_deps: need root to install: ${missing[*]}" >&2; exit 1; }
-  SUDO=sudo
+  local SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then
+    command -v sudo >/dev/null || { echo "install_deps: need root to install: ${missing[*]}" >&2; exit 1; }
+    SUDO=sudo
+  fi
+  echo "install_deps: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -q
+  $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+}
+
+install_packages
+if [ "${SKYFORGE_ONNXRUNTIME_NODE:-1}" != 0 ] && command -v npm >/dev/null && command -v node >/dev/null; then
+  timeout 600 "$here/install_onnxruntime_node.sh" ||
+    echo "install_deps: warning: onnxruntime-node not installed; export_onnx skips its ONNX Runtime check" >&2
 fi
-echo "install_deps: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -q
-$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"

@@ -114,6 +114,21 @@ add_dependencies(export_roundtrip skyforge_export)
 target_compile_definitions(export_roundtrip PRIVATE SKYFORGE_CC="${SKYFORGE_TEST_CC}" SKYFORGE_CXX="${CMAKE_CXX_COMPILER}"
                            SKYFORGE_EXPORT_BIN="$<TARGET_FILE:skyforge_export>")
 
+# ONNX export: the model passes onnx.checker and matches the C header export (cc) and
+# Policy::act on 1,000 random observations, evaluated by tests/export/onnx_eval.py (numpy; needs
+# python3-onnx) and, where deploy/install_onnxruntime_node.sh installed onnxruntime-node, by
+# ONNX Runtime through node (skipped otherwise).
+find_program(SKYFORGE_NODE NAMES node nodejs)
+if(NOT SKYFORGE_NODE)
+  set(SKYFORGE_NODE "")
+endif()
+skyforge_test(export_onnx SOURCES export/export_onnx_test.cpp DEPS skyforge::actor_onnx TIMEOUT 300)
+add_dependencies(export_onnx skyforge_export)
+target_compile_definitions(export_onnx PRIVATE SKYFORGE_CC="${SKYFORGE_TEST_CC}" SKYFORGE_NODE="${SKYFORGE_NODE}"
+                           SKYFORGE_EXPORT_BIN="$<TARGET_FILE:skyforge_export>"
+                           SKYFORGE_ONNX_EVAL="${CMAKE_CURRENT_SOURCE_DIR}/export/onnx_eval.py"
+                           SKYFORGE_ONNX_ORT="${CMAKE_CURRENT_SOURCE_DIR}/export/onnx_ort.js")
+
 # deploy/plots.py on a small generated fixture (needs python3-matplotlib, see deploy/install_deps.sh).
 add_test(NAME eval_plots COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval/plots_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(eval_plots PROPERTIES TIMEOUT 120)

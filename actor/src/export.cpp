@@ -118,6 +118,25 @@ std::string action_note(const config::PolicySnapshot& s, int action_dim, bool ta
   return o;
 }
 
+// A note written for the header's comment as plain text: each line without its leading " *"
+// and the spaces after it, no trailing newline.
+std::string strip_comment_margin(const std::string& note) {
+  std::string out;
+  std::size_t begin = 0;
+  while (begin < note.size()) {
+    std::size_t end = note.find('\n', begin);
+    if (end == std::string::npos) end = note.size();
+    std::string line = note.substr(begin, end - begin);
+    if (line.rfind(" *", 0) == 0) line.erase(0, line.find_first_not_of(' ', 2));
+    if (line.find_first_not_of(' ') == std::string::npos) line.clear();
+    out += line;
+    if (end < note.size()) out += '\n';
+    begin = end + 1;
+  }
+  while (!out.empty() && out.back() == '\n') out.pop_back();
+  return out;
+}
+
 // The names and sizes every part of the header is written from.
 struct HeaderNames {
   std::string prefix;  // of every function and array
@@ -271,6 +290,14 @@ void append_forward(std::string& o, const HeaderNames& n, const nn::Mlp& net, bo
 }
 
 }  // namespace
+
+std::string describe_observation(const config::PolicySnapshot& s, int obs_dim) {
+  return strip_comment_margin(observation_note(s, obs_dim));
+}
+
+std::string describe_action(const config::PolicySnapshot& s, int action_dim, bool tanh_out) {
+  return strip_comment_margin(action_note(s, action_dim, tanh_out));
+}
 
 bool is_valid_export_prefix(const std::string& p) {
   if (p.empty() || p.size() > kMaxPrefixLength) return false;

@@ -20,4 +20,10 @@ bool is_valid_export_prefix(const std::string& prefix);
 // with %.17g, because Policy::act normalises in double.
 std::string export_c_header(const config::PolicySnapshot& s, const std::string& prefix);
 
+// What the header's comment says about the observation (its layout under the snapshot's env
+// flags) and the action (its meaning, and the clamping and scaling a caller applies), as plain
+// text without the comment's " * " margins: for the documentation of the other export formats.
+std::string describe_observation(const config::PolicySnapshot& s, int obs_dim);
+std::string describe_action(const config::PolicySnapshot& s, int action_dim, bool tanh_out);
+
 }  // namespace skyforge::actor
