@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages Skyforge builds and runs with, only those that are missing.
 # Run as root (or with sudo available). Safe to run repeatedly.
-# Then, where npm is present, ONNX Runtime for Node.js (deploy/install_onnxruntime_node.sh, about
-# 300 MB from the npm registry into ~/.cache/skyforge of the user running this) for the export_onnx
-# test's runtime check; best effort: without it that check is skipped. SKYFORGE_ONNXRUNTIME_NODE=0
-# leaves it out.
+# With --test-tools (deploy/test.sh), where npm is present, also ONNX Runtime for Node.js
+# (deploy/install_onnxruntime_node.sh, about 300 MB from the npm registry into ~/.cache/skyforge
+# of the user running this) for the export_onnx test's runtime check; best effort: without it
+# that check is skipped. SKYFORGE_ONNXRUNTIME_NODE=0 leaves it out.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 
@@ -38,8 +38,10 @@ install_packages() {
   $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
 }
 
+test_tools=0
+[ "${1:-}" = "--test-tools" ] && test_tools=1
 install_packages
-if [ "${SKYFORGE_ONNXRUNTIME_NODE:-1}" != 0 ] && command -v npm >/dev/null && command -v node >/dev/null; then
+if [ $test_tools -eq 1 ] && [ "${SKYFORGE_ONNXRUNTIME_NODE:-1}" != 0 ] && command -v npm >/dev/null && command -v node >/dev/null; then
   timeout 600 "$here/install_onnxruntime_node.sh" ||
     echo "install_deps: warning: onnxruntime-node not installed; export_onnx skips its ONNX Runtime check" >&2
 fi

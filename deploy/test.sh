@@ -17,6 +17,6 @@ USAGE
 esac
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-bash deploy/install_deps.sh
+bash deploy/install_deps.sh --test-tools
 bash deploy/build.sh
 ctest --test-dir build/release --output-on-failure -j "${SKYFORGE_JOBS:-$(nproc)}" "$@"
