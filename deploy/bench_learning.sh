@@ -190,8 +190,32 @@ def varint(b, i):
         x |= (c & 0x7F) << sh; sh += 7
         if not c & 0x80:
             return x, i
+def unseal(b, path):
+    # A policy file is a CheckpointFile envelope (checkpoint.proto: kind 1, schema_version 2,
+    # payload 3, crc32c 4) around the PolicySnapshot; the earlier format was the bare message.
+    if not b or b[0] != 0x0A:
+        return b
+    i, kind, payload = 0, None, None
+    while i < len(b):
+        key, i = varint(b, i)
+        num, wt = key >> 3, key & 7
+        if wt == 0:
+            _, i = varint(b, i)
+        elif wt == 2:
+            n, i = varint(b, i)
+            if i + n > len(b): raise ValueError("truncated envelope field %d" % num)
+            if num == 1: kind = b[i:i + n]
+            if num == 3: payload = b[i:i + n]
+            i += n
+        elif wt == 5:
+            i += 4
+        else:
+            raise ValueError("wire type %d in the envelope: not a policy file" % wt)
+    if kind != b"policy" or payload is None:
+        raise ValueError("%s: not a policy file (kind %r)" % (path, kind))
+    return payload
 def read_snapshot(path):
-    b = open(path, "rb").read()
+    b = unseal(open(path, "rb").read(), path)
     i, out = 0, {}
     while i < len(b):
         key, i = varint(b, i)

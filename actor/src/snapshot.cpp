@@ -78,22 +78,27 @@ void check_snapshot_fits(const config::PolicySnapshot& s, const config::Experime
 
 namespace {
 
-// PolicySnapshot.crc32c as the last 6 bytes of a file: field 23, wire type 5 (fixed32).
+// Files of the first checksummed format: a bare PolicySnapshot whose last field is its crc32c
+// (field 23, wire type 5: tag 0xBD 0x01, then the value little-endian) over the bytes before it.
 constexpr unsigned char kCrcTag[2] = {0xBD, 0x01};
 constexpr std::size_t kCrcFieldBytes = 6;
+// A sealed file (CheckpointFile) starts with its kind: field 1, wire type 2. A bare snapshot
+// starts with schema_version: field 1, wire type 0 (0x08).
+constexpr unsigned char kSealedFirstByte = 0x0A;
+
+void check_known_fields(const config::PolicySnapshot& s, const std::string& path) {
+  // A field this version does not know is corruption here (e.g. a flipped bit in a tag), or a
+  // file from a newer Skyforge: either way not something to fly.
+  if (!s.GetReflection()->GetUnknownFields(s).empty())
+    throw std::runtime_error("'" + path + "' is corrupt or from a newer Skyforge: it holds fields this version does not know");
+}
 
 }  // namespace
 
 void save_snapshot(const std::string& path, const config::PolicySnapshot& s) {
   config::PolicySnapshot body = s;
-  body.clear_crc32c();
-  std::string bytes;
-  if (!body.SerializeToString(&bytes)) throw std::runtime_error("cannot serialise policy snapshot");
-  const std::uint32_t crc = crc32c(bytes);
-  bytes.push_back(static_cast<char>(kCrcTag[0]));
-  bytes.push_back(static_cast<char>(kCrcTag[1]));
-  for (int k = 0; k < 4; ++k) bytes.push_back(static_cast<char>((crc >> (8 * k)) & 0xFF));
-  write_file_atomic(path, bytes);
+  body.clear_crc32c();  // the envelope carries the checksum
+  write_file_atomic(path, seal_checkpoint(kPolicyCheckpointKind, body));
 }
 
 config::PolicySnapshot load_snapshot(const std::string& path) {
@@ -103,12 +108,21 @@ config::PolicySnapshot load_snapshot(const std::string& path) {
   ss << in.rdbuf();
   const std::string bytes = ss.str();
   config::PolicySnapshot s;
-  if (!s.ParseFromString(bytes)) throw std::runtime_error("'" + path + "' is not a policy snapshot (parse failed)");
-  // A field this version does not know is corruption here (e.g. a flipped bit in a tag), or a
-  // file from a newer Skyforge: either way not something to fly.
-  if (!s.GetReflection()->GetUnknownFields(s).empty())
-    throw std::runtime_error("'" + path + "' is corrupt or from a newer Skyforge: it holds fields this version does not know");
-  if (s.has_crc32c()) {  // the checksum must be the file's last field and match what precedes it
+  if (!bytes.empty() && static_cast<unsigned char>(bytes[0]) == kSealedFirstByte) {
+    try {
+      open_checkpoint(bytes, kPolicyCheckpointKind, s, "'" + path + "'");
+    } catch (const CheckpointError& e) {  // not a resume: a plain bad-input error for the tools
+      throw std::runtime_error(std::string(e.what()) + " (not a valid policy file)");
+    }
+    check_known_fields(s, path);
+  } else {
+    if (!s.ParseFromString(bytes)) throw std::runtime_error("'" + path + "' is not a policy snapshot (parse failed)");
+    check_known_fields(s, path);
+    // The first checksummed format still loads; a file with no checksum at all cannot be told
+    // from a damaged one, so it is refused.
+    if (!s.has_crc32c())
+      throw std::runtime_error("'" + path + "' has no checksum (a policy file from before 2026-12, or not one): "
+                               "it cannot be checked, so it is not flown");
     const std::size_t n = bytes.size();
     const bool placed = n >= kCrcFieldBytes && static_cast<unsigned char>(bytes[n - 6]) == kCrcTag[0] &&
                         static_cast<unsigned char>(bytes[n - 5]) == kCrcTag[1];

@@ -506,11 +506,7 @@ TEST_F(ExportTest, CliWritesTheHeaderAndRejectsBadInput) {
                      "not a policy snapshot");
   config::PolicySnapshot short_params = s;
   short_params.mutable_params()->RemoveLast();
-  {
-    std::string bytes;
-    ASSERT_TRUE(short_params.SerializeToString(&bytes));
-    write_text(dir_ / "short.pb", bytes);
-  }
+  save_snapshot((dir_ / "short.pb").string(), short_params);  // sealed and checksummed, but invalid
   expect_usage_error("--checkpoint '" + (dir_ / "short.pb").string() + "'",
                      "parameters, the architecture needs");
   expect_usage_error("--checkpoint '" + ckpt.string() + "' --prefix 9lives",

@@ -130,9 +130,10 @@ TEST(Snapshot, RoundTripAndRejectsCorruption) {
   std::remove(path.c_str());
 }
 
-// Every byte of a policy file is covered by its checksum: one flipped bit anywhere (a parameter
-// the validator would accept, a name, the checksum itself) is refused, or the file no longer
-// parses. A file without the checksum (an older one) still loads.
+// Every byte of a policy file is covered by its envelope: one flipped bit anywhere (a parameter
+// the validator would accept, a name, the kind, the schema version, the checksum itself) is
+// refused. A file of the earlier bare format loads when its own checksum holds; one with no
+// checksum at all is refused.
 TEST(Snapshot, ChecksumCoversEveryByte) {
   const nn::Mlp net = small_actor(6);
   const std::vector<double> mean{0, 1, 2, 3}, std{1, 1, 2, 2};
@@ -148,7 +149,11 @@ TEST(Snapshot, ChecksumCoversEveryByte) {
     bytes = ss.str();
   }
   ASSERT_GT(bytes.size(), 6u);
-  EXPECT_TRUE(load_snapshot(path).has_crc32c());
+  config::CheckpointFile envelope;
+  ASSERT_TRUE(envelope.ParseFromString(bytes));
+  EXPECT_EQ(envelope.kind(), "policy");
+  EXPECT_EQ(envelope.schema_version(), kCheckpointSchemaVersion);
+  EXPECT_EQ(load_snapshot(path).params_size(), s.params_size());
   for (std::size_t i = 0; i < bytes.size(); ++i) {
     std::string bad = bytes;
     bad[i] = static_cast<char>(bad[i] ^ 0x04);
@@ -158,13 +163,32 @@ TEST(Snapshot, ChecksumCoversEveryByte) {
     }
     EXPECT_THROW(load_snapshot(path), std::runtime_error) << "a flipped bit at byte " << i << " of " << bytes.size();
   }
-  auto old = s;  // written before the checksum existed
-  old.clear_crc32c();
-  {
+  // The earlier format: the bare message with its crc32c as the last field.
+  auto bare = s;
+  bare.clear_crc32c();
+  std::string old = bare.SerializeAsString();
+  const std::uint32_t crc = crc32c(old);
+  old += "\xBD\x01";
+  for (int k = 0; k < 4; ++k) old.push_back(static_cast<char>((crc >> (8 * k)) & 0xFF));
+  auto write = [&](const std::string& b) {
     std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    f << old.SerializeAsString();
-  }
+    f << b;
+  };
+  write(old);
   EXPECT_NO_THROW(load_snapshot(path));
+  old[old.size() / 2] ^= 0x10;
+  write(old);
+  EXPECT_THROW(load_snapshot(path), std::runtime_error);
+  write(bare.SerializeAsString());  // no checksum at all
+  try {
+    load_snapshot(path);
+    ADD_FAILURE() << "a policy file without a checksum was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("has no checksum"), std::string::npos) << e.what();
+  }
+  // Another kind of checkpoint is not a policy, even with a valid envelope.
+  write(seal_checkpoint("learner", bare));
+  EXPECT_THROW(load_snapshot(path), std::runtime_error);
   std::remove(path.c_str());
 }
 

@@ -24,7 +24,27 @@ same_rows() {  # same_rows FILE_A FILE_B NCOLS: equal in the first NCOLS columns
   cmp -s <(cut -d, -f1-"$3" "$1") <(cut -d, -f1-"$3" "$2")
 }
 policy_text() {  # the snapshot as text, without the wall and CPU time it was taken at and its checksum
-  "$protoc" -I"$proto_dir" --decode=skyforge.config.PolicySnapshot skyforge/config/policy.proto <"$1" |
+  # (the payload of the file's CheckpointFile envelope: field 3)
+  "$protoc" -I"$proto_dir" --decode=skyforge.config.CheckpointFile skyforge/config/checkpoint.proto <"$1" >/dev/null ||
+    return 1
+  /usr/bin/python3 -c '
+import sys
+b = open(sys.argv[1], "rb").read(); i = 0
+def varint():
+    global i
+    x = s = 0
+    while True:
+        c = b[i]; i += 1; x |= (c & 0x7F) << s; s += 7
+        if not c & 0x80: return x
+while i < len(b):
+    k = varint(); f, w = k >> 3, k & 7
+    if w == 0: varint()
+    elif w == 5: i += 4
+    elif w == 2:
+        n = varint()
+        if f == 3: sys.stdout.buffer.write(b[i:i + n])
+        i += n
+' "$1" | "$protoc" -I"$proto_dir" --decode=skyforge.config.PolicySnapshot skyforge/config/policy.proto |
     grep -v -E '^(wall_s|cpu_s|crc32c): '  # (the checksum covers the times)
 }
 same_policy() {  # same_policy FILE_A FILE_B: every field equal but the timing ones
@@ -89,7 +109,7 @@ printf '\x5a' | dd of="$tmp/flipped.ckpt" bs=1 seek=$(( $(stat -c %s "$ck") / 2 
 expect_refused "checksum mismatch" --resume "$tmp/flipped.ckpt"
 head -c 1000 "$ck" > "$tmp/truncated.ckpt"
 expect_refused "not a Skyforge checkpoint" --resume "$tmp/truncated.ckpt"
-expect_refused "not a Skyforge checkpoint" --resume "$tmp/A/checkpoints/policy_final.pb"
+expect_refused "a 'policy' checkpoint, expected a 'trainer' one" --resume "$tmp/A/checkpoints/policy_final.pb"
 expect_refused "no such checkpoint file or run directory" --resume "$tmp/missing"
 mkdir "$tmp/empty"
 expect_refused "no state_<n>.ckpt checkpoint" --resume "$tmp/empty"

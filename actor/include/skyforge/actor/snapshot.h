@@ -1,6 +1,9 @@
-// Saving and loading trained policies (PolicySnapshot protobuf, binary). Writes are atomic:
-// temporary file, fsync, rename. Loading validates everything and throws std::runtime_error
-// naming the problem.
+// Saving and loading trained policies. A policy file is a PolicySnapshot in the sealed envelope
+// every Skyforge checkpoint has (skyforge/common/checkpoint.h: kind "policy", schema version,
+// CRC-32C of the payload). Writes are atomic: temporary file, fsync, rename. Loading checks the
+// envelope, then validates everything, and throws std::runtime_error naming the problem; files
+// of the earlier format (a bare PolicySnapshot ending in its own crc32c field) still load,
+// while a bare one without a checksum is refused.
 #pragma once
 
 #include <string>
@@ -13,6 +16,7 @@
 namespace skyforge::actor {
 
 inline constexpr std::uint32_t kPolicySchemaVersion = 1;
+inline constexpr const char* kPolicyCheckpointKind = "policy";
 
 config::PolicySnapshot make_snapshot(const nn::Mlp& actor, std::span<const double> mean, std::span<const double> std);
 // Checks sizes, finiteness and schema version; throws std::runtime_error otherwise.
