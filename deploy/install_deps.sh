@@ -9,6 +9,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libfastrtps-dev fastddsgen fastdds-tools libssl-dev iproute2
   python3 python3-matplotlib python3-numpy python3-scipy
+  libcpp-httplib-dev  # skyforge_monitor --http (the dashboard)
+  chromium curl       # the dashboard's browser test (dds_dashboard; skipped without chromium)
 )
 
 missing=()

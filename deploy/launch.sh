@@ -22,10 +22,16 @@
 # --max-restarts. Shared-memory files that no live process owns (Fast DDS's `fastdds shm
 # clean`) are removed at launch and again after the run stops.
 #
+# --dashboard [PORT|HOST:PORT]: the run's monitor also serves the live dashboard (skyforge_monitor
+# --http: a web page of training curves, curriculum, actors, replay and learner, and its JSON at
+# /api/state and /api/history) at http://127.0.0.1:PORT/ (default port 8080; only this machine
+# unless HOST says otherwise: the page has no authentication). Its URL is printed once it serves;
+# a port already in use is an error (exit status 2) before anything starts.
+#
 #   deploy/launch.sh -c deploy/configs/td3_small.pbtxt [--actors N] [--domain D] [--run-dir DIR]
 #                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
 #                    [--grace SECONDS] [--max-restarts N] [--restart-delay S] [--secure DIR] [--insecure]
-#                    [--resume] [--watchdog SECONDS]
+#                    [--resume] [--watchdog SECONDS] [--dashboard [PORT|HOST:PORT]]
 #
 # --secure DIR: DDS Security for every process (authentication, access control, encryption)
 # with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode"); actor <id> uses
@@ -42,7 +48,7 @@ set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15 max_restarts=10
-secure="" resume=0 restart_delay=0 insecure=0 watchdog=300
+secure="" resume=0 restart_delay=0 insecure=0 watchdog=300 dashboard=""
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
@@ -66,6 +72,8 @@ while [[ $# -gt 0 ]]; do
     --insecure) insecure=1; shift ;;
     --restart-delay) restart_delay="${2:?}"; shift 2 ;;
     --watchdog) watchdog="${2:?}"; shift 2 ;;
+    --dashboard)  # an optional value: a port, or host:port
+      if [[ $# -ge 2 && "$2" =~ ^([^-][^[:space:]]*:)?[0-9]+$ ]]; then dashboard="$2"; shift 2; else dashboard=8080; shift; fi ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
@@ -88,6 +96,20 @@ if [[ -z "$domain" ]]; then domain=$(( 10 + RANDOM % 200 )); fi
 [[ "$restart_delay" =~ ^[0-9]+([.][0-9]+)?$ ]] || die "--restart-delay must be seconds >= 0, got '$restart_delay'"
 [[ "$domain" =~ ^[0-9]+$ && "$domain" -le 232 ]] || die "--domain must be 0..232, got '$domain'"
 [[ "$watchdog" =~ ^[0-9]+$ ]] || die "--watchdog must be whole seconds >= 0, got '$watchdog'"
+dash_url=""
+if [[ -n "$dashboard" ]]; then
+  [[ "$dashboard" == *:* ]] || dashboard="127.0.0.1:$dashboard"
+  dash_host="${dashboard%:*}" dash_port="${dashboard##*:}"
+  [[ "$dash_port" =~ ^[0-9]+$ && "$dash_port" -ge 1 && "$dash_port" -le 65535 ]] ||
+    die "--dashboard: port must be 1..65535, got '$dash_port'"
+  # Something already answering there: say so now rather than after the run has started (the
+  # monitor itself refuses a port it cannot bind, which stops the run).
+  probe_host="$dash_host"; [[ "$probe_host" == 0.0.0.0 || "$probe_host" == "[::]" ]] && probe_host=127.0.0.1
+  if (exec 3<>"/dev/tcp/${probe_host#[}/$dash_port") 2>/dev/null; then
+    die "--dashboard: port $dash_port on $dash_host is already in use (choose another: --dashboard PORT)"
+  fi
+  dash_url="http://$dashboard/"
+fi
 
 common=(--domain "$domain" --qos "$qos" --profile "$profile")
 [[ -n "$config" ]] && common+=(--config "$config")
@@ -189,7 +211,14 @@ for (( a = 0; a < n_actors; a++ )); do
   start "actor_$a" "$bin/actor/skyforge_actor" "${common[@]}" --actor-id "$a"
 done
 start monitor "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} \
-  --csv-dir "$run_dir/monitor" --quiet
+  --csv-dir "$run_dir/monitor" --quiet ${dashboard:+--http "$dashboard"}
+if [[ -n "$dash_url" ]]; then  # the URL once the monitor serves it (if it fails, the loop below says why)
+  for (( i = 0; i < 100; i++ )); do
+    grep -q "dashboard at" "$logs/monitor.log" 2>/dev/null && { echo "skyforge: dashboard at $dash_url (JSON: ${dash_url}api/state, ${dash_url}api/history)"; break; }
+    kill -0 "${pids[-1]}" 2>/dev/null || break
+    sleep 0.1
+  done
+fi
 view_pid=""
 if [[ $watch -eq 1 ]]; then
   "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} &
@@ -259,7 +288,10 @@ while true; do
         continue
       fi
       # A configuration or resume error (2) would only repeat: it stops the run.
-      if [[ $rc -eq 2 ]]; then failed="${names[$i]} exited with status 2 (configuration or resume error)"; break 2; fi
+      if [[ $rc -eq 2 ]]; then
+        failed="${names[$i]} exited with status 2 (configuration or resume error: $(tail -n 1 "$logs/${names[$i]}.log" 2>/dev/null))"
+        break 2
+      fi
       # Anything else (killed or crashed: status > 128; an error: 1): restart it. An actor
       # rejoins with the current weights and stage (transient-local), the replay reloads its
       # snapshot, the learner resumes from its checkpoint.

@@ -61,6 +61,11 @@ target_compile_definitions(dds_replay_server PRIVATE SKYFORGE_QOS_FILE="${PROJEC
 skyforge_test(dds_monitor_state SOURCES dds/monitor_state_test.cpp ${PROJECT_SOURCE_DIR}/learner/tools/monitor_state.cpp
               DEPS skyforge_idl_types)
 target_include_directories(dds_monitor_state PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools)
+# The dashboard's pure core (history tables, events, the JSON of /api/history and /api/state;
+# the JSON is checked with protobuf's parser).
+skyforge_test(dds_monitor_history SOURCES dds/monitor_history_test.cpp ${PROJECT_SOURCE_DIR}/learner/tools/monitor_history.cpp
+              ${PROJECT_SOURCE_DIR}/learner/tools/monitor_state.cpp DEPS skyforge_idl_types protobuf::libprotobuf)
+target_include_directories(dds_monitor_history PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools)
 skyforge_test(dds_monitor SOURCES dds/monitor_test.cpp DEPS skyforge::dds TIMEOUT 60)
 add_dependencies(dds_monitor skyforge_monitor)
 target_compile_definitions(dds_monitor PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
@@ -72,6 +77,11 @@ set_tests_properties(dds_transport dds_replay_server dds_monitor PROPERTIES RESO
 # The distributed system end to end (deploy/launch.sh: replay, learner, 2 actors, monitor).
 add_test(NAME e2e_distributed COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/e2e_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_distributed PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+# The monitor's live dashboard on a short run (launch.sh --dashboard): its JSON, the page in
+# headless Chromium (every chart drew points, the stage shown; a screenshot in
+# BUILD_DIR/dashboard/), a port in use refused. Skipped (exit 77) without a working chromium.
+add_test(NAME dds_dashboard COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/dashboard_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(dds_dashboard PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 add_test(NAME e2e_learn_c1_vs_single
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/learn_compare_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_learn_c1_vs_single PROPERTIES TIMEOUT 600 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)

@@ -1,8 +1,10 @@
 // skyforge_monitor: the live monitor of a run (learner/tools/monitor_node.h). Prints a one-line
 // summary on exit, which scripts grep:
 //   monitor: participants=<distinct names> actors=<n> replay=<yes|no> learner=<yes|no> rejected=<n>
+// With --http [HOST:]PORT it also serves the live dashboard (learner/tools/dashboard.h).
 #include <cstdio>
 
+#include "dashboard.h"
 #include "monitor_node.h"
 #include "skyforge/common/log.h"
 #include "skyforge/common/process.h"
@@ -23,7 +25,12 @@ int main(int argc, char** argv) {
     std::string summary;
     int rc = 0;
     {
+      // Bound before the node joins the domain (a port in use fails at once, exit code 2), and
+      // declared before it, so it outlives the node that feeds it.
+      std::unique_ptr<sm::Dashboard> dashboard;
+      if (!opt.http.empty()) dashboard = std::make_unique<sm::Dashboard>(opt.http, opt.domain);
       sm::MonitorNode node(opt);  // the readers and the participant are deleted before the summary
+      if (dashboard) node.set_observer(dashboard.get());
       rc = node.run();
       summary = node.state().summary();
     }

@@ -61,6 +61,9 @@ void add_options(CLI::App& app, Options& o) {
       ->check(CLI::Range(0.0, 1e9));
   app.add_flag("--quiet", o.quiet, "No terminal view (CSV and the exit summary only)");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off");
+  app.add_option("--http", o.http,
+                 "Serve the live dashboard (a web page, /api/state, /api/history) at [HOST:]PORT; "
+                 "HOST defaults to 127.0.0.1, PORT 0 takes a free one (default: off)");
   app.add_option("--security", o.security_dir,
                  "Secure mode: DDS Security files made by deploy/security.sh, used with the monitor role "
                  "(default: $SKYFORGE_SECURITY_DIR; empty = off)");
@@ -137,6 +140,7 @@ int MonitorNode::run() {
 void MonitorNode::take_discovery() {
   for (auto& e : listener_.drain()) {
     state_.on_participant(e);
+    if (observer_) observer_->on_participant(e);
     spdlog::info("participant {} ({}) {}", e.name, e.guid, e.status);
     if (participants_csv_)
       participants_csv_->write([&](CsvWriter& w) { w.field(since_start(e.when)).field(e.guid).field(e.name).field(e.status); });
@@ -154,17 +158,20 @@ void MonitorNode::take_stats() {
   };
   drain(actor_reader_, actor_sample_, 20ms, [&](Clock::time_point t) {
     const auto& a = actor_sample_;
+    if (observer_) observer_->on_actor(a, t);
     if (!state_.on_actor(a, t)) return reject_logged("ActorStats", a.schema_version());
     write_sample(actors_csv_.get(), since_start(t), a);
     warn(state_.foreign_warning("actor " + std::to_string(a.actor_id()), a.foreign_writers(), a.foreign_messages()));
   });
   drain(replay_reader_, replay_sample_, 20ms, [&](Clock::time_point t) {
     const auto& r = replay_sample_;
+    if (observer_) observer_->on_replay(r, t);
     if (!state_.on_replay(r, t)) return reject_logged("ReplayStats", r.schema_version());
     write_sample(replay_csv_.get(), since_start(t), r);
     warn(state_.foreign_warning("replay", r.foreign_writers(), r.foreign_messages()));
   });
   drain(learner_reader_, learner_sample_, 20ms, [&](Clock::time_point t) {
+    if (observer_) observer_->on_learner(learner_sample_, t);
     if (!state_.on_learner(learner_sample_, t)) return reject_logged("LearnerStats", learner_sample_.schema_version());
     write_sample(learner_csv_.get(), since_start(t), learner_sample_);
   });

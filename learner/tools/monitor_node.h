@@ -21,6 +21,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "monitor_observer.h"
 #include "monitor_state.h"
 #include "skyforge/common/csv.h"
 #include "skyforge/dds/process.h"
@@ -44,6 +45,7 @@ struct Options {
   double refresh_s = 1.0;
   double duration_s = 0.0;  // 0: until SIGINT/SIGTERM
   bool quiet = false;
+  std::string http;  // --http [HOST:]PORT: the dashboard (learner/tools/dashboard.h); empty = off
 };
 void add_options(CLI::App& app, Options& o);
 
@@ -128,6 +130,8 @@ class MonitorNode {
   // Until a stop signal or the duration; returns the exit code.
   int run();
   const MonitorState& state() const { return state_; }
+  // Also hand every sample and participant event to `o` (the dashboard); it must outlive the node.
+  void set_observer(StatsObserver* o) { observer_ = o; }
 
  private:
   void take_discovery();
@@ -152,6 +156,7 @@ class MonitorNode {
   msg::ReplayStats replay_sample_;
   msg::LearnerStats learner_sample_;
   Clock::time_point next_view_;
+  StatsObserver* observer_ = nullptr;
 };
 
 }  // namespace skyforge::monitor

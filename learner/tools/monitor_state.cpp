@@ -51,7 +51,7 @@ namespace {
 std::string age(Clock::time_point now, Clock::time_point heard) {
   const double a = std::chrono::duration<double>(now - heard).count();
   char buf[48];
-  std::snprintf(buf, sizeof buf, "[%.1f s ago%s]", a, a > 3.0 ? " STALE" : "");
+  std::snprintf(buf, sizeof buf, "[%.1f s ago%s]", a, a > kStaleAfterS ? " STALE" : "");
   return buf;
 }
 }  // namespace

@@ -18,6 +18,9 @@ namespace skyforge::monitor {
 
 using Clock = std::chrono::steady_clock;
 
+// A process whose latest stats are older than this is shown as stale (terminal view, dashboard).
+inline constexpr double kStaleAfterS = 3.0;
+
 // ---- message fields, one list per type: CSV header, CSV rows (f(name, value) per field) ----
 
 template <class F>
@@ -143,11 +146,17 @@ class MonitorState {
   std::uint64_t rejected() const { return rejected_; }
   std::size_t actors_heard() const { return actors_.size(); }
 
- private:
   struct Participant {
     std::string name;
     std::string status;
   };
+  // What the views are made of (the dashboard's JSON, learner/tools/monitor_history.h).
+  const std::map<std::uint32_t, Latest<msg::ActorStats>>& actors() const { return actors_; }
+  const std::optional<Latest<msg::ReplayStats>>& replay() const { return replay_; }
+  const std::optional<Latest<msg::LearnerStats>>& learner() const { return learner_; }
+  const std::map<std::string, Participant>& participants() const { return participants_; }
+
+ private:
   std::map<std::uint32_t, Latest<msg::ActorStats>> actors_;
   std::optional<Latest<msg::ReplayStats>> replay_;
   std::optional<Latest<msg::LearnerStats>> learner_;

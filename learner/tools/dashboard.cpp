@@ -1,0 +1,193 @@
+#include "dashboard.h"
+
+// Before httplib.h: it includes <resolv.h>, whose `_res` macro breaks Eigen's headers (which
+// monitor_node.h reaches through the DDS layer).
+#include "monitor_node.h"
+
+#include <httplib.h>
+#include <netdb.h>
+#include <spdlog/spdlog.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <string_view>
+
+namespace skyforge::embedded {
+// learner/CMakeLists.txt embeds these (cmake/EmbedText.cmake).
+extern const char* const dashboard_index_html;
+extern const char* const uplot_min_js;
+extern const char* const uplot_min_css;
+extern const char* const uplot_license;
+}  // namespace skyforge::embedded
+
+namespace skyforge::monitor {
+namespace {
+
+using namespace std::chrono_literals;
+
+// getaddrinfo for a listening socket: nullptr when it fails, with the reason in `why`.
+addrinfo* resolve(const HostPort& hp, std::string& why) {
+  addrinfo hints{};
+  hints.ai_family = AF_UNSPEC;
+  hints.ai_socktype = SOCK_STREAM;
+  hints.ai_flags = AI_PASSIVE;
+  addrinfo* res = nullptr;
+  const std::string port = std::to_string(hp.port);
+  const int rc = ::getaddrinfo(hp.host.c_str(), port.c_str(), &hints, &res);
+  if (rc != 0) {
+    why = ::gai_strerror(rc);
+    return nullptr;
+  }
+  return res;
+}
+
+// Why httplib could not listen there (it reports only false): the same bind again, for errno.
+std::string bind_problem(const HostPort& hp) {
+  std::string why;
+  addrinfo* res = resolve(hp, why);
+  if (!res) return why;
+  why = "unknown error";
+  for (addrinfo* a = res; a; a = a->ai_next) {
+    const int fd = ::socket(a->ai_family, a->ai_socktype, a->ai_protocol);
+    if (fd < 0) {
+      why = std::strerror(errno);
+      continue;
+    }
+    int yes = 1;
+    ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    const bool ok = ::bind(fd, a->ai_addr, a->ai_addrlen) == 0 && ::listen(fd, 1) == 0;
+    if (!ok) why = std::strerror(errno);
+    ::close(fd);
+    if (ok) {
+      why = "it was taken in the meantime";
+      break;
+    }
+  }
+  ::freeaddrinfo(res);
+  return why;
+}
+
+void serve_text(httplib::Server& s, const char* path, const char* text, const char* type, bool no_store) {
+  const std::string_view body(text);
+  s.Get(path, [body, type, no_store](const httplib::Request&, httplib::Response& res) {
+    if (no_store) res.set_header("Cache-Control", "no-store");
+    res.set_content(body.data(), body.size(), type);
+  });
+}
+
+}  // namespace
+
+HostPort parse_host_port(const std::string& text) {
+  HostPort hp{"127.0.0.1", 0};
+  std::string port = text;
+  const auto colon = text.rfind(':');
+  if (colon != std::string::npos) {
+    hp.host = text.substr(0, colon);
+    port = text.substr(colon + 1);
+    if (hp.host.size() >= 2 && hp.host.front() == '[' && hp.host.back() == ']') hp.host = hp.host.substr(1, hp.host.size() - 2);
+    if (hp.host.empty()) hp.host = "127.0.0.1";
+  }
+  const bool digits = !port.empty() && port.size() <= 5 && port.find_first_not_of("0123456789") == std::string::npos;
+  if (!digits || std::stoi(port) > 65535)
+    throw UsageError("--http '" + text + "': expected [HOST:]PORT with PORT 0..65535 (e.g. 127.0.0.1:8080)");
+  hp.port = std::stoi(port);
+  std::string why;
+  addrinfo* res = resolve(hp, why);
+  if (!res) throw UsageError("--http '" + text + "': cannot resolve host '" + hp.host + "': " + why);
+  ::freeaddrinfo(res);
+  return hp;
+}
+
+Dashboard::Dashboard(const std::string& host_port, int domain)
+    : domain_(domain), where_(parse_host_port(host_port)), server_(std::make_unique<httplib::Server>()) {
+  auto& s = *server_;
+  // httplib's default sets SO_REUSEPORT, with which a second monitor would bind the same port and
+  // share its connections with the first instead of failing: SO_REUSEADDR only (a restarted
+  // monitor still gets its port back at once).
+  s.set_socket_options([](socket_t fd) {
+    int yes = 1;
+    ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });
+  // A few threads are plenty for a page and scripts; a browser's idle keep-alive connection holds
+  // one, so they are let go after 2 s.
+  s.new_task_queue = [] { return new httplib::ThreadPool(4); };
+  s.set_keep_alive_timeout(2);
+  serve_text(s, "/", embedded::dashboard_index_html, "text/html; charset=utf-8", true);
+  serve_text(s, "/index.html", embedded::dashboard_index_html, "text/html; charset=utf-8", true);
+  serve_text(s, "/vendor/uPlot.iife.min.js", embedded::uplot_min_js, "application/javascript", false);
+  serve_text(s, "/vendor/uPlot.min.css", embedded::uplot_min_css, "text/css", false);
+  serve_text(s, "/vendor/uPlot.LICENSE", embedded::uplot_license, "text/plain; charset=utf-8", false);
+  s.Get("/api/state", [this](const httplib::Request&, httplib::Response& res) {
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(state_json(), "application/json");
+  });
+  s.Get("/api/history", [this](const httplib::Request&, httplib::Response& res) {
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(history_json(), "application/json");
+  });
+
+  if (where_.port == 0) {
+    const int port = s.bind_to_any_port(where_.host);
+    if (port < 0) throw UsageError("--http " + host_port + ": cannot listen there: " + bind_problem(where_));
+    where_.port = port;
+  } else if (!s.bind_to_port(where_.host, where_.port)) {
+    throw UsageError("--http " + host_port + ": cannot listen there: " + bind_problem(where_));
+  }
+  thread_ = std::thread([this] {
+    server_->listen_after_bind();
+    listen_returned_ = true;
+  });
+  // Until it serves: stop() before then would be missed and leave the thread listening.
+  while (!server_->is_running() && !listen_returned_) std::this_thread::sleep_for(1ms);
+  if (where_.host != "127.0.0.1" && where_.host != "localhost" && where_.host != "::1")
+    spdlog::warn("dashboard on {}: reachable from other hosts, and it has no authentication", where_.host);
+  spdlog::info("dashboard at {} (JSON: /api/state, /api/history)", url());
+}
+
+Dashboard::~Dashboard() {
+  server_->stop();
+  if (thread_.joinable()) thread_.join();
+}
+
+std::string Dashboard::url() const {
+  const bool v6 = where_.host.find(':') != std::string::npos;
+  return "http://" + (v6 ? "[" + where_.host + "]" : where_.host) + ":" + std::to_string(where_.port) + "/";
+}
+
+void Dashboard::on_actor(const msg::ActorStats& s, Clock::time_point t) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (state_.on_actor(s, t)) history_.on_actor(s, since_start(t));
+}
+
+void Dashboard::on_replay(const msg::ReplayStats& s, Clock::time_point t) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (state_.on_replay(s, t)) history_.on_replay(s, since_start(t));
+}
+
+void Dashboard::on_learner(const msg::LearnerStats& s, Clock::time_point t) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (state_.on_learner(s, t)) history_.on_learner(s, since_start(t));
+}
+
+void Dashboard::on_participant(const ParticipantEvent& e) {
+  std::lock_guard<std::mutex> lock(mu_);
+  state_.on_participant(e);
+  history_.on_participant(e, since_start(e.when));
+}
+
+std::string Dashboard::state_json() const {
+  const auto now = Clock::now();
+  std::lock_guard<std::mutex> lock(mu_);
+  return monitor::state_json(state_, history_, now, since_start(now), domain_);
+}
+
+std::string Dashboard::history_json() const {
+  const auto now = Clock::now();
+  std::lock_guard<std::mutex> lock(mu_);
+  return history_.json(since_start(now));
+}
+
+}  // namespace skyforge::monitor
