@@ -340,15 +340,23 @@ std::string state_json(const MonitorState& state, const MonitorHistory& history,
   } else {
     w.null();
   }
+  // The learner's policy version now, as well as the monitor can tell: its latest stats, or an
+  // actor's if that is newer (the two samples are up to a stats period apart, and no actor can
+  // fly a version the learner has not reached), so that no actor shows a negative lag.
+  std::uint64_t version = 0;
+  if (learner) {
+    version = learner->sample.policy_version();
+    for (const auto& [id, a] : state.actors()) version = std::max(version, a.sample.policy_version());
+  }
   w.key("actors").begin_array();
   for (const auto& [id, a] : state.actors()) {
     const double age = age_s(now, a.heard);
     w.begin_object().field("age_s", age).field("stale", age > kStaleAfterS);
-    // The learner's policy version minus the one this actor last reported flying: both from
-    // their latest stats, so up to a stats period stale (ReplayStats.policy_lag_* is exact).
+    // That version minus the one this actor last reported flying: up to a stats period stale
+    // (ReplayStats.policy_lag_* is exact, over the transitions it ingested).
     w.key("policy_lag");
     if (learner)
-      w.value(static_cast<double>(learner->sample.policy_version()) - static_cast<double>(a.sample.policy_version()));
+      w.value(version - a.sample.policy_version());
     else
       w.null();
     write_fields(w, a.sample);

@@ -224,6 +224,16 @@ TEST(StateJson, LatestSamplesWithAgesLagAndParticipants) {
   EXPECT_EQ(at(as, "actor_id").number_value(), 1.0);
   EXPECT_EQ(at(as, "policy_lag").number_value(), 3.0);
   EXPECT_TRUE(at(as, "stale").bool_value());  // 4 s old
+  // An actor already on a newer version than the learner's last stats: the learner is at least
+  // there, so that actor's lag is 0 and the other's counts from it.
+  auto b = actor(2, 100);
+  b.policy_version(52);
+  ASSERT_TRUE(st.on_actor(b, t0));
+  const Struct s2 = parse(state_json(st, h, t0 + 2s, 12.5, 17));
+  const auto& list = at(s2, "actors").list_value();
+  ASSERT_EQ(list.values_size(), 2);
+  EXPECT_EQ(at(list.values(0).struct_value(), "policy_lag").number_value(), 5.0);
+  EXPECT_EQ(at(list.values(1).struct_value(), "policy_lag").number_value(), 0.0);
   EXPECT_EQ(at(s, "replay").kind_case(), Value::kNullValue);
 }
 

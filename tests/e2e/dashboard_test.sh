@@ -4,8 +4,9 @@
 # Checks /api/state and /api/history (every process heard, a curriculum stage change, time series
 # that grow), loads the page in headless Chromium and reads from its DOM that every chart drew
 # data points and that the stage is shown, saves a screenshot under the build directory (path
-# printed), and checks the refusals: a port in use (the monitor and the launcher: exit 2), a bad
-# HOST:PORT. SIGINT then stops everything (exit 130, no process left, no shared-memory file).
+# printed; the API's answers and the page's DOM beside it), and checks the refusals: a port in
+# use (the monitor and the launcher: exit 2), a bad HOST:PORT. SIGINT then stops everything
+# (exit 130, no process left, no shared-memory file).
 # Exit 77 (ctest SKIP) where Chromium is missing or cannot start.
 #   dashboard_test.sh BIN_DIR SOURCE_DIR
 set -uo pipefail
@@ -45,15 +46,16 @@ for (( i = 0; i < 100; i++ )); do
 done
 grep -q "dashboard at $url" "$tmp/launch.log" || fail "launch.sh did not print the dashboard URL: $(cat "$tmp/launch.log")"
 
-# Until the run has learner updates, both actors, the replay and a stage change, seen by the API.
+# Until the run has learner updates, both actors, the replay and a stage change, seen by the API,
+# and 40 learner stats (10 s at 4 Hz) for the curves to have a shape in the screenshot.
 ready() {
-  curl -sf "${url}api/state" -o "$tmp/state.json" || return 1
-  python3 - "$tmp/state.json" <<'EOF'
+  curl -sf "${url}api/state" -o "$tmp/state.json" && curl -sf "${url}api/history" -o "$tmp/history.json" || return 1
+  python3 - "$tmp/state.json" "$tmp/history.json" <<'EOF'
 import json, sys
-s = json.load(open(sys.argv[1]))
+s = json.load(open(sys.argv[1])); h = json.load(open(sys.argv[2]))
 l = s["learner"]
 ok = l and l["updates"] > 200 and s["replay"] and len(s["actors"]) == 2 and s["stage"] is not None and s["stage"] >= 1
-sys.exit(0 if ok else 1)
+sys.exit(0 if ok and h["learner"]["samples"] >= 40 else 1)
 EOF
 }
 for (( i = 0; i < 150; i++ )); do
@@ -131,6 +133,7 @@ EOF
 mkdir -p "$bin/dashboard"
 shot="$bin/dashboard/dashboard.png"
 rm -f "$shot"
+cp "$tmp/state.json" "$tmp/history.json" "$tmp/dom.html" "$bin/dashboard/"  # beside it, for a look afterwards
 chrome --virtual-time-budget=8000 --window-size=1280,1600 --hide-scrollbars --screenshot="$shot" "$url" >/dev/null ||
   fail "chromium --screenshot failed: $(tail -n 5 "$tmp/chrome.log")"
 python3 - "$shot" <<'EOF' || fail "bad screenshot $shot"
