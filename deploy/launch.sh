@@ -289,7 +289,7 @@ while true; do
       fi
       # A configuration or resume error (2) would only repeat: it stops the run.
       if [[ $rc -eq 2 ]]; then
-        failed="${names[$i]} exited with status 2 (configuration or resume error: $(tail -n 1 "$logs/${names[$i]}.log" 2>/dev/null))"
+        failed="${names[$i]} exited with status 2 (configuration or resume error); its log ends: $(tail -n 1 "$logs/${names[$i]}.log" 2>/dev/null)"
         break 2
       fi
       # Anything else (killed or crashed: status > 128; an error: 1): restart it. An actor
