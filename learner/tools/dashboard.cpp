@@ -1,10 +1,11 @@
 #include "dashboard.h"
 
 // Before httplib.h: it includes <resolv.h>, whose `_res` macro breaks Eigen's headers (which
-// monitor_node.h reaches through the DDS layer).
+// monitor_node.h reaches through the DDS layer); clang-format would regroup them.
+// clang-format off
 #include "monitor_node.h"
-
 #include <httplib.h>
+// clang-format on
 #include <netdb.h>
 #include <spdlog/spdlog.h>
 #include <sys/socket.h>
