@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages Skyforge builds and runs with, only those that are missing.
 # Run as root (or with sudo available). Safe to run repeatedly.
-# With --test-tools (deploy/test.sh), where npm is present, also ONNX Runtime for Node.js
+# With --test-tools (deploy/test.sh) also what only tests use: Chromium and curl (the dashboard's
+# browser test, dds_dashboard, skipped without them) and, where npm is present, ONNX Runtime for Node.js
 # (deploy/install_onnxruntime_node.sh, about 300 MB from the npm registry into ~/.cache/skyforge
 # of the user running this) for the export_onnx test's runtime check; best effort: without it
 # that check is skipped. SKYFORGE_ONNXRUNTIME_NODE=0 leaves it out.
@@ -15,7 +16,9 @@ PACKAGES=(
   libfastrtps-dev fastddsgen fastdds-tools libssl-dev iproute2
   python3 python3-matplotlib python3-numpy python3-scipy
   libonnx-dev python3-onnx
+  libcpp-httplib-dev  # skyforge_monitor --http (the dashboard)
 )
+TEST_PACKAGES=(chromium curl)
 
 install_packages() {
   local missing=() p
@@ -39,7 +42,7 @@ install_packages() {
 }
 
 test_tools=0
-[ "${1:-}" = "--test-tools" ] && test_tools=1
+[ "${1:-}" = "--test-tools" ] && test_tools=1 && PACKAGES+=("${TEST_PACKAGES[@]}")
 install_packages
 if [ $test_tools -eq 1 ] && [ "${SKYFORGE_ONNXRUNTIME_NODE:-1}" != 0 ] && command -v npm >/dev/null && command -v node >/dev/null; then
   timeout 600 "$here/install_onnxruntime_node.sh" ||

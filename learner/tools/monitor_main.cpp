@@ -2,8 +2,10 @@
 // tools --echo, --list, --record, --replay (learner/tools/topic_tools.h). The monitor prints a
 // one-line summary on exit, which scripts grep:
 //   monitor: participants=<distinct names> actors=<n> replay=<yes|no> learner=<yes|no> rejected=<n>
+// With --http [HOST:]PORT it also serves the live dashboard (learner/tools/dashboard.h).
 #include <cstdio>
 
+#include "dashboard.h"
 #include "monitor_node.h"
 #include "topic_tools.h"
 #include "skyforge/common/log.h"
@@ -28,7 +30,12 @@ int main(int argc, char** argv) {
     std::string summary;
     int rc = 0;
     {
+      // Bound before the node joins the domain (a port in use fails at once, exit code 2), and
+      // declared before it, so it outlives the node that feeds it.
+      std::unique_ptr<sm::Dashboard> dashboard;
+      if (!opt.http.empty()) dashboard = std::make_unique<sm::Dashboard>(opt.http, opt.domain);
       sm::MonitorNode node(opt);  // the readers and the participant are deleted before the summary
+      if (dashboard) node.set_observer(dashboard.get());
       rc = node.run();
       summary = node.state().summary();
     }
