@@ -229,7 +229,7 @@ write_signed() {  # write_signed BASE (BASE.xml, BASE.p7s)
 
 # Topic names: common/dds/include/skyforge/dds/dds.h (kTransitionsTopic, ...).
 all_topics=(transitions episodes sample_requests sample_batches priority_updates replay_flow
-            policy_weights curriculum_stage actor_stats replay_stats learner_stats)
+            policy_weights curriculum_stage actor_stats replay_stats learner_stats evaluations)
 domains="<id_range><min>$dmin</min><max>$dmax</max></id_range>"
 
 # Governance: only authenticated participants join; discovery and liveliness are encrypted,
@@ -281,12 +281,12 @@ EOF
 declare -A pub sub
 pub[actor]="transitions episodes actor_stats"
 sub[actor]="policy_weights curriculum_stage replay_flow learner_stats"
-pub[learner]="policy_weights curriculum_stage learner_stats sample_requests priority_updates"
+pub[learner]="policy_weights curriculum_stage learner_stats sample_requests priority_updates evaluations"
 sub[learner]="sample_batches episodes actor_stats"
 pub[replay]="sample_batches replay_flow replay_stats"
 sub[replay]="transitions sample_requests priority_updates"
 pub[monitor]=""
-sub[monitor]="actor_stats replay_stats learner_stats"
+sub[monitor]="actor_stats replay_stats learner_stats evaluations"
 
 topics_xml() { local t; for t in $1; do printf '              <topic>skyforge/%s</topic>\n' "$t"; done; }
 dds_time() { date -u -d "$1" +%Y-%m-%dT%H:%M:%S; }

@@ -295,7 +295,17 @@ InRunEvaluation evaluate_in_run(const config::Experiment& cfg, const actor::Poli
   e.stage = tc.eval_stage() >= 0 ? tc.eval_stage() : current_stage;
   const std::uint64_t seed = in_run_eval_seed(cfg);
   const int trials = static_cast<int>(tc.eval_episodes());
-  e.result = evaluate_stage(cfg, policy, e.stage, trials, seed);
+  {
+    PolicyController c(policy, "policy");
+    EvalSpec spec;
+    spec.trials = trials;
+    spec.stage = e.stage;
+    spec.seed = seed;
+    spec.keep_trajectories = 1;  // the dashboard's view of a flight
+    auto report = run_evaluation(cfg, c, spec);
+    e.result = report.summary;
+    if (!report.trajectories.empty()) e.first_trial = std::move(report.trajectories.front());
+  }
   e.gate = e.stage == current_stage ? e.result : evaluate_stage(cfg, policy, current_stage, trials, seed);
   const int last = cfg.curriculum().stage_size() - 1;
   e.stop = tc.stop_at_success() > 0 && e.stage == last && current_stage == last &&

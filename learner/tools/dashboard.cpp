@@ -4,6 +4,7 @@
 // monitor_node.h reaches through the DDS layer); clang-format would regroup them.
 // clang-format off
 #include "monitor_node.h"
+#include "topic_fields.h"
 #include <httplib.h>
 // clang-format on
 #include <netdb.h>
@@ -125,6 +126,10 @@ Dashboard::Dashboard(const std::string& host_port, int domain)
     res.set_header("Cache-Control", "no-store");
     res.set_content(state_json(), "application/json");
   });
+  s.Get("/api/evaluations", [this](const httplib::Request&, httplib::Response& res) {
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(evaluations_json(), "application/json");
+  });
   s.Get("/api/history", [this](const httplib::Request&, httplib::Response& res) {
     res.set_header("Cache-Control", "no-store");
     res.set_content(history_json(), "application/json");
@@ -179,10 +184,43 @@ void Dashboard::on_participant(const ParticipantEvent& e) {
   history_.on_participant(e, since_start(e.when));
 }
 
+void Dashboard::on_evaluation(const msg::Evaluation& e, Clock::time_point t) {
+  JsonObject summary;
+  summary.field("t_s", since_start(t));
+  fields(e, [&](const char* name, const auto& v) {
+    if constexpr (std::is_arithmetic_v<std::decay_t<decltype(v)>> || std::is_same_v<std::decay_t<decltype(v)>, std::string>)
+      summary.field(name, v);
+  });
+  // The flight as columns, for the 3-D view: t, x, y, z and the target's x, y, z.
+  static constexpr const char* kColumns[7] = {"t", "x", "y", "z", "target_x", "target_y", "target_z"};
+  std::vector<std::vector<float>> cols(7);
+  for (std::size_t i = 0; i + 7 <= e.trajectory().size(); i += 7)
+    for (std::size_t c = 0; c < 7; ++c) cols[c].push_back(e.trajectory()[i + c]);
+  JsonObject flight(true);
+  flight.field("env_steps", e.env_steps()).field("stage_name", e.stage_name());
+  for (std::size_t c = 0; c < 7; ++c) flight.field(kColumns[c], cols[c]);
+  std::lock_guard<std::mutex> lock(mu_);
+  evaluations_.push_back(summary.str());
+  trajectory_ = flight.str();
+}
+
+std::string Dashboard::evaluations_json() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  std::string out = "{\"evaluations\":[";
+  for (std::size_t i = 0; i < evaluations_.size(); ++i) out += (i ? "," : "") + evaluations_[i];
+  out += "],\"trajectory\":" + (trajectory_.empty() ? std::string("null") : trajectory_) + "}";
+  return out;
+}
+
 std::string Dashboard::state_json() const {
   const auto now = Clock::now();
   std::lock_guard<std::mutex> lock(mu_);
-  return monitor::state_json(state_, history_, now, since_start(now), domain_);
+  std::string out = monitor::state_json(state_, history_, now, since_start(now), domain_);
+  // The newest evaluation, spliced into the object (state_json is one JSON object).
+  if (!out.empty() && out.back() == '}')
+    out.insert(out.size() - 1, ",\"evaluations\":" + std::to_string(evaluations_.size()) +
+                                   ",\"evaluation\":" + (evaluations_.empty() ? std::string("null") : evaluations_.back()));
+  return out;
 }
 
 std::string Dashboard::history_json() const {

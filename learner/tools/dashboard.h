@@ -12,6 +12,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "monitor_history.h"
 #include "monitor_observer.h"
@@ -46,10 +47,13 @@ class Dashboard : public StatsObserver {
   void on_replay(const msg::ReplayStats& s, Clock::time_point t) override;
   void on_learner(const msg::LearnerStats& s, Clock::time_point t) override;
   void on_participant(const ParticipantEvent& e) override;
+  void on_evaluation(const msg::Evaluation& e, Clock::time_point t) override;
 
-  // The two JSON answers as served now.
+  // The JSON answers as served now: /api/state (with the newest evaluation), /api/history,
+  // /api/evaluations (every evaluation so far, and the newest one's first-trial flight).
   std::string state_json() const;
   std::string history_json() const;
+  std::string evaluations_json() const;
 
  private:
   double since_start(Clock::time_point t) const { return std::chrono::duration<double>(t - t0_).count(); }
@@ -60,6 +64,8 @@ class Dashboard : public StatsObserver {
   mutable std::mutex mu_;
   MonitorState state_;
   MonitorHistory history_;
+  std::vector<std::string> evaluations_;  // each as JSON, without its trajectory, oldest first
+  std::string trajectory_;                // the newest evaluation's flight, JSON ("null": none yet)
   std::unique_ptr<httplib::Server> server_;
   std::atomic<bool> listen_returned_{false};
   std::thread thread_;

@@ -52,6 +52,14 @@ LearnerNode::LearnerNode(const config::Experiment& cfg, const dds::ProcessOption
       stats_writer_(participant_),
       request_writer_(participant_),
       priority_writer_(participant_),
+      eval_writer_([this]() -> std::unique_ptr<dds::TopicWriter<msg::Evaluation>> {
+        try {
+          return std::make_unique<dds::TopicWriter<msg::Evaluation>>(participant_);
+        } catch (const dds::DdsError& e) {
+          spdlog::warn("learner: evaluations are not published ({}); in secure mode, rerun deploy/security.sh", e.what());
+          return nullptr;
+        }
+      }()),
       samples_(participant_),
       episodes_reader_(participant_),
       actor_stats_(participant_),
@@ -136,6 +144,42 @@ void LearnerNode::publish_stage() {
   }
   if (r != dds::WriteResult::kOk)
     spdlog::error("learner: curriculum stage {} could not be published after 5 attempts", s.stage());
+}
+
+void LearnerNode::publish_evaluation(const sl::InRunEvaluation& e) {
+  if (!eval_writer_) return;
+  const auto& r = e.result;
+  msg::Evaluation m;
+  m.schema_version(msg::TYPES_VERSION);
+  m.env_steps(env_steps_);
+  m.updates(static_cast<std::uint64_t>(agent_.updates()));
+  m.stage(static_cast<std::uint32_t>(e.stage));
+  m.stage_name(cfg_.curriculum().stage(e.stage).name());
+  m.trials(static_cast<std::uint32_t>(r.trials));
+  m.success_rate(r.success_rate);
+  m.mean_return(r.mean_return);
+  m.mean_error(r.mean_error);
+  m.precision(r.precision);
+  m.crossing_error(r.crossing_error);
+  m.peak_tilt_deg(r.peak_tilt_deg);
+  m.peak_speed_mps(r.peak_speed_mps);
+  m.saturated_fraction(r.saturated_fraction);
+  m.crashes(static_cast<std::uint32_t>(r.crashes));
+  m.mean_waypoint_time_s(r.mean_waypoint_time);
+  m.wall_s(wall());
+  // Every k-th point, so at most kMaxEvaluationPoints, and the last one (where it ended).
+  const auto& pts = e.first_trial;
+  const std::size_t k = std::max<std::size_t>(1, (pts.size() + dds::kMaxEvaluationPoints - 1) / dds::kMaxEvaluationPoints);
+  std::vector<float> flat;
+  std::uint32_t n = 0;
+  for (std::size_t i = 0; i < pts.size() && n < dds::kMaxEvaluationPoints; i += k, ++n) {
+    const auto& p = i + k >= pts.size() ? pts.back() : pts[i];
+    for (double v : {p.t, p.position.x(), p.position.y(), p.position.z(), p.target.x(), p.target.y(), p.target.z()})
+      flat.push_back(static_cast<float>(v));
+  }
+  m.trajectory_points(n);
+  m.trajectory(std::move(flat));
+  if (eval_writer_->write(m) != dds::WriteResult::kOk) spdlog::warn("learner: the evaluation could not be published");
 }
 
 std::uint64_t LearnerNode::total_env_steps() const {
@@ -235,6 +279,7 @@ void LearnerNode::run_eval() {
   const auto& e = last_eval_ = sl::evaluate_in_run(cfg_, policy, current);
   rec_.eval(env_steps_, e.result, wall());
   sl::log_in_run_evaluation(cfg_, e, env_steps_);
+  publish_evaluation(e);
   stop_success_ = stop_success_ || e.stop;
   if (curriculum_.record_evaluation(current, e.gate.success_rate)) {
     spdlog::info("curriculum: promoted from {} to {} after {} passing evaluations",

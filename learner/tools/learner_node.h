@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <deque>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -84,6 +85,7 @@ class LearnerNode {
   void cadence(clock_type::time_point now);
   void print_progress();
   std::string startup_phase() const;
+  void publish_evaluation(const learner::InRunEvaluation& e);
   void publish_stats(clock_type::time_point now);
   std::uint64_t total_env_steps() const;
   void policy_lag(double& mean, double& max) const;
@@ -111,6 +113,9 @@ class LearnerNode {
   dds::TopicWriter<msg::LearnerStats> stats_writer_;
   dds::TopicWriter<msg::SampleRequest> request_writer_;
   dds::TopicWriter<msg::PriorityUpdate> priority_writer_;
+  // For the dashboard only: null when it cannot be created (a secure run whose permissions,
+  // made before the topic existed, lack skyforge/evaluations); the run goes on without it.
+  std::unique_ptr<dds::TopicWriter<msg::Evaluation>> eval_writer_;
   dds::TopicReader<msg::SampleBatch> samples_;
   dds::TopicReader<msg::EpisodeBatch> episodes_reader_;
   dds::TopicReader<msg::ActorStats> actor_stats_;

@@ -6,11 +6,18 @@
 #include <fstream>
 
 #include "skyforge/common/process.h"
+#include "skyforge/dds/validate.h"
+#include "topic_fields.h"
 
 namespace skyforge::monitor {
 namespace {
 
 using namespace std::chrono_literals;
+
+template <class T>
+struct is_vector : std::false_type {};
+template <class T, class A>
+struct is_vector<std::vector<T, A>> : std::true_type {};
 
 dds::DomainOptions domain_options(const Options& o, DiscoveryListener& listener) {
   dds::DomainOptions opt;
@@ -41,6 +48,15 @@ void write_sample(MonitorCsv* csv, double t_s, const T& s) {
     w.field(t_s);
     fields(s, [&](const char*, const auto& v) { w.field(v); });
   });
+}
+
+// evaluations.csv: t_s and the scalar fields of Evaluation (the trajectory is on the topic only).
+std::vector<std::string> evaluation_columns() {
+  std::vector<std::string> cols{"t_s"};
+  fields(msg::Evaluation{}, [&](const char* name, const auto& v) {
+    if constexpr (!is_vector<std::decay_t<decltype(v)>>::value) cols.emplace_back(name);
+  });
+  return cols;
 }
 
 // Takes every waiting sample of one reader (the first wait up to `timeout`, at most 1024).
@@ -107,6 +123,11 @@ MonitorNode::MonitorNode(const Options& o)
       replay_reader_(participant_),
       learner_reader_(participant_),
       next_view_(t0_) {
+  try {
+    eval_reader_ = std::make_unique<dds::TopicReader<msg::Evaluation>>(participant_);
+  } catch (const dds::DdsError& e) {
+    spdlog::warn("monitor: evaluations are not read ({}); in secure mode, rerun deploy/security.sh", e.what());
+  }
   if (!opt_.csv_dir.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(opt_.csv_dir, ec);
@@ -115,6 +136,7 @@ MonitorNode::MonitorNode(const Options& o)
     actors_csv_ = std::make_unique<MonitorCsv>(dir / "actors.csv", csv_columns<msg::ActorStats>());
     replay_csv_ = std::make_unique<MonitorCsv>(dir / "replay.csv", csv_columns<msg::ReplayStats>());
     learner_csv_ = std::make_unique<MonitorCsv>(dir / "learner.csv", csv_columns<msg::LearnerStats>());
+    evaluations_csv_ = std::make_unique<MonitorCsv>(dir / "evaluations.csv", evaluation_columns());
     participants_csv_ = std::make_unique<MonitorCsv>(dir / "participants.csv",
                                                      std::vector<std::string>{"t_s", "guid", "name", "status"});
     // The restart marker: the rows after it (in every file) are the new monitor's, t_s from 0.
@@ -130,6 +152,7 @@ int MonitorNode::run() {
     if (opt_.duration_s > 0 && since_start(Clock::now()) >= opt_.duration_s) break;
     take_discovery();
     take_stats();
+    take_evaluations();
     show_view(Clock::now());
   }
   take_discovery();
@@ -174,6 +197,26 @@ void MonitorNode::take_stats() {
     if (observer_) observer_->on_learner(learner_sample_, t);
     if (!state_.on_learner(learner_sample_, t)) return reject_logged("LearnerStats", learner_sample_.schema_version());
     write_sample(learner_csv_.get(), since_start(t), learner_sample_);
+  });
+}
+
+void MonitorNode::take_evaluations() {
+  if (!eval_reader_) return;
+  drain(*eval_reader_, eval_sample_, 0ms, [&](Clock::time_point t) {
+    if (auto why = dds::validate(eval_sample_)) {
+      rejects_.reject("Evaluation: " + *why);
+      return;
+    }
+    spdlog::info("evaluation @ {} env steps, {}: success {:.0f}%, settled error {:.4f} m", eval_sample_.env_steps(),
+                 eval_sample_.stage_name(), 100 * eval_sample_.success_rate(), eval_sample_.mean_error());
+    if (observer_) observer_->on_evaluation(eval_sample_, t);
+    if (evaluations_csv_)
+      evaluations_csv_->write([&](CsvWriter& w) {
+        w.field(since_start(t));
+        fields(eval_sample_, [&](const char*, const auto& v) {
+          if constexpr (!is_vector<std::decay_t<decltype(v)>>::value) w.field(v);
+        });
+      });
   });
 }
 

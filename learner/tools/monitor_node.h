@@ -136,6 +136,7 @@ class MonitorNode {
  private:
   void take_discovery();
   void take_stats();
+  void take_evaluations();
   void reject_logged(const char* what, std::uint32_t version);
   void show_view(Clock::time_point now);
   double since_start(Clock::time_point t) const { return std::chrono::duration<double>(t - t0_).count(); }
@@ -152,6 +153,10 @@ class MonitorNode {
   dds::TopicReader<msg::ActorStats> actor_reader_;
   dds::TopicReader<msg::ReplayStats> replay_reader_;
   dds::TopicReader<msg::LearnerStats> learner_reader_;
+  // Null when it cannot be created (secure mode with permissions from before the topic).
+  std::unique_ptr<dds::TopicReader<msg::Evaluation>> eval_reader_;
+  msg::Evaluation eval_sample_;
+  std::unique_ptr<MonitorCsv> evaluations_csv_;
   msg::ActorStats actor_sample_;
   msg::ReplayStats replay_sample_;
   msg::LearnerStats learner_sample_;

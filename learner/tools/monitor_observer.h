@@ -14,6 +14,8 @@ class StatsObserver {
   virtual void on_replay(const msg::ReplayStats& s, Clock::time_point t) = 0;
   virtual void on_learner(const msg::LearnerStats& s, Clock::time_point t) = 0;
   virtual void on_participant(const ParticipantEvent& e) = 0;
+  // A valid in-run evaluation (skyforge/evaluations), with its first trial's flight.
+  virtual void on_evaluation(const msg::Evaluation& e, Clock::time_point t) = 0;
 };
 
 }  // namespace skyforge::monitor

@@ -138,11 +138,34 @@ void fields(const msg::ReplayFlow& s, F&& f) {
   f("durable", s.durable());
 }
 
+template <class F>
+void fields(const msg::Evaluation& s, F&& f) {
+  f("schema_version", s.schema_version());
+  f("env_steps", s.env_steps());
+  f("updates", s.updates());
+  f("stage", s.stage());
+  f("stage_name", s.stage_name());
+  f("trials", s.trials());
+  f("success_rate", s.success_rate());
+  f("mean_return", s.mean_return());
+  f("mean_error", s.mean_error());
+  f("precision", s.precision());
+  f("crossing_error", s.crossing_error());
+  f("peak_tilt_deg", s.peak_tilt_deg());
+  f("peak_speed_mps", s.peak_speed_mps());
+  f("saturated_fraction", s.saturated_fraction());
+  f("crashes", s.crashes());
+  f("mean_waypoint_time_s", s.mean_waypoint_time_s());
+  f("wall_s", s.wall_s());
+  f("trajectory_points", s.trajectory_points());
+  f("trajectory", s.trajectory());
+}
+
 // Every message type, in the order of the README's topic table.
 using AllMessageTypes =
     std::tuple<msg::TransitionBatch, msg::EpisodeBatch, msg::ReplayFlow, msg::SampleRequest, msg::SampleBatch,
                msg::PriorityUpdate, msg::PolicyWeights, msg::CurriculumStage, msg::ActorStats, msg::ReplayStats,
-               msg::LearnerStats>;
+               msg::LearnerStats, msg::Evaluation>;
 
 template <class T>
 struct TypeTag {

@@ -155,10 +155,11 @@ std::vector<std::string> all_topics() {
   return out;
 }
 
-// What a dashboard or a later look needs, a few samples a second: the stats and the stage (the
-// data topics carry about 100 MB a second, --topics all).
+// What a dashboard or a later look needs, a few samples a second: the stats, the stage and the
+// evaluations (the data topics carry about 100 MB a second: --topics all).
 std::vector<std::string> default_record_topics() {
-  return {dds::kActorStatsTopic, dds::kReplayStatsTopic, dds::kLearnerStatsTopic, dds::kStageTopic};
+  return {dds::kActorStatsTopic, dds::kReplayStatsTopic, dds::kLearnerStatsTopic, dds::kStageTopic,
+          dds::kEvaluationsTopic};
 }
 
 struct Deadline {

@@ -32,7 +32,7 @@ url="http://127.0.0.1:$port/"
 # Promotion on training episodes after every 5, whatever their outcome: stage changes within
 # seconds. Stats 4 times a second, so the series fill quickly.
 sets=(--set 'curriculum { enabled: true gate: TRAINING_EPISODES window: 5 promote_success_rate: 0 }'
-      --set 'trainer { total_steps: 100000000 eval_interval_steps: 0 checkpoint_interval_steps: 0 }'
+      --set 'trainer { total_steps: 100000000 eval_interval_steps: 4000 eval_episodes: 4 checkpoint_interval_steps: 0 }'
       --set 'distributed { weights_every_updates: 50 stats_period_s: 0.25 }')
 SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" \
   --actors 2 --domain "$domain" --run-dir "$run" --dashboard "$port" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
@@ -55,6 +55,7 @@ import json, sys
 s = json.load(open(sys.argv[1])); h = json.load(open(sys.argv[2]))
 l = s["learner"]
 ok = l and l["updates"] > 200 and s["replay"] and len(s["actors"]) == 2 and s["stage"] is not None and s["stage"] >= 1
+ok = ok and s["evaluations"] >= 2
 sys.exit(0 if ok and h["learner"]["samples"] >= 40 else 1)
 EOF
 }
@@ -69,9 +70,10 @@ t_ready=$(( SECONDS - t_start ))
 # The JSON for scripts: /api/state (what the monitor knows now) and /api/history (the series).
 curl -sf "${url}api/state" -o "$tmp/state.json" || fail "GET /api/state failed"
 curl -sf "${url}api/history" -o "$tmp/history.json" || fail "GET /api/history failed"
-python3 - "$tmp/state.json" "$tmp/history.json" <<'EOF' || fail "API check failed"
+curl -sf "${url}api/evaluations" -o "$tmp/evaluations.json" || fail "GET /api/evaluations failed"
+python3 - "$tmp/state.json" "$tmp/history.json" "$tmp/evaluations.json" <<'EOF' || fail "API check failed"
 import json, sys
-s = json.load(open(sys.argv[1])); h = json.load(open(sys.argv[2]))
+s = json.load(open(sys.argv[1])); h = json.load(open(sys.argv[2])); ev = json.load(open(sys.argv[3]))
 def need(cond, what):
     if not cond: sys.exit("FAIL: " + what)
 need(s["summary"].startswith("monitor: participants="), "summary")
@@ -94,8 +96,17 @@ need(sorted(h["actors"]) == ["0", "1"], "actor tables %s" % sorted(h["actors"]))
 need(len(h["replay"]["columns"]["size"]) >= 3 and h["replay"]["columns"]["size"][-1] > 0, "replay size series")
 kinds = {e["kind"] for e in h["events"]}
 need("promotion" in kinds and "participant" in kinds, "events %s" % kinds)
-print("api: learner %d rows (%d samples), stage %d after %d stage changes, %d events" %
-      (n, L["samples"], s["stage"], len(s["stage_changes"]), len(h["events"])))
+# The learner's evaluations (skyforge/evaluations): results in order, the newest flight whole.
+E = ev["evaluations"]
+need(len(E) >= 2 and s["evaluation"] == E[-1], "evaluations %s / state %s" % (len(E), s.get("evaluation")))
+need(all(a["env_steps"] < b["env_steps"] for a, b in zip(E, E[1:])), "evaluations not in step order")
+need(all(0 <= e["success_rate"] <= 1 and e["trials"] == 4 and e["stage_name"] for e in E), "evaluation fields %s" % E[-1])
+tr = ev["trajectory"]
+m = len(tr["t"])
+need(m >= 10 and all(len(tr[k]) == m for k in ("x", "y", "z", "target_x", "target_y", "target_z")), "trajectory columns")
+need(all(a < b for a, b in zip(tr["t"], tr["t"][1:])), "trajectory time not increasing")
+print("api: learner %d rows (%d samples), stage %d after %d stage changes, %d events, %d evaluations, flight of %d points" %
+      (n, L["samples"], s["stage"], len(s["stage_changes"]), len(h["events"]), len(E), m))
 EOF
 # The page and its assets come from the binary.
 for p in "" vendor/uPlot.iife.min.js vendor/uPlot.min.css vendor/uPlot.LICENSE; do
@@ -115,7 +126,7 @@ class P(HTMLParser):
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
         if a.get("id", "").startswith("chart-"): charts[a["id"][6:]] = (int(a.get("data-points", 0)), int(a.get("data-series", 0)))
-        if a.get("id") in ("stage", "promotions") or tag == "body": found[a.get("id") or tag] = a
+        if a.get("id") in ("stage", "promotions", "evaluations", "flight") or tag == "body": found[a.get("id") or tag] = a
 P().feed(open(sys.argv[1]).read())
 def need(cond, what):
     if not cond: sys.exit("FAIL: " + what)
@@ -127,6 +138,8 @@ need(charts["return"][1] == 3 and charts["actor_rate"][1] == 2, "series per char
 stage = found["stage"].get("data-stage", "")
 need(stage.isdigit() and int(stage) >= 1, "stage shown: '%s'" % stage)
 need(int(found["promotions"].get("data-count", 0)) >= 1, "no stage change listed")
+need(int(found["evaluations"].get("data-count", 0)) >= 1, "no evaluation listed")
+need(int(found["flight"].get("data-points", 0)) >= 10, "no evaluation flight drawn")
 print("page: %d charts, %d data points in all, stage %s shown, %s refreshes" %
       (len(charts), sum(p for p, _ in charts.values()), stage, found["body"]["data-refreshes"]))
 EOF
@@ -134,14 +147,14 @@ mkdir -p "$bin/dashboard"
 shot="$bin/dashboard/dashboard.png"
 rm -f "$shot"
 cp "$tmp/state.json" "$tmp/history.json" "$tmp/dom.html" "$bin/dashboard/"  # beside it, for a look afterwards
-chrome --virtual-time-budget=8000 --window-size=1280,1600 --hide-scrollbars --screenshot="$shot" "$url" >/dev/null ||
+chrome --virtual-time-budget=8000 --window-size=1280,2000 --hide-scrollbars --screenshot="$shot" "$url" >/dev/null ||
   fail "chromium --screenshot failed: $(tail -n 5 "$tmp/chrome.log")"
 python3 - "$shot" <<'EOF' || fail "bad screenshot $shot"
 import struct, sys
 b = open(sys.argv[1], "rb").read()
 assert b[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG"
 w, h = struct.unpack(">II", b[16:24])
-assert (w, h) == (1280, 1600) and len(b) > 20000, (w, h, len(b))
+assert (w, h) == (1280, 2000) and len(b) > 20000, (w, h, len(b))
 EOF
 left=$(chrome_left)
 [[ -z "$left" ]] || { kill -KILL $left 2>/dev/null; fail "chromium processes left: $left"; }

@@ -144,4 +144,21 @@ std::optional<std::string> validate(const msg::CurriculumStage& s, std::uint32_t
   return std::nullopt;
 }
 
+std::optional<std::string> validate(const msg::Evaluation& e) {
+  if (auto err = check_version(e.schema_version())) return err;
+  if (!(e.success_rate() >= 0 && e.success_rate() <= 1) || !(e.saturated_fraction() >= 0 && e.saturated_fraction() <= 1))
+    return std::string("success_rate or saturated_fraction outside [0, 1]");
+  for (double v : {e.mean_error(), e.precision(), e.crossing_error(), e.peak_tilt_deg(), e.peak_speed_mps(),
+                   e.mean_waypoint_time_s(), e.wall_s()})
+    if (!std::isfinite(v) || v < 0) return std::string("an error, peak or time that is negative or not finite");
+  if (!std::isfinite(e.mean_return())) return std::string("mean_return not finite");
+  if (e.trajectory_points() > kMaxEvaluationPoints)
+    return "trajectory of " + str(e.trajectory_points()) + " points (at most " + str(kMaxEvaluationPoints) + ")";
+  if (e.trajectory().size() != std::size_t{e.trajectory_points()} * 7)
+    return "trajectory of " + str(e.trajectory().size()) + " floats for " + str(e.trajectory_points()) + " points";
+  for (float v : e.trajectory())
+    if (!std::isfinite(v)) return std::string("trajectory value not finite");
+  return std::nullopt;
+}
+
 }  // namespace skyforge::dds

@@ -170,6 +170,7 @@ struct InRunEvaluation {
   EvalSummary result;  // what the run directory's eval.csv records
   EvalSummary gate;    // of the current stage, for CurriculumController::record_evaluation
   bool stop = false;
+  std::vector<TrajectoryPoint> first_trial;  // the flight of `result`'s first trial
 };
 InRunEvaluation evaluate_in_run(const config::Experiment& cfg, const actor::Policy& policy, int current_stage);
 // The log line of an in-run evaluation at `env_steps`.

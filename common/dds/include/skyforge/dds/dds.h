@@ -47,6 +47,7 @@ inline constexpr const char* kSampleRequestsTopic = "skyforge/sample_requests";
 inline constexpr const char* kSampleBatchesTopic = "skyforge/sample_batches";
 inline constexpr const char* kPrioritiesTopic = "skyforge/priority_updates";
 inline constexpr const char* kFlowTopic = "skyforge/replay_flow";
+inline constexpr const char* kEvaluationsTopic = "skyforge/evaluations";
 
 struct DomainOptions {
   int domain_id = 0;                          // 0..232

@@ -32,6 +32,7 @@ SKYFORGE_TOPIC(CurriculumStage, kStageTopic, "latched_writer", "latched_reader")
 SKYFORGE_TOPIC(ActorStats, kActorStatsTopic, "stats_writer", "stats_reader");
 SKYFORGE_TOPIC(ReplayStats, kReplayStatsTopic, "stats_writer", "stats_reader");
 SKYFORGE_TOPIC(LearnerStats, kLearnerStatsTopic, "stats_writer", "stats_reader");
+SKYFORGE_TOPIC(Evaluation, kEvaluationsTopic, "latched_writer", "latched_reader");
 
 #undef SKYFORGE_TOPIC
 

@@ -32,5 +32,9 @@ std::optional<std::string> validate(const msg::PriorityUpdate& u, std::uint64_t 
 std::optional<std::string> validate(const msg::EpisodeBatch& e, std::uint32_t num_stages);
 std::optional<std::string> validate(const msg::ReplayFlow& f);
 std::optional<std::string> validate(const msg::CurriculumStage& s, std::uint32_t num_stages);
+// An in-run evaluation: rates in [0, 1], finite errors >= 0, a trajectory of
+// trajectory_points x 7 finite floats (at most kMaxEvaluationPoints).
+inline constexpr std::uint32_t kMaxEvaluationPoints = 2000;
+std::optional<std::string> validate(const msg::Evaluation& e);
 
 }  // namespace skyforge::dds
