@@ -4,7 +4,7 @@
 # skyforge_actor and skyforge_monitor as separate processes on a fresh domain): TD3 in the
 # Skyforge arm (35 deg tilt bound, 3.5 N thrust, drag, arrival = 0.5 s held within 5 cm, a
 # smoothness cost; docs/SIMULATOR.md "Two arms") on target reaching (stage C1),
-# deploy/configs/td3_small.pbtxt: 300k environment steps, about 2.5 min on 2 cores; the
+# deploy/configs/td3_small.pbtxt: 300k environment steps, 1 min 39 s of training on 2 cores (2026-12-18); the
 # 99 %-success / 2 cm target is reached after 15-40 s of it (docs/RESULTS.md). Results: a fresh
 # runs/td3_small/<UTC time>/ per run, runs/td3_small/latest pointing at the newest (metrics.csv,
 # eval.csv, episodes.csv, checkpoints/, logs/, monitor/).

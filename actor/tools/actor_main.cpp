@@ -6,6 +6,7 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"skyforge_actor: a Skyforge actor process (simulated quadrotors, DDS)"};
+  app.option_defaults()->always_capture_default();  // --help shows every default
   skyforge::dds::ProcessOptions po;
   skyforge::actor_node::ActorNode::Options opt;
   skyforge::dds::add_process_options(app, po);

@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "skyforge_export: export a policy checkpoint as a C header for flight controllers or as an "
       "ONNX model"};
+  app.option_defaults()->always_capture_default();  // --help shows every default
   std::string checkpoint, out_path, format = "c", prefix = "skyforge_policy";
   app.add_option("--checkpoint", checkpoint, "Policy checkpoint (PolicySnapshot, binary .pb)")
       ->required();

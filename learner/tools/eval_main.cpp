@@ -136,6 +136,7 @@ int run(const Options& o) {
 
 int main(int argc, char** argv) {
   CLI::App app{"skyforge_eval: evaluate a policy checkpoint or the PID baseline with the paper's test protocol"};
+  app.option_defaults()->always_capture_default();  // --help shows every default
   Options o;
   add_options(app, o);
   CLI11_PARSE(app, argc, argv);

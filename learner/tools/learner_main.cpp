@@ -6,6 +6,7 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"skyforge_learner: the Skyforge learner process (TD3/DDPG over DDS)"};
+  app.option_defaults()->always_capture_default();  // --help shows every default
   skyforge::dds::ProcessOptions po;
   skyforge::learner_node::LearnerNode::Options opt;
   skyforge::dds::add_process_options(app, po);

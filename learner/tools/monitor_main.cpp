@@ -14,6 +14,7 @@
 int main(int argc, char** argv) {
   namespace sm = skyforge::monitor;
   CLI::App app{"skyforge_monitor: live view of a Skyforge training run (DDS stats topics and participants)"};
+  app.option_defaults()->always_capture_default();  // --help shows every default
   sm::Options opt;
   sm::add_options(app, opt);
   sm::TopicToolOptions tools;

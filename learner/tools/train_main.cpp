@@ -243,6 +243,7 @@ int TrainRun::run() {
 int main(int argc, char** argv) {
   namespace sl = skyforge::learner;
   CLI::App app{"skyforge_train: single-process TD3/DDPG training on the Skyforge simulator"};
+  app.option_defaults()->always_capture_default();  // --help shows every default
   sl::TrainOptions opt;
   sl::add_options(app, opt);
   CLI11_PARSE(app, argc, argv);

@@ -6,6 +6,7 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"skyforge_replay: the Skyforge replay server (DDS)"};
+  app.option_defaults()->always_capture_default();  // --help shows every default
   skyforge::dds::ProcessOptions po;
   skyforge::replay_node::ReplayNode::Options opt;
   skyforge::dds::add_process_options(app, po);

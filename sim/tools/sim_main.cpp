@@ -247,6 +247,7 @@ int run(Options o) {
 
 int main(int argc, char** argv) {
   CLI::App app{"skyforge_sim: fly a controller through a scenario and write the trajectory as CSV"};
+  app.option_defaults()->always_capture_default();  // --help shows every default
   Options o;
   add_options(app, o);
   CLI11_PARSE(app, argc, argv);
