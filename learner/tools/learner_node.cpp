@@ -220,6 +220,7 @@ void LearnerNode::publish_stats(clock_type::time_point now) {
   s.episodes(episodes_);
   s.recent_return(recent_.mean_return());
   s.recent_success(recent_.success_rate());
+  s.recent_error(recent_.mean_error());
   s.samples_per_second(static_cast<double>(samples_received_ - samples_at_stats_) / dt);
   s.wait_fraction((wait_s_ - wait_at_stats_) / dt);
   s.uptime_s(std::chrono::duration<double>(now - t0_).count());

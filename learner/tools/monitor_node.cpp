@@ -71,7 +71,7 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--qos", o.qos_file, "QoS profile file (default: $SKYFORGE_QOS_FILE or deploy/qos/skyforge_qos.xml)");
   app.add_option("--profile", o.profile, "Participant QoS profile (skyforge_local, skyforge_local_shm, skyforge_lan, ...)");
-  app.add_option("--csv-dir", o.csv_dir, "Write actors.csv, replay.csv, learner.csv, participants.csv here");
+  app.add_option("--csv-dir", o.csv_dir, "Write actors.csv, replay.csv, learner.csv, evaluations.csv, participants.csv here");
   app.add_option("--refresh", o.refresh_s, "Seconds between terminal refreshes")->check(CLI::Range(0.05, 3600.0));
   app.add_option("--duration", o.duration_s, "Stop after this many seconds (0 = until SIGINT/SIGTERM)")
       ->check(CLI::Range(0.0, 1e9));

@@ -96,6 +96,7 @@ void fields(const msg::LearnerStats& s, F&& f) {
   f("episodes", s.episodes());
   f("recent_return", s.recent_return());
   f("recent_success", s.recent_success());
+  f("recent_error", s.recent_error());
   f("samples_per_second", s.samples_per_second());
   f("wait_fraction", s.wait_fraction());
   f("uptime_s", s.uptime_s());
