@@ -7,10 +7,10 @@
        gets the current ones at once; big-sample history bounded to one;
      - stats: BEST_EFFORT + KEEP_LAST 1 (monitoring; a lost sample is replaced by the next);
      - transports: UDPv4 with 4 MiB buffers, restricted to loopback for one host
-       (skyforge_local); shared memory (16 MiB segment, 4096-message port queue) only where a
-       profile asks for it (skyforge_local_shm, and between the processes of one host in
-       skyforge_lan / skyforge_ds_client). Why the default has no shared memory: docs/DDS.md,
-       "A restarted process that cannot reach its peers". -->
+       (skyforge_local) or on every interface (skyforge_lan, skyforge_ds_client); shared memory
+       (16 MiB segment, 4096-message port queue) only in skyforge_local_shm, for benchmarks.
+       Why no profile a run restarts processes in has shared memory: docs/DDS.md, "A restarted
+       process that cannot reach its peers". -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
@@ -30,8 +30,10 @@
         </interfaceWhiteList>
       </transport_descriptor>
       <!-- UDPv4 on every interface, for skyforge_lan and skyforge_ds_client (several hosts).
-           To pin one NIC, add <interfaceWhiteList><address>NIC_IP</address></interfaceWhiteList>
-           here, in the host's own copy of this file; see docs/DEPLOY.md. -->
+           To pin one NIC, add <interfaceWhiteList><address>NIC_IP</address>
+           <address>127.0.0.1</address></interfaceWhiteList> here, in the host's own copy of this
+           file: without 127.0.0.1 the processes of one host never discover each other
+           (measured, netns_multihost); see docs/DEPLOY.md. -->
       <transport_descriptor>
         <transport_id>skyforge_udp_lan</transport_id>
         <type>UDPv4</type>
@@ -95,8 +97,8 @@
       </rtps>
     </participant>
 
-    <!-- Several hosts, simple (multicast) discovery: shared memory between processes on one
-         host, UDPv4 on all interfaces between hosts. Needs multicast 239.255.0.1 between the
+    <!-- Several hosts, simple (multicast) discovery: UDPv4 on all interfaces, between the
+         processes of one host too (no shared memory: see the file's head). Needs multicast 239.255.0.1 between the
          hosts. Where there is none, set ROS_DISCOVERY_SERVER=SERVER_IP:PORT: that turns this
          profile into a discovery-server client (measured), or use skyforge_ds_client. See
          docs/DEPLOY.md. -->
@@ -104,7 +106,6 @@
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>skyforge_shm</transport_id>
           <transport_id>skyforge_udp_lan</transport_id>
         </userTransports>
         <builtin>
@@ -127,7 +128,6 @@
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>skyforge_shm</transport_id>
           <transport_id>skyforge_udp_lan</transport_id>
         </userTransports>
         <builtin>

@@ -102,7 +102,7 @@ done
 
 # ---- per-host QoS copies: UDP pinned to the host's veth address; B's client profile -> A ----
 pin() {  # pin SRC DST IP [SERVER_IP SERVER_PORT]
-  sed -e "/<transport_id>skyforge_udp_lan<\/transport_id>/{n;s|<type>UDPv4</type>|<type>UDPv4</type><interfaceWhiteList><address>$3</address></interfaceWhiteList>|}" \
+  sed -e "/<transport_id>skyforge_udp_lan<\/transport_id>/{n;s|<type>UDPv4</type>|<type>UDPv4</type><interfaceWhiteList><address>$3</address><address>127.0.0.1</address></interfaceWhiteList>|}" \
     "$1" >"$2"
   if [[ $# -ge 5 ]]; then
     sed -i -e "/<udpv4>/,/<\/udpv4>/{s|<address>127.0.0.1</address>|<address>$4</address>|;s|<port>11811</port>|<port>$5</port>|}" "$2"
@@ -111,8 +111,8 @@ pin() {  # pin SRC DST IP [SERVER_IP SERVER_PORT]
 qos_a="$tmp/qos_a.xml" qos_b="$tmp/qos_b.xml"
 pin "$src/deploy/qos/skyforge_qos.xml" "$qos_a" "$ip_a"
 pin "$src/deploy/qos/skyforge_qos.xml" "$qos_b" "$ip_b" "$ip_a" "$port"
-grep -q "<address>$ip_a</address></interfaceWhiteList>" "$qos_a" || fail "could not pin the NIC in $qos_a"
-grep -q "<address>$ip_b</address></interfaceWhiteList>" "$qos_b" || fail "could not pin the NIC in $qos_b"
+grep -q "<address>$ip_a</address><address>127.0.0.1</address></interfaceWhiteList>" "$qos_a" || fail "could not pin the NIC in $qos_a"
+grep -q "<address>$ip_b</address><address>127.0.0.1</address></interfaceWhiteList>" "$qos_b" || fail "could not pin the NIC in $qos_b"
 [[ $(grep -c "<address>$ip_a</address>" "$qos_b") -eq 1 && $(grep -c "<port>$port</port>" "$qos_b") -eq 1 ]] ||
   fail "could not set the discovery server address in $qos_b"
 
