@@ -101,7 +101,7 @@ std::uint64_t Trainer::run_updates(std::uint64_t n) {
     if (replay_.sample(cfg_.agent().batch_size(), sample_rng_, batch_, kNoWait) != replay::Status::kOk) break;
     mirror_.apply(batch_, sample_rng_);
     normalize_batch(batch_, mean, std);
-    counters_.last_update = agent_->update(batch_, prioritized ? &td_error_ : nullptr);
+    counters_.last_update = carry_actor_stats(agent_->update(batch_, prioritized ? &td_error_ : nullptr), counters_.last_update);
     if (prioritized) {
       for (double& e : td_error_) e += 1e-6;
       replay_.update_priorities(batch_.index, td_error_);

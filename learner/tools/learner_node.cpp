@@ -395,7 +395,7 @@ void LearnerNode::train_on(const msg::SampleBatch& sb) {
     replay::extract_minibatch(sb, k, batch_);
     mirror_.apply(batch_, mirror_rng_);
     sl::normalize_batch(batch_, norm_mean_, norm_std_);
-    last_update_ = agent_.update(batch_, prioritized_ ? &td_error_ : nullptr);
+    last_update_ = sl::carry_actor_stats(agent_.update(batch_, prioritized_ ? &td_error_ : nullptr), last_update_);
     if (prioritized_) {
       for (double& e : td_error_) e += 1e-6;
       pu_.replay_instance(sb.replay_instance());

@@ -102,6 +102,32 @@ TEST(Td3, PolicyDelayAndSoftTargetUpdate) {
   EXPECT_EQ(td3.actor_updates(), 2);
 }
 
+// With policy_delay 2 every other update leaves the actor alone (actor_loss 0 there): the
+// reported stats carry the last actor-training update's loss, never a 0 that was not measured.
+TEST(Td3, ReportedActorLossIsTheLastTrainingUpdates) {
+  Td3 td3(agent_cfg("policy_delay: 2"), 5, 3, 14);
+  Rng rng(15);
+  auto b = random_batch(64, 5, rng);
+  UpdateStats reported;
+  double last_trained = 0;
+  int skipped = 0;
+  for (int i = 0; i < 10; ++i) {
+    const UpdateStats u = td3.update(b);
+    if (u.actor_updated) {
+      last_trained = u.actor_loss;
+      EXPECT_NE(u.actor_loss, 0.0);
+    } else {
+      EXPECT_EQ(u.actor_loss, 0.0);  // what the raw stats say
+      ++skipped;
+    }
+    reported = carry_actor_stats(u, reported);
+    EXPECT_EQ(reported.actor_loss, last_trained) << "update " << i;
+    EXPECT_EQ(reported.critic_loss, u.critic_loss);
+    EXPECT_EQ(reported.actor_updated, u.actor_updated);
+  }
+  EXPECT_EQ(skipped, 5);
+}
+
 TEST(Td3, CriticFitsAFixedTarget) {
   Td3 td3(agent_cfg("critic_lr: 0.003"), 5, 3, 8);
   Rng rng(9);

@@ -39,6 +39,18 @@ struct UpdateStats {
   bool actor_updated = false;
 };
 
+// What to report after update `now`: its stats, with the actor's loss and gradient norm those
+// of the last update that trained the actor (`before` carries them), since TD3 trains the actor
+// only every policy_delay-th update and the others leave 0 there: a sampled report would
+// otherwise read 0 half the time or, sampled in step with the delay, always.
+inline UpdateStats carry_actor_stats(UpdateStats now, const UpdateStats& before) {
+  if (!now.actor_updated) {
+    now.actor_loss = before.actor_loss;
+    now.actor_grad_norm = before.actor_grad_norm;
+  }
+  return now;
+}
+
 class Td3 {
  public:
   Td3(const config::Agent& cfg, int obs_dim, int action_dim, std::uint64_t seed);
