@@ -1,5 +1,7 @@
 #include "monitor_history.h"
 
+#include "json_text.h"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -64,27 +66,7 @@ class JsonWriter {
     if (!first_.back()) out_ += ',';
     first_.back() = false;
   }
-  void string(std::string_view s) {
-    out_ += '"';
-    for (const char c : s) {
-      switch (c) {
-        case '"': out_ += "\\\""; break;
-        case '\\': out_ += "\\\\"; break;
-        case '\n': out_ += "\\n"; break;
-        case '\r': out_ += "\\r"; break;
-        case '\t': out_ += "\\t"; break;
-        default:
-          if (static_cast<unsigned char>(c) < 0x20) {
-            char buf[8];
-            std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
-            out_ += buf;
-          } else {
-            out_ += c;
-          }
-      }
-    }
-    out_ += '"';
-  }
+  void string(std::string_view s) { append_json_string(out_, s); }
   void write(std::string_view s) { string(s); }
   void write(const std::string& s) { string(s); }
   void write(const char* s) { string(s); }

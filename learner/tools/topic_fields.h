@@ -20,6 +20,7 @@
 
 #include <spdlog/fmt/fmt.h>
 
+#include "json_text.h"
 #include "monitor_state.h"
 #include "skyforge/idl/skyforge.h"
 
@@ -206,24 +207,7 @@ class JsonObject {
   std::string str() const { return first_ ? "{}" : out_ + "}"; }
 
  private:
-  void append_string(const std::string& s) {
-    out_ += '"';
-    for (unsigned char c : s) {
-      switch (c) {
-        case '"': out_ += "\\\""; break;
-        case '\\': out_ += "\\\\"; break;
-        case '\n': out_ += "\\n"; break;
-        case '\r': out_ += "\\r"; break;
-        case '\t': out_ += "\\t"; break;
-        default:
-          if (c < 0x20)
-            out_ += fmt::format("\\u{:04x}", c);
-          else
-            out_ += static_cast<char>(c);
-      }
-    }
-    out_ += '"';
-  }
+  void append_string(const std::string& s) { append_json_string(out_, s); }
   void append(bool v) { out_ += v ? "true" : "false"; }
   void append(const std::string& v) { append_string(v); }
   void append(const char* v) { append_string(v); }

@@ -27,6 +27,7 @@
 #include "skyforge/actor/policy.h"
 #include "skyforge/actor/snapshot.h"
 #include "skyforge/common/rng.h"
+#include "export_test_util.h"
 
 #ifndef SKYFORGE_CC
 #error "SKYFORGE_CC (the C compiler) must be defined by the build"
@@ -48,33 +49,15 @@ namespace skyforge::actor {
 namespace {
 
 namespace fs = std::filesystem;
+using namespace export_test;
+
+// Not ASCII: it must not reach the model as it is.
+constexpr const char* kOddName = "onnx export test \xc3\xa9\x01";
 
 constexpr double kTolerance = 1e-5;
 constexpr std::size_t kInRange = 1000;  // observations within +-3 std of the normaliser's mean
 constexpr std::size_t kFar = 200;       // and 5 to 1000 std away
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void write_text(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary);
-  out << text;
-  ASSERT_TRUE(out.good()) << "cannot write " << p;
-}
-
-std::string quote(const std::string& s) {
-  return "'" + s + "'";
-}
-
-// Runs a shell command, stdout+stderr to `log`; returns the exit status (-1 if it did not exit).
-int run(const std::string& cmd, const fs::path& log) {
-  const int st = std::system((cmd + " >" + quote(log.string()) + " 2>&1").c_str());
-  return (st != -1 && WIFEXITED(st)) ? WEXITSTATUS(st) : -1;
-}
 
 // The python with Debian's python3-onnx and numpy: those go to /usr/bin/python3, which a python3
 // earlier on PATH (pyenv, venv) may not see. SKYFORGE_PYTHON overrides. Empty if none has them.
@@ -97,12 +80,6 @@ fs::path ort_node_dir() {
   return fs::path(home ? home : "/nonexistent") / ".cache/skyforge/onnxruntime-node";
 }
 
-struct Net {
-  int inputs;
-  std::vector<int> hidden;
-  int outputs;
-  nn::Output output;
-};
 
 std::string arch_name(const Net& n) {
   std::string a = std::to_string(n.inputs);
@@ -111,29 +88,6 @@ std::string arch_name(const Net& n) {
          (n.output == nn::Output::kTanh ? " tanh" : " linear");
 }
 
-config::PolicySnapshot random_snapshot(const Net& n, std::uint64_t seed) {
-  nn::MlpSpec spec;
-  spec.inputs = n.inputs;
-  spec.hidden = n.hidden;
-  spec.outputs = n.outputs;
-  spec.output = n.output;
-  nn::Mlp net(spec);
-  Rng rng(seed);
-  net.init(rng);
-  std::vector<double> mean(static_cast<std::size_t>(n.inputs)), sd(mean.size());
-  for (std::size_t i = 0; i < mean.size(); ++i) {
-    mean[i] = rng.uniform(-3.0, 3.0);
-    sd[i] = std::exp(rng.uniform(std::log(0.01), std::log(10.0)));  // positive, several decades
-  }
-  config::PolicySnapshot s = make_snapshot(net, mean, sd);
-  s.set_observe_acceleration(n.inputs == 13);  // the simulator's 13-value layout (10 without)
-  s.set_algorithm("TD3");
-  s.set_version(1234);
-  s.set_env_steps(567890);
-  s.set_stage(2);
-  s.set_experiment("onnx export test \xc3\xa9\x01");  // not ASCII: must not reach the model as is
-  return s;
-}
 
 // kInRange raw observations within +-3 std of the normaliser's mean, then kFar observations 5 to
 // 1000 std away, where the float rounding of every implementation grows with the input.
@@ -200,21 +154,9 @@ struct Diff {
   double in_range = 0, far = 0;
 };
 
-class OnnxExportTest : public ::testing::Test {
+class OnnxExportTest : public TempDirTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("skyforge_export_onnx_" + std::to_string(::getpid()) + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    if (HasFailure())
-      std::printf("kept %s for inspection\n", dir_.c_str());
-    else
-      fs::remove_all(dir_);
-  }
+  const char* prefix() const override { return "skyforge_export_onnx_"; }
 
   // An ONNX evaluator: writes the actions for obs.txt (in dir_) to `out`; returns false (after
   // reporting a failure or a skip) when it could not.
@@ -292,7 +234,7 @@ class OnnxExportTest : public ::testing::Test {
   // gives the C header).
   void compare(const Net& net, std::uint64_t seed, const std::string& runtime,
                const Evaluator& evaluate) {
-    const config::PolicySnapshot s = random_snapshot(net, seed);
+    const config::PolicySnapshot s = random_snapshot(net, seed, kOddName);
     const fs::path ckpt = dir_ / "policy.pb", model = dir_ / "policy.onnx", log = dir_ / "cli.log";
     save_snapshot(ckpt.string(), s);
     ASSERT_EQ(run(quote(SKYFORGE_EXPORT_BIN) + " --checkpoint " + quote(ckpt.string()) +
@@ -364,8 +306,6 @@ class OnnxExportTest : public ::testing::Test {
               return ort_evaluator(m, o, out);
             });
   }
-
-  fs::path dir_;
 };
 
 const Net kSmall{13, {64, 48}, 3, nn::Output::kTanh};
@@ -417,7 +357,7 @@ TEST_F(OnnxExportTest, OnnxRuntimeMatchesNoHiddenLayer) {
 
 // The interface a runtime user relies on, and the parameters bit for bit.
 TEST(OnnxExport, ModelInterfaceAndInitializers) {
-  const config::PolicySnapshot s = random_snapshot(kSmall, 26);
+  const config::PolicySnapshot s = random_snapshot(kSmall, 26, kOddName);
   const onnx::ModelProto m = export_onnx_model(s);
   EXPECT_EQ(m.ir_version(), kOnnxIrVersion);
   ASSERT_EQ(m.opset_import_size(), 1);
@@ -511,7 +451,7 @@ TEST(OnnxExport, ModelInterfaceAndInitializers) {
 TEST_F(OnnxExportTest, CheckerRejectsBrokenModels) {
   const std::string py = find_python();
   ASSERT_FALSE(py.empty()) << "no python3 with the onnx and numpy modules";
-  const config::PolicySnapshot s = random_snapshot(kSmall, 29);
+  const config::PolicySnapshot s = random_snapshot(kSmall, 29, kOddName);
   write_text(dir_ / "obs.txt", observations_text(random_observations(s, 30), 13));
   auto expect_rejected = [&](const onnx::ModelProto& m, const std::string& what) {
     std::string bytes;
@@ -544,17 +484,17 @@ TEST_F(OnnxExportTest, CheckerRejectsBrokenModels) {
 }
 
 TEST(OnnxExport, RejectsInvalidSnapshots) {
-  config::PolicySnapshot s = random_snapshot(kSmall, 27);
+  config::PolicySnapshot s = random_snapshot(kSmall, 27, kOddName);
   s.mutable_params()->RemoveLast();
   EXPECT_THROW(export_onnx(s), std::runtime_error);
-  s = random_snapshot(kSmall, 27);
+  s = random_snapshot(kSmall, 27, kOddName);
   s.set_norm_std(3, 0.0);
   EXPECT_THROW(export_onnx(s), std::runtime_error);
 }
 
 TEST_F(OnnxExportTest, CliFormatsAndErrors) {
   const std::string bin = SKYFORGE_EXPORT_BIN;
-  const config::PolicySnapshot s = random_snapshot(kSmall, 28);
+  const config::PolicySnapshot s = random_snapshot(kSmall, 28, kOddName);
   const fs::path ckpt = dir_ / "policy.pb", out = dir_ / "out.onnx", log = dir_ / "cli.log";
   save_snapshot(ckpt.string(), s);
 

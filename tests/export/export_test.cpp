@@ -21,6 +21,7 @@
 #include "skyforge/actor/policy.h"
 #include "skyforge/actor/snapshot.h"
 #include "skyforge/common/rng.h"
+#include "export_test_util.h"
 
 #ifndef SKYFORGE_CC
 #error "SKYFORGE_CC (the C compiler) must be defined by the build"
@@ -36,58 +37,15 @@ namespace skyforge::actor {
 namespace {
 
 namespace fs = std::filesystem;
+using namespace export_test;
+
+// Its name must stay inside the header's comment.
+constexpr const char* kHostileName = "export test */ #include <evil.h>\n";
 
 constexpr const char* kPrefix = "tp";
 constexpr double kTolerance = 1e-5;
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
-void write_text(const fs::path& p, const std::string& text) {
-  std::ofstream out(p);
-  out << text;
-  ASSERT_TRUE(out.good()) << "cannot write " << p;
-}
-
-// Runs a shell command, stdout+stderr to `log`; returns the exit status (-1 if it did not exit).
-int run(const std::string& cmd, const fs::path& log) {
-  const int st = std::system((cmd + " >'" + log.string() + "' 2>&1").c_str());
-  return (st != -1 && WIFEXITED(st)) ? WEXITSTATUS(st) : -1;
-}
-
-struct Net {
-  int inputs;
-  std::vector<int> hidden;
-  int outputs;
-  nn::Output output;
-};
-
-config::PolicySnapshot random_snapshot(const Net& n, std::uint64_t seed) {
-  nn::MlpSpec spec;
-  spec.inputs = n.inputs;
-  spec.hidden = n.hidden;
-  spec.outputs = n.outputs;
-  spec.output = n.output;
-  nn::Mlp net(spec);
-  Rng rng(seed);
-  net.init(rng);
-  std::vector<double> mean(static_cast<std::size_t>(n.inputs)), sd(mean.size());
-  for (std::size_t i = 0; i < mean.size(); ++i) {
-    mean[i] = rng.uniform(-3.0, 3.0);
-    sd[i] = std::exp(rng.uniform(std::log(0.01), std::log(10.0)));  // positive, several decades
-  }
-  config::PolicySnapshot s = make_snapshot(net, mean, sd);
-  s.set_algorithm("TD3");
-  s.set_version(1234);
-  s.set_env_steps(567890);
-  s.set_stage(2);
-  s.set_experiment("export test */ #include <evil.h>\n");  // must stay inside the comment
-  return s;
-}
 
 // 200 raw observations (obs_dim each): 150 within +-3 std of the normaliser's mean, 50 far
 // outside (5 to 1000 std away), where the C code must match the reference just as well.
@@ -194,21 +152,9 @@ std::vector<double> forward_double(const Policy& policy, std::span<const float> 
   return x;
 }
 
-class ExportTest : public ::testing::Test {
+class ExportTest : public TempDirTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("skyforge_export_" + std::to_string(::getpid()) + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    if (HasFailure())
-      std::printf("kept %s for inspection\n", dir_.c_str());
-    else
-      fs::remove_all(dir_);
-  }
+  const char* prefix() const override { return "skyforge_export_"; }
 
   // Compiles driver.c against policy.h with `compiler` and `flags`; returns the binary.
   fs::path compile(const std::string& compiler, const std::string& flags, const std::string& name) {
@@ -287,7 +233,7 @@ class ExportTest : public ::testing::Test {
   // Exports, compiles as C99 and C++17 (strict warnings), checks the literals and the forward
   // pass.
   void roundtrip(const Net& net, std::uint64_t seed) {
-    const config::PolicySnapshot s = random_snapshot(net, seed);
+    const config::PolicySnapshot s = random_snapshot(net, seed, kHostileName);
     const std::string header = export_c_header(s, kPrefix);
     write_text(dir_ / "policy.h", header);
     const int layers = static_cast<int>(net.hidden.size()) + 1;
@@ -362,8 +308,6 @@ class ExportTest : public ::testing::Test {
           "(Policy::act: %.3g)\n",
           arch.c_str(), name, r.in_range, r.far, r.exact, r.reference_exact);
   }
-
-  fs::path dir_;
 };
 
 TEST_F(ExportTest, MatchesPolicyAct13Inputs) {
@@ -383,7 +327,7 @@ TEST_F(ExportTest, MatchesPolicyActNoHiddenLayer) {
 }
 
 TEST_F(ExportTest, SpecialFloatValuesRoundTrip) {
-  config::PolicySnapshot s = random_snapshot({13, {4}, 3, nn::Output::kTanh}, 16);
+  config::PolicySnapshot s = random_snapshot({13, {4}, 3, nn::Output::kTanh}, 16, kHostileName);
   // Integers (need a '.' before the 'f'), signed zero, denormals, the extremes snapshots allow
   // (|param| <= 1e6).
   const float special[] = {1.0f, -2.0f, 0.0f, -0.0f, 1e-45f, -1.17549435e-38f, 1e6f, 0.1f, -999999.94f};
@@ -415,7 +359,7 @@ TEST_F(ExportTest, SpecialFloatValuesRoundTrip) {
 }
 
 TEST(Export, RejectsBadPrefix) {
-  const config::PolicySnapshot s = random_snapshot({13, {4}, 3, nn::Output::kTanh}, 17);
+  const config::PolicySnapshot s = random_snapshot({13, {4}, 3, nn::Output::kTanh}, 17, kHostileName);
   for (const std::string& bad :
        std::vector<std::string>{"", "1abc", "a-b", "a b", "_x", "_X", "a__b", "policy.h",
                                 "caf\xc3\xa9", std::string(49, 'a'), std::string("a\0b", 3)}) {
@@ -430,7 +374,7 @@ TEST(Export, RejectsBadPrefix) {
 }
 
 TEST(Export, RejectsInvalidSnapshots) {
-  const config::PolicySnapshot good = random_snapshot({13, {64, 48}, 3, nn::Output::kTanh}, 18);
+  const config::PolicySnapshot good = random_snapshot({13, {64, 48}, 3, nn::Output::kTanh}, 18, kHostileName);
   auto expect_rejected = [](const config::PolicySnapshot& s, const std::string& why) {
     try {
       export_c_header(s, kPrefix);
@@ -470,7 +414,7 @@ TEST(Export, RejectsInvalidSnapshots) {
 
 TEST_F(ExportTest, CliWritesTheHeaderAndRejectsBadInput) {
   const std::string bin = SKYFORGE_EXPORT_BIN;
-  const config::PolicySnapshot s = random_snapshot({13, {64, 48}, 3, nn::Output::kTanh}, 19);
+  const config::PolicySnapshot s = random_snapshot({13, {64, 48}, 3, nn::Output::kTanh}, 19, kHostileName);
   const fs::path ckpt = dir_ / "policy.pb";
   save_snapshot(ckpt.string(), s);
   const fs::path out = dir_ / "out.h", log = dir_ / "cli.log";
