@@ -11,7 +11,8 @@ usage: bash deploy/test.sh [CTEST_ARGS...]
   (default: the core count) at a time. Arguments go to ctest, e.g.
     bash deploy/test.sh -R '^fault_'      one area (sim_, nn_, td3_, replay_, dds_, fault_, ...)
     bash deploy/test.sh -E '^soak_'       all but one area
-  On 2 cores the whole suite takes about 11 minutes after the build (632 s on 2026-12-18).
+  On 2 cores the whole suite takes about 11 minutes after the build (79 tests in 657 s on
+  2026-12-18, AMD EPYC family 26); install, cold build and suite about 19 minutes.
 USAGE
     exit 0 ;;
 esac
