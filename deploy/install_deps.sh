@@ -2,7 +2,7 @@
 # Installs the Debian 12 packages Skyforge builds and runs with, only those that are missing.
 # Run as root (or with sudo available). Safe to run repeatedly.
 # With --test-tools (deploy/test.sh) also what only tests use: Chromium and curl (the dashboard's
-# browser test, dds_dashboard, skipped without them) and, where npm is present, ONNX Runtime for Node.js
+# browser test, dds_dashboard, skipped without them), Node.js and npm when missing, and ONNX Runtime for Node.js
 # (deploy/install_onnxruntime_node.sh, about 300 MB from the npm registry into ~/.cache/skyforge
 # of the user running this) for the export_onnx test's runtime check; best effort: without it
 # that check is skipped. SKYFORGE_ONNXRUNTIME_NODE=0 leaves it out.
@@ -44,6 +44,15 @@ install_packages() {
 test_tools=0
 [ "${1:-}" = "--test-tools" ] && test_tools=1 && PACKAGES+=("${TEST_PACKAGES[@]}")
 install_packages
+# Node.js and npm from Debian where there are none (a fresh machine), best effort: Debian's npm
+# brings a few hundred small packages, and only this one check needs it.
+if [ $test_tools -eq 1 ] && [ "${SKYFORGE_ONNXRUNTIME_NODE:-1}" != 0 ] && ! { command -v npm >/dev/null && command -v node >/dev/null; }; then
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  echo "install_deps: installing nodejs npm (for onnxruntime-node)"
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends nodejs npm ||
+    echo "install_deps: warning: nodejs/npm not installed; export_onnx skips its ONNX Runtime check" >&2
+fi
 if [ $test_tools -eq 1 ] && [ "${SKYFORGE_ONNXRUNTIME_NODE:-1}" != 0 ] && command -v npm >/dev/null && command -v node >/dev/null; then
   timeout 600 "$here/install_onnxruntime_node.sh" ||
     echo "install_deps: warning: onnxruntime-node not installed; export_onnx skips its ONNX Runtime check" >&2
