@@ -57,7 +57,7 @@ skyforge::nn::Mlp small_actor() {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
-  const std::uint8_t tag = data[0] % 8;
+  const std::uint8_t tag = data[0] % 9;
   ++data;
   --size;
   switch (tag) {
@@ -116,9 +116,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (decode<msg::ReplayFlowPubSubType>(data, size, f)) (void)sd::validate(f);
       break;
     }
-    default: {
+    case 7: {
       msg::CurriculumStage s;
       if (decode<msg::CurriculumStagePubSubType>(data, size, s)) (void)sd::validate(s, 4);
+      break;
+    }
+    default: {
+      msg::Evaluation e;
+      if (decode<msg::EvaluationPubSubType>(data, size, e)) (void)sd::validate(e);
     }
   }
   return 0;
@@ -164,5 +169,13 @@ std::vector<std::string> skyforge_fuzz_seeds() {
   s.stage(1);
   s.name("C2");
   seeds.push_back(encode<msg::CurriculumStagePubSubType>(7, s));
+  msg::Evaluation ev;
+  ev.schema_version(msg::TYPES_VERSION);
+  ev.stage_name("C1");
+  ev.trials(4);
+  ev.success_rate(0.5);
+  ev.trajectory_points(2);
+  ev.trajectory(std::vector<float>(14, 0.5f));
+  seeds.push_back(encode<msg::EvaluationPubSubType>(8, ev));
   return seeds;
 }
