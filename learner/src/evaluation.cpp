@@ -289,6 +289,20 @@ std::uint64_t in_run_eval_seed(const config::Experiment& cfg) {
   return cfg.trainer().eval_seed() != 0 ? cfg.trainer().eval_seed() : derive_seed(cfg.seed(), 900);
 }
 
+namespace {
+
+// The test protocol on one curriculum stage of the config, as the trainers fly it.
+EvalSpec stage_spec(int stage, int trials, std::uint64_t seed, int keep_trajectories) {
+  EvalSpec spec;
+  spec.trials = trials;
+  spec.stage = stage;
+  spec.seed = seed;
+  spec.keep_trajectories = keep_trajectories;
+  return spec;
+}
+
+}  // namespace
+
 InRunEvaluation evaluate_in_run(const config::Experiment& cfg, const actor::Policy& policy, int current_stage) {
   const auto& tc = cfg.trainer();
   InRunEvaluation e;
@@ -297,12 +311,7 @@ InRunEvaluation evaluate_in_run(const config::Experiment& cfg, const actor::Poli
   const int trials = static_cast<int>(tc.eval_episodes());
   {
     PolicyController c(policy, "policy");
-    EvalSpec spec;
-    spec.trials = trials;
-    spec.stage = e.stage;
-    spec.seed = seed;
-    spec.keep_trajectories = 1;  // the dashboard's view of a flight
-    auto report = run_evaluation(cfg, c, spec);
+    auto report = run_evaluation(cfg, c, stage_spec(e.stage, trials, seed, 1));  // 1: the dashboard's flight
     e.result = report.summary;
     if (!report.trajectories.empty()) e.first_trial = std::move(report.trajectories.front());
   }
@@ -323,11 +332,7 @@ void log_in_run_evaluation(const config::Experiment& cfg, const InRunEvaluation&
 }
 
 std::string final_summary(const config::Experiment& cfg, const InRunEvaluation& e, const std::string& policy_path) {
-  EvalSpec spec;
-  spec.trials = e.result.trials;
-  spec.stage = e.stage;
-  spec.seed = in_run_eval_seed(cfg);
-  spec.keep_trajectories = 0;
+  const EvalSpec spec = stage_spec(e.stage, e.result.trials, in_run_eval_seed(cfg), 0);
   std::vector<std::pair<std::string, EvalSummary>> rows{{"policy (" + std::string(cfg.agent().algorithm() == config::Agent::TD3 ? "TD3" : "DDPG") + ")", e.result}};
   for (const auto* gains : {&cfg.pid(), &cfg.pid_payload()}) {
     PidBaseline b(cfg, *gains, static_cast<std::size_t>(spec.trials));
@@ -348,12 +353,7 @@ std::string final_summary(const config::Experiment& cfg, const InRunEvaluation& 
 EvalSummary evaluate_stage(const config::Experiment& cfg, const actor::Policy& policy, int stage, int trials,
                            std::uint64_t seed) {
   PolicyController c(policy, "policy");
-  EvalSpec spec;
-  spec.trials = trials;
-  spec.stage = stage;
-  spec.seed = seed;
-  spec.keep_trajectories = 0;
-  return run_evaluation(cfg, c, spec).summary;
+  return run_evaluation(cfg, c, stage_spec(stage, trials, seed, 0)).summary;
 }
 
 namespace {

@@ -122,9 +122,8 @@ class TapOf final : public Tap {
     if (!reader_.take(sample_, timeout, from)) return false;
     if (json) *json = sample_json(sample_, full);
     if (cdr) {
-      typename Topic::PubSub type;
-      rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&sample_)());
-      if (!type.serialize(&sample_, &payload)) throw std::runtime_error(std::string("cannot encode a sample of ") + topic());
+      rtps::SerializedPayload_t payload(type_.getSerializedSizeProvider(&sample_)());
+      if (!type_.serialize(&sample_, &payload)) throw std::runtime_error(std::string("cannot encode a sample of ") + topic());
       cdr->assign(reinterpret_cast<const char*>(payload.data), payload.length);
     }
     return true;
@@ -137,6 +136,7 @@ class TapOf final : public Tap {
  private:
   dds::Participant& p_;
   dds::Reader<T, typename Topic::PubSub> reader_;
+  typename Topic::PubSub type_;  // encodes samples for --record
   T sample_;
 };
 
@@ -332,13 +332,13 @@ class PubOf final : public Pub {
     rtps::SerializedPayload_t payload(static_cast<std::uint32_t>(cdr.size()));
     std::memcpy(payload.data, cdr.data(), cdr.size());
     payload.length = static_cast<std::uint32_t>(cdr.size());
-    dds::SafeType<typename Topic::PubSub> type;  // never throws on a bad encoding
-    if (!type.deserialize(&payload, &sample_)) return false;
+    if (!type_.deserialize(&payload, &sample_)) return false;
     return writer_.write(sample_) == dds::WriteResult::kOk;
   }
 
  private:
   dds::TopicWriter<T> writer_;
+  dds::SafeType<typename Topic::PubSub> type_;  // decodes records; never throws on a bad encoding
   T sample_;
 };
 
