@@ -190,33 +190,10 @@ def varint(b, i):
         x |= (c & 0x7F) << sh; sh += 7
         if not c & 0x80:
             return x, i
-def unseal(b, path):
-    # A policy file is a CheckpointFile envelope (checkpoint.proto: kind 1, schema_version 2,
-    # payload 3, crc32c 4) around the PolicySnapshot; the earlier format was the bare message.
-    if not b or b[0] != 0x0A:
-        return b
-    i, kind, payload = 0, None, None
-    while i < len(b):
-        key, i = varint(b, i)
-        num, wt = key >> 3, key & 7
-        if wt == 0:
-            _, i = varint(b, i)
-        elif wt == 2:
-            n, i = varint(b, i)
-            if i + n > len(b): raise ValueError("truncated envelope field %d" % num)
-            if num == 1: kind = b[i:i + n]
-            if num == 3: payload = b[i:i + n]
-            i += n
-        elif wt == 5:
-            i += 4
-        else:
-            raise ValueError("wire type %d in the envelope: not a policy file" % wt)
-    if kind != b"policy" or payload is None:
-        raise ValueError("%s: not a policy file (kind %r)" % (path, kind))
-    return payload
-def read_snapshot(path):
-    b = unseal(open(path, "rb").read(), path)
-    i, out = 0, {}
+def wire_fields(b, what):
+    # (field number, wire type, value) of each field of a protobuf message's bytes; fixed64
+    # values as doubles, fixed32 ones as None.
+    i = 0
     while i < len(b):
         key, i = varint(b, i)
         num, wt = key >> 3, key & 7
@@ -233,7 +210,20 @@ def read_snapshot(path):
             if i + 4 > len(b): raise ValueError("truncated fixed32")
             v = None; i += 4
         else:
-            raise ValueError("wire type %d (field %d): not a PolicySnapshot" % (wt, num))
+            raise ValueError("wire type %d (field %d): not a %s" % (wt, num, what))
+        yield num, wt, v
+def unseal(b, path):
+    # A policy file is a CheckpointFile envelope (checkpoint.proto: kind 1, schema_version 2,
+    # payload 3, crc32c 4) around the PolicySnapshot; the earlier format was the bare message.
+    if not b or b[0] != 0x0A:
+        return b
+    f = {num: v for num, wt, v in wire_fields(b, "policy file") if wt == 2}
+    if f.get(1) != b"policy" or 3 not in f:
+        raise ValueError("%s: not a policy file (kind %r)" % (path, f.get(1)))
+    return f[3]
+def read_snapshot(path):
+    out = {}
+    for num, wt, v in wire_fields(unseal(open(path, "rb").read(), path), "PolicySnapshot"):
         if num in FIELDS:
             want = {17: 1, 18: 1, 2: 2, 12: 2}.get(num, 0)
             if wt != want:
