@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The paper's experiments, one command each, in either arm (docs/SIMULATOR.md "Two arms"), over
-# several seeds (single-process trainer, which is bit-reproducible per seed for a step budget),
+# several seeds (single-process trainer, bit-reproducible per seed for a step budget with one
+# binary on one CPU; another build or CPU rounds differently and the run diverges: docs/RESULTS.md),
 # evaluated with the paper's test protocol (skyforge_eval: 100 trials, trial seed 900 by
 # default, which no in-run evaluation uses; the same trials for every arm and for both PID
 # baselines):
