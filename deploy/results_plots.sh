@@ -63,6 +63,11 @@ group() {  # group DIR PREFIX -> JSON list of DIR/PREFIX* (absolute)
   printf ']'
 }
 
+exp1_curves() {  # exp1_curves OUT ARM -> the spec entry: exp1's training success, TD3 vs DDPG
+  printf '{"kind": "curves", "metric": "success", "out": "%s",\n  "title": "Experiment 1 (%s arm): training success, TD3 vs DDPG on C1",\n  "groups": {"TD3": %s, "DDPG": %s}}' \
+    "$1" "$2" "$(group "$runs/exp1_td3" seed)" "$(group "$runs/exp1_ddpg" seed)"
+}
+
 if [[ "$arm" == paper ]]; then
   e="deploy/experiment.sh exp1 --arm paper"
   need "$runs/exp1_td3/seed1" "$e"
@@ -86,9 +91,7 @@ if [[ "$arm" == paper ]]; then
   fi
   cat > "$tmp/spec.json" <<EOF
 [
- {"kind": "curves", "metric": "success", "out": "paper_exp1_curves.png",
-  "title": "Experiment 1 (paper arm): training success, TD3 vs DDPG on C1",
-  "groups": {"TD3": $(group "$runs/exp1_td3" seed), "DDPG": $(group "$runs/exp1_ddpg" seed)}},
+ $(exp1_curves paper_exp1_curves.png paper),
  {"kind": "peaks", "out": "paper_exp1_peaks.png",
   "title": "Experiment 1 (paper arm), 100 single-waypoint trials per controller; dashed: the Skyforge arm's envelope",
   "groups": {"TD3 (paper arm)": $(group "$runs/exp1" exp1_td3_seed), "DDPG (paper arm)": $(group "$runs/exp1" exp1_ddpg_seed),
@@ -129,9 +132,7 @@ done
 
 cat > "$tmp/spec.json" <<EOF
 [
- {"kind": "curves", "metric": "success", "out": "exp1_td3_vs_ddpg_curves.png",
-  "title": "Experiment 1 (Skyforge arm): training success, TD3 vs DDPG on C1",
-  "groups": {"TD3": $(group "$runs/exp1_td3" seed), "DDPG": $(group "$runs/exp1_ddpg" seed)}},
+ $(exp1_curves exp1_td3_vs_ddpg_curves.png Skyforge),
  {"kind": "kde", "out": "exp2_curriculum_kde.png",
   "title": "Experiment 2 (Skyforge arm): settled error, six waypoints with noise",
   "groups": {"curriculum": $(group "$runs/exp2" exp2_curriculum_seed), "no curriculum": $(group "$runs/exp2" exp2_no_curriculum_seed)}},
