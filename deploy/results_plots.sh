@@ -50,6 +50,8 @@ case "$arm" in
   *) echo "results_plots.sh: --arm must be skyforge or paper, not '$arm'" >&2; exit 2 ;;
 esac
 [[ -n "$runs" ]] || runs="runs/experiments/$arm"
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
 need() { [[ -e "$1" ]] || { echo "results_plots.sh: missing $1 ($2)" >&2; exit 2; }; }
 abs() { (cd "$(dirname "$1")" && printf '%s/%s' "$(pwd)" "$(basename "$1")"); }
 group() {  # group DIR PREFIX -> JSON list of DIR/PREFIX* (absolute)
@@ -77,8 +79,6 @@ if [[ "$arm" == paper ]]; then
   need "$runs/exp1/pid/trajectory_0.csv" "$e"
   need "$runs/exp1/pid_payload" "$e"
   mkdir -p "$out"
-  tmp="$(mktemp -d)"
-  trap 'rm -rf "$tmp"' EXIT
   files="\"$(abs "$runs/exp1/exp1_td3_seed1/trajectory_0.csv")\", \"$(abs "$runs/exp1/pid/trajectory_0.csv")\""
   labels='"TD3, paper arm (seed 1)", "PID nominal, paper arm"'
   if [[ -n "$sky_c1" ]]; then
@@ -114,8 +114,6 @@ need "$runs/exp2_curriculum/seed1/checkpoints/policy_final.pb" "deploy/experimen
 need "$bench_c1/curve.png" "deploy/bench_learning.sh deploy/configs/td3_small.pbtxt --distributed"
 need "$bench_wp/curve.png" "deploy/bench_learning.sh deploy/configs/waypoints.pbtxt"
 mkdir -p "$out"
-tmp="$(mktemp -d)"
-trap 'rm -rf "$tmp"' EXIT
 
 # The full task, trial seed 900, for the envelope and the trajectories.
 full=(--mode multi --waypoints 6 --noise --mass variable --wind --seed 900)
