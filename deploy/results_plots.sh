@@ -2,8 +2,8 @@
 # The figures of docs/RESULTS.md, per arm.
 #
 #   deploy/results_plots.sh [--arm skyforge] [--runs runs/experiments/skyforge]
-#                           [--bench-c1 runs/bench_learning/td3_small_distributed]
-#                           [--bench-wp runs/bench_learning/waypoints] [--out docs/img]
+#                           [--bench-c1 runs/bench_learning/td3_small_distributed|none]
+#                           [--bench-wp runs/bench_learning/waypoints|none] [--out docs/img]
 #   deploy/results_plots.sh --arm paper [--runs runs/experiments/paper]
 #                           [--skyforge-c1 runs/experiments/skyforge/exp1_td3/seed1] [--out docs/img]
 #
@@ -16,7 +16,9 @@
 #                                 waypoints, noise, extrusion, wind): TD3 (every exp2_curriculum
 #                                 seed) vs both PIDs, with the 35 deg / 2 m/s envelope
 #   trajectory_td3_vs_pid.png     the TD3 agent (seed 1) and both PIDs on the same full-task trial
-#   bench_c1.png, bench_waypoints.png   the learning benchmarks' curves (copied)
+#   bench_c1.png, bench_waypoints.png   the learning benchmarks' curves (copied; --bench-c1 none /
+#                                 --bench-wp none leaves that figure in OUT as it is, for a
+#                                 rerun of the experiments without the benchmarks)
 #   reward_surface_c1.png         the C1 reward over x-y
 # The paper arm (deploy/experiment.sh exp1 --arm paper into RUNS) writes into OUT:
 #   paper_exp1_curves.png         training success of the paper arm's exp1 TD3 vs DDPG
@@ -111,8 +113,8 @@ need "$runs/exp1_td3" "deploy/experiment.sh exp1 --arm skyforge"
 need "$runs/exp2/exp2_curriculum_seed1" "deploy/experiment.sh exp2 --arm skyforge"
 need "$runs/exp3/exp2_curriculum_seed1" "deploy/experiment.sh exp3 --arm skyforge"
 need "$runs/exp2_curriculum/seed1/checkpoints/policy_final.pb" "deploy/experiment.sh exp2 --arm skyforge"
-need "$bench_c1/curve.png" "deploy/bench_learning.sh deploy/configs/td3_small.pbtxt --distributed"
-need "$bench_wp/curve.png" "deploy/bench_learning.sh deploy/configs/waypoints.pbtxt"
+[[ "$bench_c1" == none ]] || need "$bench_c1/curve.png" "deploy/bench_learning.sh deploy/configs/td3_small.pbtxt --distributed"
+[[ "$bench_wp" == none ]] || need "$bench_wp/curve.png" "deploy/bench_learning.sh deploy/configs/waypoints.pbtxt"
 mkdir -p "$out"
 
 # The full task, trial seed 900, for the envelope and the trajectories.
@@ -152,6 +154,6 @@ EOF
 "$bin/learner/skyforge_eval" -c "$cfg" --reward-surface "$tmp/reward_surface_c1.csv" --stage 0 --half-width 3 --grid 0.05 \
   --log-level warn > /dev/null
 "$root/deploy/plots.py" all --spec "$tmp/spec.json" -o "$out"
-cp "$bench_c1/curve.png" "$out/bench_c1.png"
-cp "$bench_wp/curve.png" "$out/bench_waypoints.png"
+[[ "$bench_c1" == none ]] || cp "$bench_c1/curve.png" "$out/bench_c1.png"
+[[ "$bench_wp" == none ]] || cp "$bench_wp/curve.png" "$out/bench_waypoints.png"
 echo "results_plots.sh: figures in $out"
