@@ -9,9 +9,11 @@
 #   exp2  TD3 with vs without curriculum, multiple waypoints, noise       (paper Table III)
 #   exp3  TD3 curriculum agent with vs without accelerations in the observation, multiple
 #         waypoints, noise, variable mass
+#   full  TD3 vs DDPG through the same curriculum, judged on the full task (six waypoints,
+#         noise, extrusion, wind): paper Table II's comparison on the paper's whole problem
 #   (experiment 4, the PID baseline tuned once for the nominal mass, is evaluated in each.)
 #
-#   deploy/experiment.sh exp1|exp2|exp3 [--arm skyforge|paper] [--seeds "1 2 3 4 5"] [--jobs 1]
+#   deploy/experiment.sh exp1|exp2|exp3|full [--arm skyforge|paper] [--seeds "1 2 3 4 5"] [--jobs 1]
 #                        [--out runs/experiments/<arm>] [--steps N] [--trials 100] [--seed 900]
 #                        [--set SNIPPET]...
 # Configs: deploy/experiments/<arm>/<config>.pbtxt (the paper arm's say `arm: PAPER`; the
@@ -47,7 +49,8 @@ case "$exp" in
   exp1) arms="exp1_td3 exp1_ddpg"; eval_args=(--mode single) ;;
   exp2) arms="exp2_curriculum exp2_no_curriculum"; eval_args=(--mode multi --noise) ;;
   exp3) arms="exp2_curriculum exp3_no_accel"; eval_args=(--mode multi --noise --mass variable) ;;
-  *) echo "usage: experiment.sh exp1|exp2|exp3 [--arm skyforge|paper] [--seeds \"1 2 3\"] [--jobs N] [--out DIR] [--steps N] [--trials N] [--seed S] [--set SNIPPET]" >&2; exit 2 ;;
+  full) arms="exp2_curriculum full_ddpg"; eval_args=(--mode multi --waypoints 6 --noise --mass variable --wind) ;;
+  *) echo "usage: experiment.sh exp1|exp2|exp3|full [--arm skyforge|paper] [--seeds \"1 2 3\"] [--jobs N] [--out DIR] [--steps N] [--trials N] [--seed S] [--set SNIPPET]" >&2; exit 2 ;;
 esac
 case "$arm" in
   skyforge|paper) ;;

@@ -3,8 +3,9 @@
 # learn anything (3k env steps per run, 5 trials): experiment 1 in the paper arm for two seeds
 # (TD3 and DDPG trained, each seed evaluated, both PIDs flown on the same trials), the results
 # table (one row per algorithm over both seeds, both PID rows), a rerun that trains nothing (its
-# final checkpoints exist) and gives the same table, the paper arm's figures, and bad input (an
-# unknown arm or experiment, a missing run) refused with exit 2 and a message.
+# final checkpoints exist) and gives the same table, TD3 vs DDPG on the full task (one seed), the
+# paper arm's figures, and bad input (an unknown arm or experiment, a missing run) refused with
+# exit 2 and a message.
 # Usage: experiment_test.sh <source dir> <build dir>
 set -euo pipefail
 src="${1:?usage: experiment_test.sh <source dir> <build dir>}"
@@ -64,6 +65,17 @@ bash "$exp" exp1 --arm paper --seeds "1 2" --steps 3000 --trials 5 --out "$out" 
   fail "rerun failed: $(tail -n 20 "$tmp/rerun.log")"
 if grep -q "^train " "$tmp/rerun.log"; then fail "the rerun trained again: $(grep '^train ' "$tmp/rerun.log")"; fi
 diff -q "$tmp/first.md" "$table" > /dev/null || fail "the rerun's table differs: $(diff "$tmp/first.md" "$table")"
+
+# ------------------------------------------------------------------ TD3 vs DDPG on the full task
+# Both algorithms through the curriculum, judged with wind and extrusion (one seed).
+bash "$exp" full --arm paper --seeds 1 --steps 3000 --trials 5 --out "$out" > "$tmp/full.log" 2>&1 ||
+  fail "experiment.sh full failed: $(tail -n 20 "$tmp/full.log")"
+grep -q "algorithm: DDPG" "$out/full_ddpg/seed1/config.pbtxt" || fail "full_ddpg was not trained with DDPG"
+grep -q "enabled: true" "$out/full_ddpg/seed1/config.pbtxt" || fail "full_ddpg was not trained through the curriculum"
+grep -q '"wind": *true' "$out/full/full_ddpg_seed1/summary.json" || fail "the full task was not evaluated with wind"
+for row in "| exp2_curriculum | 1 |" "| full_ddpg | 1 |"; do
+  grep -qF -- "$row" "$out/full/results.md" || fail "full/results.md has no row '$row': $(cat "$out/full/results.md")"
+done
 
 # ------------------------------------------------------------------ the paper arm's figures
 bash "$plots" --arm paper --runs "$out" --out "$tmp/img" > "$tmp/plots.log" 2>&1 ||
