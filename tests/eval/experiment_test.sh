@@ -71,7 +71,8 @@ diff -q "$tmp/first.md" "$table" > /dev/null || fail "the rerun's table differs:
 bash "$exp" full --arm paper --seeds 1 --steps 3000 --trials 5 --out "$out" > "$tmp/full.log" 2>&1 ||
   fail "experiment.sh full failed: $(tail -n 20 "$tmp/full.log")"
 grep -q "algorithm: DDPG" "$out/full_ddpg/seed1/config.pbtxt" || fail "full_ddpg was not trained with DDPG"
-grep -q "enabled: true" "$out/full_ddpg/seed1/config.pbtxt" || fail "full_ddpg was not trained through the curriculum"
+awk '/^curriculum \{/ { c = 1 } c && /^  enabled: true/ { f = 1 } /^\}/ { c = 0 } END { exit !f }' \
+  "$out/full_ddpg/seed1/config.pbtxt" || fail "full_ddpg was not trained through the curriculum"
 grep -q '"wind": *true' "$out/full/full_ddpg_seed1/summary.json" || fail "the full task was not evaluated with wind"
 for row in "| exp2_curriculum | 1 |" "| full_ddpg | 1 |"; do
   grep -qF -- "$row" "$out/full/results.md" || fail "full/results.md has no row '$row': $(cat "$out/full/results.md")"
