@@ -14,6 +14,7 @@ skyforge_test(sim_models_agree SOURCES sim/models_agree_test.cpp DEPS skyforge::
 skyforge_test(sim_env SOURCES sim/env_test.cpp DEPS skyforge::sim)
 skyforge_test(sim_batch_env SOURCES sim/batch_env_test.cpp DEPS skyforge::sim)
 skyforge_test(sim_pid SOURCES sim/pid_test.cpp DEPS skyforge::sim)
+skyforge_test(sim_speed_governor SOURCES sim/speed_governor_test.cpp DEPS skyforge::sim)
 skyforge_test(sim_arm_env SOURCES sim/arm_env_test.cpp DEPS skyforge::sim)
 add_test(NAME sim_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim/cli_test.sh $<TARGET_FILE:skyforge_sim>)
 set_tests_properties(sim_cli PROPERTIES TIMEOUT 60)

@@ -92,6 +92,10 @@ std::string observation_note(const config::PolicySnapshot& s, int obs_dim) {
   return o + ".\n";
 }
 
+bool governed(const config::PolicySnapshot& s) {
+  return s.cruise_speed() > 0 && s.speed_governor_rate() > 0 && s.governor_dt() > 0;
+}
+
 std::string action_note(const config::PolicySnapshot& s, int action_dim, bool tanh_out) {
   std::string o;
   if (action_dim == 3) {
@@ -112,6 +116,14 @@ std::string action_note(const config::PolicySnapshot& s, int action_dim, bool ta
       o += " *   thrust a -> 0.5 (a + 1) " + tmax + "; yaw rate held at 0.\n";
   } else {
     o = " *   " + std::to_string(action_dim) + " values (not the simulator's 3-value layout).\n";
+  }
+  if (action_dim == 3 && s.has_max_tilt_command()) {
+    o += " *   The C header's *_command() does all of this";
+    if (governed(s))
+      o += ", then the speed governor the policy was trained\n *   with (sim/speed_governor.h): the speed stays at most " +
+           fmt_num(s.cruise_speed()) + " m/s (barrier rate " + fmt_num(s.speed_governor_rate()) +
+           " /s);\n *   it needs the observation and the current mass";
+    o += ".\n";
   }
   o += tanh_out ? " *   The tanh output keeps every value in [-1, 1].\n"
                 : " *   Linear output: values are not bounded; clamp to [-1, 1] before use.\n";
@@ -289,6 +301,160 @@ void append_forward(std::string& o, const HeaderNames& n, const nn::Mlp& net, bo
   o += "}\n\n";
 }
 
+// PREFIX_command(): the policy's action as a flight command, computed as the simulator computes
+// it (sim/env.cpp EnvModel::command: clamp, the tilt disc, the tilt and thrust scaling, then the
+// speed governor of sim/speed_governor.cpp, step for step), in double.
+void append_command(std::string& o, const HeaderNames& n, const config::PolicySnapshot& s, int obs_dim) {
+  const std::string& p = n.prefix;
+  const std::string F64 = n.P + "_TO_F64_", F32 = n.P + "_TO_F32_";
+  const double t_max = s.max_thrust_command();
+  const double hover = std::min(s.hover_thrust(), t_max);
+  const int off = s.observe_acceleration() ? 0 : 3;  // the observation's indices shift without accelerations
+  const auto at = [&](int full) { return "obs[" + std::to_string(full - off) + "]"; };
+  (void)obs_dim;
+  o += "/* obs: the observation the action was computed from (its velocity and attitude); action:\n"
+       " * this policy's output; mass: the current total mass (kg; airframe + material). command:\n"
+       " * roll, pitch (rad), yaw rate (rad/s, always 0), collective thrust (N), as the simulator\n"
+       " * flies them. */\n";
+  o += "static inline void " + p + "_command(const float obs[" + n.P + "_OBS_DIM], const float action[3], float mass,\n"
+       "    float command[4]) {\n"
+       "  double a[3], roll, pitch, thrust;\n"
+       "  int i;\n"
+       "  for (i = 0; i < 3; ++i) {\n"
+       "    const double x = " + F64 + "(action[i]);\n"
+       "    a[i] = x != x ? 0.0 : (x < -1.0 ? -1.0 : (x > 1.0 ? 1.0 : x));\n"
+       "  }\n";
+  if (s.tilt_disc())
+    o += "  {\n"
+         "    const double r = hypot(a[0], a[1]);\n"
+         "    if (r > 0.0) {\n"
+         "      const double k = fmax(fabs(a[0]), fabs(a[1])) / r;\n"
+         "      a[0] *= k;\n"
+         "      a[1] *= k;\n"
+         "    }\n"
+         "  }\n";
+  o += "  roll = " + double_literal(s.max_tilt_command()) + " * a[0];\n"
+       "  pitch = " + double_literal(s.max_tilt_command()) + " * a[1];\n";
+  if (s.thrust_hover_centered())
+    o += "  thrust = a[2] <= 0.0 ? " + double_literal(hover) + " * (1.0 + a[2]) : " + double_literal(hover) + " + a[2] * " +
+         double_literal(t_max - hover) + ";\n";
+  else
+    o += "  thrust = 0.5 * (a[2] + 1.0) * " + double_literal(t_max) + ";\n";
+  if (governed(s)) {
+    const double tilt = std::min(s.max_tilt_command(), 1.5707963267948966 - 1e-9);
+    const double gamma = std::min(1.0, s.speed_governor_rate() * s.governor_dt());
+    const std::string T = double_literal(t_max);
+    o += "  {\n"
+         "    /* Speed governor: the velocity after one control period, v_next = c + k T b (thrust T\n"
+         "     * along b), must stay within radius r: r^2 = gamma v_max^2 + (1 - gamma) |v|^2. */\n"
+         "    const double dt = " + double_literal(s.governor_dt()) + ", g = " + double_literal(s.gravity()) +
+         ", m = " + F64 + "(mass);\n"
+         "    const double v[3] = {" + F64 + "(" + at(6) + "), " + F64 + "(" + at(7) + "), " + F64 + "(" + at(8) + ")};\n"
+         "    const double r_now = " + F64 + "(" + at(9) + "), p_now = " + F64 + "(" + at(10) + "), yaw = " + F64 + "(" +
+         at(11) + ");\n"
+         "    const double v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];\n"
+         "    const double cy = cos(yaw), sy = sin(yaw);\n"
+         "    if (v2 < 1e300 && r_now == r_now && p_now == p_now && m > 0.0) {\n"
+         "      const double kd = -(" + double_literal(s.drag_linear()) + " + " + double_literal(s.drag_quadratic()) +
+         " * sqrt(v2));\n"
+         "      const double k = dt / m;\n"
+         "      const double r2 = " + double_literal(gamma * s.cruise_speed() * s.cruise_speed()) + " + " +
+         double_literal(1.0 - gamma) + " * v2;\n"
+         "      double c[3], bn[3], f[3], bx, by, bz, q, nn, lo_n, hi_n, lo_o, hi_o, lo, hi;\n"
+         "      int cmd_ok, now_ok;\n"
+         "      c[0] = v[0] + dt * (kd * v[0] / m);\n"
+         "      c[1] = v[1] + dt * (kd * v[1] / m);\n"
+         "      c[2] = v[2] + dt * (kd * v[2] / m - g);\n"
+         "      /* thrust direction now (the loop below lags) and commanded, in the world */\n"
+         "      bx = cos(r_now) * sin(p_now); by = -sin(r_now); bz = cos(r_now) * cos(p_now);\n"
+         "      bn[0] = cy * bx - sy * by; bn[1] = sy * bx + cy * by; bn[2] = bz;\n"
+         "      bx = cos(roll) * sin(pitch); by = -sin(roll); bz = cos(roll) * cos(pitch);\n"
+         "      f[0] = thrust * (cy * bx - sy * by); f[1] = thrust * (sy * bx + cy * by); f[2] = thrust * bz;\n"
+         "      nn = 0.0; q = 0.0;\n"
+         "      for (i = 0; i < 3; ++i) {\n"
+         "        const double x = c[i] + k * f[i], y = c[i] + k * thrust * bn[i];\n"
+         "        nn += x * x;\n"
+         "        q += y * y;\n"
+         "      }\n"
+         "      cmd_ok = nn <= r2;\n"
+         "      now_ok = q <= r2;\n"
+         "      if (!(cmd_ok && now_ok)) {\n"
+         "        if (!cmd_ok) {\n"
+         "          /* v_next onto the sphere of radius r, then back into the envelope */\n"
+         "          const double scale = sqrt(r2 / nn);\n"
+         "          double f_xy, max_xy, fx, fy;\n"
+         "          for (i = 0; i < 3; ++i) f[i] = ((c[i] + k * f[i]) * scale - c[i]) / k;\n"
+         "          f[2] = f[2] < 0.0 ? 0.0 : (f[2] > " + T + " ? " + T + " : f[2]);\n"
+         "          f_xy = hypot(f[0], f[1]);\n"
+         "          max_xy = fmin(f[2] * " + double_literal(std::tan(tilt)) + ", sqrt(fmax(0.0, " +
+         double_literal(t_max * t_max) + " - f[2] * f[2])));\n"
+         "          if (f_xy > max_xy) {\n"
+         "            f[0] *= max_xy / f_xy;\n"
+         "            f[1] *= max_xy / f_xy;\n"
+         "          }\n"
+         "          fx = cy * f[0] + sy * f[1];\n"
+         "          fy = -sy * f[0] + cy * f[1];\n"
+         "          pitch = atan2(fx, f[2]);\n"
+         "          roll = atan2(-fy, hypot(fx, f[2]));\n"
+         "          thrust = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);\n"
+         "        }\n"
+         "        /* the thrusts that keep v_next inside along the present direction, and along the\n"
+         "         * new one: keep the thrust in both, else in the present one's, else the slowest */\n"
+         "        " + p + "_thrusts_inside_(c, k, bn, r2, &lo_n, &hi_n);\n"
+         "        if (!(thrust >= lo_n && thrust <= hi_n)) {\n"
+         "          double bo[3];\n"
+         "          if (thrust > 0.0) {\n"
+         "            bx = cos(roll) * sin(pitch); by = -sin(roll); bz = cos(roll) * cos(pitch);\n"
+         "            bo[0] = thrust * (cy * bx - sy * by) / thrust;\n"
+         "            bo[1] = thrust * (sy * bx + cy * by) / thrust;\n"
+         "            bo[2] = thrust * bz / thrust;\n"
+         "          } else {\n"
+         "            for (i = 0; i < 3; ++i) bo[i] = bn[i];\n"
+         "          }\n"
+         "          " + p + "_thrusts_inside_(c, k, bo, r2, &lo_o, &hi_o);\n"
+         "          lo = fmax(lo_n, lo_o);\n"
+         "          hi = fmin(fmin(hi_n, hi_o), " + T + ");\n"
+         "          if (lo <= hi) {\n"
+         "            thrust = thrust < lo ? lo : (thrust > hi ? hi : thrust);\n"
+         "          } else if (lo_n <= hi_n && lo_n <= " + T + ") {\n"
+         "            hi = fmin(hi_n, " + T + ");\n"
+         "            thrust = thrust < lo_n ? lo_n : (thrust > hi ? hi : thrust);\n"
+         "          } else {\n"
+         "            const double t = -(c[0] * bn[0] + c[1] * bn[1] + c[2] * bn[2]) / k;\n"
+         "            thrust = t < 0.0 ? 0.0 : (t > " + T + " ? " + T + " : t);\n"
+         "          }\n"
+         "        }\n"
+         "      }\n"
+         "    }\n"
+         "  }\n";
+  } else {
+    o += "  (void)obs;\n  (void)mass;\n";
+  }
+  o += "  command[0] = " + F32 + "(roll);\n"
+       "  command[1] = " + F32 + "(pitch);\n"
+       "  command[2] = 0.0f;\n"
+       "  command[3] = " + F32 + "(thrust);\n"
+       "}\n\n";
+}
+
+// The helper the governor in PREFIX_command() uses: the thrusts T >= 0 with |c + k T b| <= r,
+// [lo, hi] (lo > hi when there are none), as sim/speed_governor.cpp computes them.
+void append_thrusts_inside(std::string& o, const HeaderNames& n) {
+  o += "static inline void " + n.prefix + "_thrusts_inside_(const double c[3], double k, const double b[3], double r2,\n"
+       "    double* lo, double* hi) {\n"
+       "  const double beta = c[0] * b[0] + c[1] * b[1] + c[2] * b[2];\n"
+       "  const double disc = beta * beta - (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) + r2;\n"
+       "  if (disc < 0.0) {\n"
+       "    *lo = 1.0;\n"
+       "    *hi = 0.0;\n"
+       "  } else {\n"
+       "    const double root = sqrt(disc);\n"
+       "    *lo = fmax(0.0, (-beta - root) / k);\n"
+       "    *hi = (-beta + root) / k;\n"
+       "  }\n"
+       "}\n\n";
+}
+
 }  // namespace
 
 std::string describe_observation(const config::PolicySnapshot& s, int obs_dim) {
@@ -331,6 +497,10 @@ std::string export_c_header(const config::PolicySnapshot& s, const std::string& 
   append_layer_arrays(o, names, net, tanh_out);
   append_cast_macros(o, names);
   append_forward(o, names, net, tanh_out);
+  if (net.outputs() == 3 && s.has_max_tilt_command()) {
+    if (governed(s)) append_thrusts_inside(o, names);
+    append_command(o, names, s, net.inputs());
+  }
   o += "#undef " + P + "_TO_F32_\n#undef " + P + "_TO_F64_\n\n";
   o += "#endif /* " + names.guard + " */\n";
   return o;

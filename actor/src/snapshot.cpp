@@ -95,6 +95,25 @@ void check_known_fields(const config::PolicySnapshot& s, const std::string& path
 
 }  // namespace
 
+void set_env_fields(const config::Experiment& cfg, config::PolicySnapshot& s) {
+  const config::Env& env = cfg.env();
+  s.set_observe_acceleration(env.observe_acceleration());
+  s.set_observe_last_action(env.observe_last_action());
+  s.set_max_tilt_command(env.max_tilt_command());
+  s.set_tilt_disc(env.tilt_limit() == config::Env::DISC);
+  s.set_max_thrust_command(env.max_thrust_command());
+  s.set_observe_fine_error(env.observe_fine_error());
+  s.set_fine_error_scale(env.fine_error_scale());
+  s.set_thrust_hover_centered(env.thrust_map() == config::Env::HOVER_CENTERED);
+  s.set_hover_thrust(cfg.sim().airframe().mass() * cfg.sim().gravity());
+  s.set_cruise_speed(env.cruise_speed());
+  s.set_speed_governor_rate(env.speed_governor_rate());
+  s.set_gravity(cfg.sim().gravity());
+  s.set_drag_linear(cfg.sim().airframe().drag_linear());
+  s.set_drag_quadratic(cfg.sim().airframe().drag_quadratic());
+  s.set_governor_dt(cfg.sim().dt());
+}
+
 void save_snapshot(const std::string& path, const config::PolicySnapshot& s) {
   config::PolicySnapshot body = s;
   body.clear_crc32c();  // the envelope carries the checksum

@@ -294,6 +294,8 @@ std::vector<std::string> validate_experiment(const config::Experiment& e) {
     for (int i = 0; i < norm.std_size(); ++i)
       if (!(norm.std(i) > 0)) errors.push_back("env.normalizer.std[" + std::to_string(i) + "]: must be > 0");
   }
+  if (e.env().speed_governor_rate() > 0 && !(e.env().cruise_speed() > 0))
+    errors.push_back("env.speed_governor_rate: needs env.cruise_speed > 0 (the speed it bounds)");
   const auto& task = e.env().task();
   if (task.crash_height() >= task.fixed_start().z())
     errors.push_back("env.task.fixed_start.z: must be above env.task.crash_height");

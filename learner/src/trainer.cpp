@@ -139,15 +139,7 @@ config::PolicySnapshot policy_snapshot(const config::Experiment& cfg, const Td3&
   s.set_version(static_cast<std::uint64_t>(agent.actor_updates()));
   s.set_env_steps(env_steps);
   s.set_stage(stage);
-  s.set_observe_acceleration(cfg.env().observe_acceleration());
-  s.set_observe_last_action(cfg.env().observe_last_action());
-  s.set_max_tilt_command(cfg.env().max_tilt_command());
-  s.set_tilt_disc(cfg.env().tilt_limit() == config::Env::DISC);
-  s.set_max_thrust_command(cfg.env().max_thrust_command());
-  s.set_observe_fine_error(cfg.env().observe_fine_error());
-  s.set_fine_error_scale(cfg.env().fine_error_scale());
-  s.set_thrust_hover_centered(cfg.env().thrust_map() == config::Env::HOVER_CENTERED);
-  s.set_hover_thrust(cfg.sim().airframe().mass() * cfg.sim().gravity());
+  actor::set_env_fields(cfg, s);
   s.set_experiment(cfg.name());
   return s;
 }

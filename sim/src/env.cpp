@@ -45,6 +45,14 @@ EnvModel::EnvModel(const config::Experiment& cfg)
       obs_dim_(observation_dim(cfg.env())),
       dwell_steps_(std::max(1, static_cast<int>(std::ceil(cfg.env().task().dwell_time() / cfg.sim().dt() - 1e-9)))),
       hover_thrust_(cfg.sim().airframe().mass() * cfg.sim().gravity()) {
+  governor_.max_speed = cfg_.env().cruise_speed();
+  governor_.rate = cfg_.env().speed_governor_rate();
+  governor_.dt = vehicle_->dt();
+  governor_.gravity = cfg_.sim().gravity();
+  governor_.max_tilt = cfg_.env().max_tilt_command();
+  governor_.max_thrust = cfg_.env().max_thrust_command();
+  governor_.drag_linear = cfg_.sim().airframe().drag_linear();
+  governor_.drag_quadratic = cfg_.sim().airframe().drag_quadratic();
   const auto& dep = cfg_.env().deposition();
   const double area = std::numbers::pi * dep.nozzle_diameter() * dep.nozzle_diameter() / 4.0;
   mass_flow_ = dep.density() * area * dep.exit_speed();
@@ -125,6 +133,11 @@ AttitudeCommand EnvModel::scale_action(std::span<const float> a) const {
   cmd.yaw_rate = 0.0;
   cmd.thrust = thrust_of(c[2]);
   return cmd;
+}
+
+AttitudeCommand EnvModel::command(std::span<const float> a, const EnvState& s) const {
+  const AttitudeCommand cmd = scale_action(a);
+  return governor_.active() ? governor_.apply(cmd, s.vehicle.velocity, s.vehicle.euler[0], s.vehicle.euler[1], s.vehicle.euler[2], s.mass) : cmd;
 }
 
 double EnvModel::thrust_of(double a) const {
@@ -379,8 +392,9 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
   const double dt = vehicle_->dt();
 
   // What the vehicle model integrates over dt: the command (scale_action maps the clamped action
-  // to it), the wind with this step's gusts, the mass and the deposition's reaction force.
-  const AttitudeCommand cmd = scale_action(action);
+  // to it, the speed governor bounds it), the wind with this step's gusts, the mass and the
+  // deposition's reaction force.
+  const AttitudeCommand cmd = command(action, s);
   const double action_rate2 = record_action(action, s);
   advance_gusts(st.wind(), dt, s.gust, rng);
   const StepLoad load = step_load(st, dt, s);

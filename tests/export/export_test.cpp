@@ -14,13 +14,16 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "skyforge/actor/policy.h"
 #include "skyforge/actor/snapshot.h"
+#include "skyforge/common/config.h"
 #include "skyforge/common/rng.h"
+#include "skyforge/sim/env.h"
 #include "export_test_util.h"
 
 #ifndef SKYFORGE_CC
@@ -309,6 +312,114 @@ class ExportTest : public TempDirTest {
           arch.c_str(), name, r.in_range, r.far, r.exact, r.reference_exact);
   }
 };
+
+// PREFIX_command(): the header's action-to-command code, compiled as C99 and C++17, against the
+// simulator's EnvModel::command (scaling, then the speed governor) on random actions (some out of
+// range or NaN), velocities, attitudes, headings and masses: the Skyforge arm (tilt disc,
+// hover-centred thrust, governor) and the paper arm (per-axis tilt, linear thrust, no governor).
+class ExportCommandTest : public ExportTest {
+ protected:
+  // Returns how many of the n trials the governor changed.
+  int check_arm(const std::string& arm, int n, std::uint64_t seed) {
+    const config::Experiment cfg = resolve_experiment("", "export_test", {"arm: " + arm});
+    const sim::EnvModel model(cfg);
+    const int obs_dim = model.obs_dim();
+    config::PolicySnapshot s = random_snapshot({obs_dim, {8}, 3, nn::Output::kTanh}, seed, "command test");
+    set_env_fields(cfg, s);
+    write_text(dir_ / "policy.h", export_c_header(s, kPrefix));
+    write_text(dir_ / "driver.c",
+               "#include <stdio.h>\n#include \"policy.h\"\n"
+               "#ifdef __cplusplus\n#define D_(x) static_cast<double>(x)\n#else\n#define D_(x) ((double)(x))\n#endif\n"
+               "int main(void) {\n"
+               "  float obs[TP_OBS_DIM], action[3], mass, command[4];\n"
+               "  int i;\n"
+               "  for (;;) {\n"
+               "    for (i = 0; i < TP_OBS_DIM; ++i)\n"
+               "      if (scanf(\"%f\", &obs[i]) != 1) return 0;\n"
+               "    for (i = 0; i < 3; ++i)\n"
+               "      if (scanf(\"%f\", &action[i]) != 1) return 66;\n"
+               "    if (scanf(\"%f\", &mass) != 1) return 66;\n"
+               "    tp_command(obs, action, mass, command);\n"
+               "    printf(\"%.9g %.9g %.9g %.9g\\n\", D_(command[0]), D_(command[1]), D_(command[2]), D_(command[3]));\n"
+               "  }\n"
+               "}\n");
+    const std::string strict = "-O2 -Wall -Wextra -Werror -pedantic -Wshadow -Wconversion -Wdouble-promotion";
+    const fs::path c_bin = compile(SKYFORGE_CC, "-std=c99 -x c " + strict, "cmd_c");
+    const fs::path cxx_bin = compile(SKYFORGE_CXX, "-std=c++17 -x c++ -Wold-style-cast " + strict, "cmd_cxx");
+    if (::testing::Test::HasFailure()) return 0;
+
+    Rng rng(seed);
+    std::string input;
+    std::vector<sim::AttitudeCommand> want;
+    int governed = 0;
+    const int off = model.observes_acceleration() ? 0 : 3;
+    char buf[40];
+    for (int j = 0; j < n; ++j) {
+      std::vector<float> obs(static_cast<std::size_t>(obs_dim));
+      for (auto& x : obs) x = static_cast<float>(rng.uniform(-2, 2));
+      // Speeds around the bound (and far above it), attitudes within the envelope and beyond.
+      const double speed = j % 5 == 0 ? rng.uniform(0, 6) : rng.uniform(1.5, 2.5);
+      sim::Vec3 dir(rng.normal(), rng.normal(), rng.normal());
+      const sim::Vec3 v = speed * dir.normalized();
+      for (int i = 0; i < 3; ++i) obs[static_cast<std::size_t>(sim::kObsVx + i - off)] = static_cast<float>(v[i]);
+      obs[static_cast<std::size_t>(sim::kObsRoll - off)] = static_cast<float>(rng.uniform(-0.8, 0.8));
+      obs[static_cast<std::size_t>(sim::kObsPitch - off)] = static_cast<float>(rng.uniform(-0.8, 0.8));
+      obs[static_cast<std::size_t>(sim::kObsYaw - off)] = static_cast<float>(rng.uniform(-3.1, 3.1));
+      std::array<float, 3> action;
+      for (auto& a : action) a = static_cast<float>(rng.uniform(-1.3, 1.3));
+      if (j % 17 == 3) action[static_cast<std::size_t>(j % 3)] = std::numeric_limits<float>::quiet_NaN();
+      const auto mass = static_cast<float>(rng.uniform(0.1, 0.15));
+
+      sim::EnvState st;
+      for (int i = 0; i < 3; ++i) {
+        st.vehicle.velocity[i] = obs[static_cast<std::size_t>(sim::kObsVx + i - off)];
+        st.vehicle.euler[i] = obs[static_cast<std::size_t>(sim::kObsRoll + i - off)];
+      }
+      st.mass = mass;
+      want.push_back(model.command(action, st));
+      const sim::AttitudeCommand raw = model.scale_action(action);
+      governed += raw.roll != want.back().roll || raw.pitch != want.back().pitch || raw.thrust != want.back().thrust;
+      for (float x : obs) {
+        std::snprintf(buf, sizeof buf, "%.9g ", static_cast<double>(x));
+        input += buf;
+      }
+      for (float a : action) {
+        std::snprintf(buf, sizeof buf, "%.9g ", static_cast<double>(a));
+        input += buf;
+      }
+      std::snprintf(buf, sizeof buf, "%.9g\n", static_cast<double>(mass));
+      input += buf;
+    }
+    write_text(dir_ / "cmd_in.txt", input);
+    for (const fs::path& bin : {c_bin, cxx_bin}) {
+      const fs::path out = dir_ / (bin.filename().string() + ".out");
+      EXPECT_EQ(run("'" + bin.string() + "' < '" + (dir_ / "cmd_in.txt").string() + "'", out), 0) << read_text(out);
+      const std::vector<double> got = parse_numbers(read_text(out));
+      EXPECT_EQ(got.size(), 4 * want.size()) << bin;
+      if (got.size() != 4 * want.size()) continue;
+      int bad = 0;
+      for (std::size_t j = 0; j < want.size(); ++j) {
+        const double expect[4] = {want[j].roll, want[j].pitch, want[j].yaw_rate, want[j].thrust};
+        for (int i = 0; i < 4; ++i)
+          if (!(std::abs(got[4 * j + static_cast<std::size_t>(i)] - expect[i]) <= 1e-6 * std::max(1.0, std::abs(expect[i]))) &&
+              ++bad <= 10)
+            ADD_FAILURE() << arm << " " << bin.filename() << " trial " << j << " component " << i << ": C "
+                          << got[4 * j + static_cast<std::size_t>(i)] << ", simulator " << expect[i];
+      }
+    }
+    return governed;
+  }
+};
+
+TEST_F(ExportCommandTest, SkyforgeArmWithItsSpeedGovernorMatchesTheSimulator) {
+  const int governed = check_arm("SKYFORGE", 3000, 21);
+  std::printf("  Skyforge arm: the governor changed %d of 3000 commands\n", governed);
+  EXPECT_GT(governed, 1000);  // the test exercises the governor, not only the scaling
+}
+
+TEST_F(ExportCommandTest, PaperArmIsTheScalingAlone) {
+  EXPECT_EQ(check_arm("PAPER", 1000, 22), 0);
+}
 
 TEST_F(ExportTest, MatchesPolicyAct13Inputs) {
   roundtrip({13, {64, 48}, 3, nn::Output::kTanh}, 11);

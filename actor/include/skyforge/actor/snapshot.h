@@ -24,6 +24,10 @@ Policy policy_from_snapshot(const config::PolicySnapshot& s);
 
 // Throws ConfigError (naming `what`) when the snapshot cannot fly under `cfg`: a different
 // observation (size, accelerations, last action) or action scaling than it was trained with.
+// Records what the experiment's env makes of the policy's input and output (the observation
+// flags, the action scaling, the speed governor and what it computes with), so that flight
+// code and skyforge_export can use the snapshot without the config.
+void set_env_fields(const config::Experiment& cfg, config::PolicySnapshot& s);
 void check_snapshot_fits(const config::PolicySnapshot& s, const config::Experiment& cfg, const std::string& what);
 
 void save_snapshot(const std::string& path, const config::PolicySnapshot& s);

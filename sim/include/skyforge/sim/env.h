@@ -31,6 +31,7 @@
 
 #include "skyforge/common/rng.h"
 #include "skyforge/config/config.pb.h"
+#include "skyforge/sim/speed_governor.h"
 #include "skyforge/sim/vehicle.h"
 
 namespace skyforge::sim {
@@ -146,6 +147,11 @@ class EnvModel {
   int dwell_steps() const { return dwell_steps_; }
   // Normalised action for a physical command (inverse of scale_action, clamped).
   std::array<float, kActionDim> unscale_action(const AttitudeCommand& cmd) const;
+  // The speed governor every command passes through in step() (speed_governor.h): active when
+  // env.cruise_speed and env.speed_governor_rate are both > 0.
+  const SpeedGovernor& speed_governor() const { return governor_; }
+  // The command step() flies for `action` in state `s`: scale_action, then the speed governor.
+  AttitudeCommand command(std::span<const float> action, const EnvState& s) const;
 
   // Samples the episode's conditions for `stage` (respecting overrides) and resets `s`.
   void reset(int stage, const ResetOptions& opt, EnvState& s, Rng& rng) const;
@@ -190,6 +196,7 @@ class EnvModel {
   std::vector<int> layout_;  // observation_layout()
   int dwell_steps_;
   double hover_thrust_;  // dry airframe, N
+  SpeedGovernor governor_;
   double mass_flow_;
   double deposition_force_;
   std::array<double, kMaxObsDim> norm_mean_{}, norm_std_{};
