@@ -114,7 +114,11 @@ class Constant final : public Controller {
 };
 
 TEST(Evaluation, MeasuresPeakTiltSpeedAndSaturationOfTheFlight) {
-  const auto cfg = default_experiment();  // Skyforge arm: tilt disc of 35 deg, 3.5 N
+  // Skyforge arm: tilt disc of 35 deg, 3.5 N; without the speed governor, so that the commands
+  // below are flown as given (the governor's own check is at the end).
+  const auto governed = default_experiment();
+  auto cfg = governed;
+  cfg.mutable_env()->set_speed_governor_rate(0);
   const sim::EnvModel model(cfg);
   const double limit_deg = cfg.env().max_tilt_command() * 180.0 / std::numbers::pi;
   EvalSpec spec;
@@ -159,6 +163,11 @@ TEST(Evaluation, MeasuresPeakTiltSpeedAndSaturationOfTheFlight) {
     EXPECT_EQ(k.trials[i].steps, static_cast<int>(k.trajectories[i].size()));
     EXPECT_GT(speed, 2.0);
   }
+  // With the arm's speed governor the same command never flies faster than the 2 m/s cruise speed.
+  const EvalReport g = run_evaluation(governed, corner, spec);
+  EXPECT_GT(k.summary.peak_speed_mps, 3.0);
+  EXPECT_LE(g.summary.peak_speed_mps, governed.env().cruise_speed() + 1e-3);
+  EXPECT_GT(g.summary.peak_speed_mps, governed.env().cruise_speed() - 0.05);
 }
 
 // A strict JSON reader (RFC 8259): enough to tell whether summary.json is valid and to look
