@@ -5,6 +5,13 @@
 
 namespace skyforge::sim {
 
+double speed_setpoint_limit(const config::Pid& cfg, const EnvModel& model) {
+  const double cruise = model.config().env().cruise_speed();
+  if (!(cruise > 0)) return cfg.max_speed();
+  const double bound = model.speed_governor().active() ? kGovernorHeadroom * cruise : cruise;
+  return std::min(cfg.max_speed(), bound);
+}
+
 PidController::PidController(const config::Pid& cfg, const EnvModel& model)
     : cfg_(cfg),
       model_(model),
@@ -13,8 +20,7 @@ PidController::PidController(const config::Pid& cfg, const EnvModel& model)
       dt_(model.dt()),
       offset_(model.observes_acceleration() ? 0 : 3),
       max_tilt_(std::min(cfg.max_tilt(), model.config().env().max_tilt_command())),
-      max_speed_(model.config().env().cruise_speed() > 0 ? std::min(cfg.max_speed(), model.config().env().cruise_speed())
-                                                         : cfg.max_speed()),
+      max_speed_(speed_setpoint_limit(cfg, model)),
       max_thrust_(model.config().env().max_thrust_command()),
       estimate_(cfg.mass_estimate_time_constant() > 0 && model.observes_acceleration()),
       m_hat_(mass_) {}

@@ -172,3 +172,49 @@ TEST(PidPayload, KeepsWithinTheEnvelope) {
 
 }  // namespace
 }  // namespace skyforge::sim
+
+namespace skyforge::sim {
+namespace {
+
+// Under the Skyforge arm's speed governor the PID's speed setpoint keeps 5 % of headroom below
+// the cruise speed; with the setpoint at the bound itself the velocity integral winds up while
+// the governor slows the approach, and the PID overshoots (settled 16.7 mm against 5.6 mm on
+// 100 C1 trials when this was written). Both PIDs then settle within 1 cm on C1 and never pass
+// the bound.
+TEST(PidUnderGovernor, SetpointHeadroomKeepsItPrecise) {
+  const auto arm = testing::skyforge_experiment({});
+  ASSERT_TRUE(EnvModel(arm).speed_governor().active());
+  EXPECT_DOUBLE_EQ(speed_setpoint_limit(arm.pid(), EnvModel(arm)), kGovernorHeadroom * arm.env().cruise_speed());
+  auto no_governor = arm;
+  no_governor.mutable_env()->set_speed_governor_rate(0);
+  EXPECT_DOUBLE_EQ(speed_setpoint_limit(arm.pid(), EnvModel(no_governor)), arm.env().cruise_speed());
+  EXPECT_DOUBLE_EQ(speed_setpoint_limit(arm.pid(), EnvModel(experiment())), arm.pid().max_speed());  // paper arm
+
+  for (const config::Pid& gains : {arm.pid(), arm.pid_payload()}) {
+    Environment env(arm, 77);
+    PidController pid(gains, env.model());
+    ResetOptions opt;
+    opt.test_mode = true;
+    double settled = 0, peak = 0;
+    int successes = 0;
+    constexpr int kTrials = 30;
+    for (int k = 0; k < kTrials; ++k) {
+      env.reset(0, opt);
+      pid.reset();
+      StepResult r;
+      while (!r.done()) {
+        r = env.step(pid.act(env.observation()));
+        peak = std::max(peak, env.state().vehicle.velocity.norm());
+      }
+      successes += r.end == EpisodeEnd::kSuccess;
+      settled += r.settled_error / kTrials;
+    }
+    std::printf("[pid under governor] %d/%d, settled %.4f m, peak speed %.3f m/s\n", successes, kTrials, settled, peak);
+    EXPECT_EQ(successes, kTrials);
+    EXPECT_LT(settled, 0.01);
+    EXPECT_LE(peak, arm.env().cruise_speed() + 1e-3);
+  }
+}
+
+}  // namespace
+}  // namespace skyforge::sim

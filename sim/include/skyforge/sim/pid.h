@@ -11,8 +11,9 @@
 // m_meas = T_prev cos(tilt_prev) / (a_z + g) from the thrust it commanded last step and the
 // observed vertical acceleration (needs env.observe_acceleration), low-pass filtered and
 // bounded to [nominal, nominal + max_extra_mass]. The envelope is the environment's: tilt at
-// most min(max_tilt, env.max_tilt_command), speed at most env.cruise_speed when that is set,
-// thrust at most env.max_thrust_command (the horizontal part is cut first).
+// most min(max_tilt, env.max_tilt_command), speed at most env.cruise_speed when that is set
+// (95 % of it under the speed governor, speed_setpoint_limit), thrust at most
+// env.max_thrust_command (the horizontal part is cut first).
 #pragma once
 
 #include <array>
@@ -22,6 +23,14 @@
 #include "skyforge/sim/env.h"
 
 namespace skyforge::sim {
+
+// Under the speed governor a velocity setpoint at the bound itself is never reached (the governor
+// slows the approach to it), so the velocity integral winds up on the way and the PID overshoots
+// the waypoint: measured on 100 C1 trials, 16.7 mm settled error instead of 5.6 mm at 95 %.
+inline constexpr double kGovernorHeadroom = 0.95;
+// The PID's speed setpoint bound: min(cfg.max_speed, env.cruise_speed, with the headroom under
+// the governor).
+double speed_setpoint_limit(const config::Pid& cfg, const EnvModel& model);
 
 class PidController {
  public:
