@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "skyforge/sim/speed_governor.h"
+
 namespace skyforge::sim {
 
 double speed_setpoint_limit(const config::Pid& cfg, const EnvModel& model) {
@@ -80,14 +82,8 @@ std::array<float, kActionDim> PidController::act(std::span<const float> obs) {
   }
   last_vertical_thrust_ = f.z();
 
-  // Body z along f: rotate f into the yaw frame, then pitch = atan2(fx', fz), roll from fy'.
-  const double c = std::cos(yaw), s = std::sin(yaw);
-  const double fx = c * f.x() + s * f.y();
-  const double fy = -s * f.x() + c * f.y();
-  AttitudeCommand cmd;
-  cmd.pitch = std::atan2(fx, f.z());
-  cmd.roll = std::atan2(-fy, std::hypot(fx, f.z()));
-  cmd.thrust = f.norm();
+  // Body z along f at the current yaw.
+  const AttitudeCommand cmd = attitude_for_thrust(f, yaw);
   return model_.unscale_action(cmd);
 }
 
