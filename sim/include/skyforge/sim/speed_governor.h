@@ -3,24 +3,33 @@
 // velocity limit bounds an operator's stick. The Skyforge arm runs every command through it (the
 // learned policy's and the PIDs'); skyforge_export writes the same filter into the C header.
 //
-// It works on the acceleration the command asks for in still air, a = (T / m) R(roll, pitch,
-// yaw) e_z - g e_z + D(v) / m with the airframe's drag D (vehicle.h), with a control-barrier
-// condition on h = v_max^2 - |v|^2 (dh/dt = -2 v.a >= -rate h):
+// It is a discrete control-barrier filter on the velocity one control period (dt) ahead,
+// predicted from the command's thrust vector, gravity and the airframe's drag in still air
+// (vehicle.h): v_next = v + dt ((T / m) R(roll, pitch, yaw) e_z - g e_z + D(v) / m) must satisfy
 //
-//   v . a <= rate / 2 (v_max^2 - |v|^2)
+//   |v_next|^2 <= gamma v_max^2 + (1 - gamma) |v|^2,   gamma = min(1, rate dt)
 //
-// A command that meets it passes unchanged (bit for bit). One that does not loses the excess of
-// its component along v, the smallest change of a that meets it, and is then brought back into
-// the envelope as the PID baselines do: the thrust axis within max_tilt (the horizontal part is
-// shrunk), the thrust within [0, max_thrust] (horizontal part first). Above v_max the bound is
-// negative and the filter brakes. Near v_max the speed approaches the bound like a first-order
-// lag of time constant 1 / rate; with the attitude loop's lag tau the approach stays free of
-// overshoot while rate * tau < 1/4 (the guidance model's tau is about 0.02 s).
+// so the speed approaches v_max geometrically from below and is pushed back under it from above.
+// A command that meets it, along its own attitude and along the attitude the vehicle has now,
+// passes unchanged (bit for bit). Otherwise:
+//  1. where its own attitude fails, v_next is projected onto the allowed sphere (the smallest
+//     change of the thrust vector), then brought back into the envelope as the PID baselines
+//     do: no pull downwards, the thrust within max_thrust keeping the vertical part first, the
+//     thrust axis within max_tilt;
+//  2. the thrust acts at once while the attitude loop is still turning, so the thrust is then
+//     kept where it meets the barrier along both the new and the present attitude, or along the
+//     present one alone, or else set to the one that keeps the speed along the present attitude
+//     lowest (possibly 0 for one step).
+// Step 2 is what makes it a bound under bang-bang commands on the guidance model (1.999 m/s over
+// 2,000 s of them; 2.81 m/s without it). The rotor model's motors lag the thrust, which the
+// filter takes as immediate: there it only reduces the speed such commands reach.
 //
-// What it does not see: the wind (a tailwind's drag pushes past the bound by what it adds along
-// v until the filter brakes it out, a headwind holds the drone below it) and the deposition force. The mass is the vehicle's current one, which a printing drone knows from
-// its loaded and extruded material; the velocity is the state estimate (the simulator passes
-// the true one). Measured overshoot: tests/sim/speed_governor_test.cpp, docs/SIMULATOR.md.
+// What it does not see: the wind (a tailwind's drag pushes past the bound by what it adds until
+// the filter brakes it out: 2.29 m/s at most under bang-bang commands in C4's strongest wind) and
+// the deposition force. The mass is the vehicle's current one, which a printing drone knows
+// from its loaded and extruded material; the velocity and attitude are the state estimate (the
+// simulator passes the true state, the exported header the observation). Measured:
+// tests/sim/speed_governor_test.cpp, docs/SIMULATOR.md "Speed governor".
 #pragma once
 
 #include "skyforge/sim/vehicle.h"
