@@ -304,14 +304,13 @@ void append_forward(std::string& o, const HeaderNames& n, const nn::Mlp& net, bo
 // PREFIX_command(): the policy's action as a flight command, computed as the simulator computes
 // it (sim/env.cpp EnvModel::command: clamp, the tilt disc, the tilt and thrust scaling, then the
 // speed governor of sim/speed_governor.cpp, step for step), in double.
-void append_command(std::string& o, const HeaderNames& n, const config::PolicySnapshot& s, int obs_dim) {
+void append_command(std::string& o, const HeaderNames& n, const config::PolicySnapshot& s) {
   const std::string& p = n.prefix;
   const std::string F64 = n.P + "_TO_F64_", F32 = n.P + "_TO_F32_";
   const double t_max = s.max_thrust_command();
   const double hover = std::min(s.hover_thrust(), t_max);
   const int off = s.observe_acceleration() ? 0 : 3;  // the observation's indices shift without accelerations
   const auto at = [&](int full) { return "obs[" + std::to_string(full - off) + "]"; };
-  (void)obs_dim;
   o += "/* obs: the observation the action was computed from (its velocity and attitude); action:\n"
        " * this policy's output; mass: the current total mass (kg; airframe + material). command:\n"
        " * roll, pitch (rad), yaw rate (rad/s, always 0), collective thrust (N), as the simulator\n"
@@ -499,7 +498,7 @@ std::string export_c_header(const config::PolicySnapshot& s, const std::string& 
   append_forward(o, names, net, tanh_out);
   if (net.outputs() == 3 && s.has_max_tilt_command()) {
     if (governed(s)) append_thrusts_inside(o, names);
-    append_command(o, names, s, net.inputs());
+    append_command(o, names, s);
   }
   o += "#undef " + P + "_TO_F32_\n#undef " + P + "_TO_F64_\n\n";
   o += "#endif /* " + names.guard + " */\n";

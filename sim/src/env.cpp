@@ -137,7 +137,7 @@ AttitudeCommand EnvModel::scale_action(std::span<const float> a) const {
 
 AttitudeCommand EnvModel::command(std::span<const float> a, const EnvState& s) const {
   const AttitudeCommand cmd = scale_action(a);
-  return governor_.active() ? governor_.apply(cmd, s.vehicle.velocity, s.vehicle.euler[0], s.vehicle.euler[1], s.vehicle.euler[2], s.mass) : cmd;
+  return governor_.apply(cmd, s.vehicle.velocity, s.vehicle.euler[0], s.vehicle.euler[1], s.vehicle.euler[2], s.mass);
 }
 
 double EnvModel::thrust_of(double a) const {

@@ -74,12 +74,7 @@ std::array<float, kActionDim> PidController::act(std::span<const float> obs) {
   // Never ask for downward thrust; keep the tilt within max_tilt and the thrust within the
   // airframe's by shrinking the horizontal part (height first).
   f.z() = std::clamp(f.z(), 0.05 * m_hat_ * g_, max_thrust_);
-  const double f_xy = std::hypot(f.x(), f.y());
-  const double max_xy = std::min(f.z() * std::tan(max_tilt_), std::sqrt(std::max(0.0, max_thrust_ * max_thrust_ - f.z() * f.z())));
-  if (f_xy > max_xy) {
-    f.x() *= max_xy / f_xy;
-    f.y() *= max_xy / f_xy;
-  }
+  limit_horizontal(f, max_tilt_, max_thrust_);
   last_vertical_thrust_ = f.z();
 
   // Body z along f at the current yaw.

@@ -25,6 +25,15 @@ AttitudeCommand attitude_for_thrust(const Vec3& f, double yaw) {
   return cmd;
 }
 
+void limit_horizontal(Vec3& f, double max_tilt, double max_thrust) {
+  const double f_xy = std::hypot(f.x(), f.y());
+  const double max_xy = std::min(f.z() * std::tan(max_tilt), std::sqrt(std::max(0.0, max_thrust * max_thrust - f.z() * f.z())));
+  if (f_xy > max_xy) {
+    f.x() *= max_xy / f_xy;
+    f.y() *= max_xy / f_xy;
+  }
+}
+
 namespace {
 
 // The thrusts T >= 0 along unit direction b for which |c + k T b| <= r: an interval [lo, hi],
@@ -78,14 +87,7 @@ AttitudeCommand SpeedGovernor::apply(const AttitudeCommand& cmd, const Vec3& v, 
     // Back into the envelope: no pull downwards, the thrust within the airframe's keeping the
     // vertical part first, the thrust axis within max_tilt.
     f.z() = std::clamp(f.z(), 0.0, max_thrust);
-    const double f_xy = std::hypot(f.x(), f.y());
-    const double max_xy =
-        std::min(f.z() * std::tan(std::min(max_tilt, 1.5707963267948966 - 1e-9)),
-                 std::sqrt(std::max(0.0, max_thrust * max_thrust - f.z() * f.z())));
-    if (f_xy > max_xy) {
-      f.x() *= max_xy / f_xy;
-      f.y() *= max_xy / f_xy;
-    }
+    limit_horizontal(f, std::min(max_tilt, 1.5707963267948966 - 1e-9), max_thrust);
     out = attitude_for_thrust(f, yaw);
     out.yaw_rate = cmd.yaw_rate;
   }

@@ -60,4 +60,9 @@ struct SpeedGovernor {
 Vec3 thrust_vector(const AttitudeCommand& cmd, double yaw);
 AttitudeCommand attitude_for_thrust(const Vec3& f, double yaw);
 
+// Shrinks the horizontal part of the thrust vector f (its vertical part kept, already within
+// [0, max_thrust]) so that it tilts at most max_tilt from vertical and |f| <= max_thrust: the
+// envelope step the governor and the PID baselines share.
+void limit_horizontal(Vec3& f, double max_tilt, double max_thrust);
+
 }  // namespace skyforge::sim
