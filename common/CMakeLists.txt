@@ -10,6 +10,7 @@ skyforge_embed_text(EMBED_PAPER ${CMAKE_CURRENT_SOURCE_DIR}/config/airframes/pap
 skyforge_embed_text(EMBED_CF2 ${CMAKE_CURRENT_SOURCE_DIR}/config/airframes/crazyflie2.pbtxt airframe_crazyflie2_pbtxt)
 skyforge_embed_text(EMBED_PRINTER ${CMAKE_CURRENT_SOURCE_DIR}/config/airframes/printer_100g.pbtxt airframe_printer_100g_pbtxt)
 skyforge_embed_text(EMBED_ARM_SKYFORGE ${CMAKE_CURRENT_SOURCE_DIR}/config/arms/skyforge.pbtxt arm_skyforge_pbtxt)
+skyforge_embed_text(EMBED_FLIGHT_COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/include/skyforge/flight/flight_command.h flight_command_h)
 skyforge_embed_text(EMBED_ARM_PAPER ${CMAKE_CURRENT_SOURCE_DIR}/config/arms/paper.pbtxt arm_paper_pbtxt)
 
 # Generated protobuf code (protoc run directly: the generated tree mirrors proto/), kept out of
@@ -32,6 +33,6 @@ target_include_directories(skyforge_config_proto PUBLIC ${PROTO_OUT})
 target_link_libraries(skyforge_config_proto PUBLIC protobuf::libprotobuf)
 
 skyforge_library(common
-  SOURCES src/checkpoint.cpp src/config.cpp src/csv.cpp src/log.cpp src/parallel.cpp src/peer_binding.cpp src/stats.cpp src/nn/mlp.cpp src/nn/policy_check.cpp src/nn/optim.cpp src/nn/normalizer.cpp ${EMBED_DEFAULTS} ${EMBED_PAPER} ${EMBED_CF2} ${EMBED_PRINTER} ${EMBED_ARM_SKYFORGE} ${EMBED_ARM_PAPER}
+  SOURCES src/checkpoint.cpp src/config.cpp src/flight_params.cpp src/csv.cpp src/log.cpp src/parallel.cpp src/peer_binding.cpp src/stats.cpp src/nn/mlp.cpp src/nn/policy_check.cpp src/nn/optim.cpp src/nn/normalizer.cpp ${EMBED_DEFAULTS} ${EMBED_PAPER} ${EMBED_CF2} ${EMBED_PRINTER} ${EMBED_ARM_SKYFORGE} ${EMBED_ARM_PAPER} ${EMBED_FLIGHT_COMMAND}
   DEPS skyforge_config_proto spdlog::spdlog Eigen3::Eigen Threads::Threads)
 add_subdirectory(dds)

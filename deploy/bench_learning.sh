@@ -5,7 +5,7 @@
 #   deploy/bench_learning.sh CONFIG [--seeds "1 2 3"] [--budget-s S] [--distributed] [--actors N]
 #        [--interval-s I] [--trials 100] [--eval-seed 7777] [--target-success 0.99]
 #        [--target-error 0.02] [--eval-args "..."] [--out runs/bench_learning/<name>]
-#        [--set SNIPPET]... [--force]
+#        [--sweep [--target-extreme 0.95]] [--set SNIPPET]... [--force]
 #   deploy/bench_learning.sh --self-check     # the plotting script on a synthetic curve.csv
 #
 # For each seed, one after another (never in parallel, so the wall times are honest):
@@ -25,6 +25,12 @@
 #     in-run evaluation uses it: they use trainer.eval_seed or a seed derived from the
 #     experiment seed, and a clash is refused), --no-baselines, --eval-args (default
 #     "--mode single"; e.g. "--mode multi --waypoints 6 --noise --mass variable --wind").
+#     With --sweep, every snapshot is judged by the robustness sweep instead (skyforge_eval
+#     --sweep, learner/sweep.h: target reaching one plant or condition axis at a time, --trials
+#     per point): its success is the lowest over the nominal points, its settled error the
+#     largest there; it meets the target when those meet --target-success and --target-error,
+#     every extreme point reaches --target-extreme (0.95), and every point at least the success
+#     the payload-tuned PID has there (its sweep is flown once, before the seeds: OUT/pid_sweep/).
 #  3. Print the wall time, CPU time and env steps of the FIRST snapshot that meets the target
 #     (success_rate >= --target-success and settled error mean_error <= --target-error, from
 #     the evaluation's summary.json), or "not reached" with the best snapshot, and the final
@@ -61,6 +67,7 @@ die() { echo "$me: $*" >&2; exit 2; }
 # ---------------------------------------------------------------------------- arguments
 config="" seeds="1 2 3" budget="" distributed=0 actors="" interval="" trials=100 eval_seed=7777
 target_success=0.99 target_error=0.02 eval_args_text="" eval_args_given=0 out="" force=0 self_check=0
+sweep=0 target_extreme=0.95
 user_sets=()
 need() { [[ $# -ge 2 ]] || die "$1 needs a value (see --help)"; }
 while [[ $# -gt 0 ]]; do
@@ -77,6 +84,8 @@ while [[ $# -gt 0 ]]; do
     --target-success) need "$@"; target_success="$2"; shift 2 ;;
     --target-error) need "$@"; target_error="$2"; shift 2 ;;
     --eval-args) need "$@"; eval_args_text="$2"; eval_args_given=1; shift 2 ;;
+    --sweep) sweep=1; shift ;;
+    --target-extreme) need "$@"; target_extreme="$2"; shift 2 ;;
     --out) need "$@"; out="$2"; shift 2 ;;
     --set) need "$@"; user_sets+=("$2"); shift 2 ;;
     --force) force=1; shift ;;
@@ -110,6 +119,9 @@ is_uint "$eval_seed" && [[ ${#eval_seed} -lt 20 || ( ${#eval_seed} -eq 20 && "$e
 is_num "$target_success" && awk -v v="$target_success" 'BEGIN { exit !(v >= 0 && v <= 1) }' ||
   die "--target-success must be a fraction in 0..1, got '$target_success'"
 positive "$target_error" || die "--target-error must be a distance in m > 0, got '$target_error'"
+is_num "$target_extreme" && awk -v v="$target_extreme" 'BEGIN { exit !(v >= 0 && v <= 1) }' ||
+  die "--target-extreme must be a fraction in 0..1, got '$target_extreme'"
+[[ $sweep -eq 0 || $eval_args_given -eq 0 ]] || die "--eval-args and --sweep exclude each other (the sweep sets its own trials)"
 read -r -a eval_args <<<"$eval_args_text"
 for a in "${eval_args[@]}"; do
   case "$a" in
@@ -360,7 +372,7 @@ def cmd_seed(a):
                            success_rate=float(e["success_rate"]), mean_error=float(e["mean_error"]),
                            peak_tilt_deg=float(e["peak_tilt_deg"]), crashes=int(e["crashes"]),
                            cpu_s_snapshot=cpu_snap, cpu_s_sampled=sampled, launch_s=mtime - launch,
-                           stage=s.get("stage", 0), file=os.path.relpath(path, a["out"])))
+                           stage=s.get("stage", 0), file=os.path.relpath(path, a["out"]), meets=e.get("meets", True)))
     points.sort(key=lambda p: p["wall_s"])
     res = dict(seed=seed, status="ok", problems=problems, snapshots=len(points), ended_by=a["ended_by"],
                load=a["load"], budget_s=float(a["budget"]), points=points, reached=None, best=None, final=None)
@@ -370,7 +382,8 @@ def cmd_seed(a):
     else:
         res["final"] = points[-1]
         res["best"] = max(points, key=lambda p: (p["success_rate"], -p["mean_error"]))
-        res["reached"] = next((p for p in points if p["success_rate"] >= ts and p["mean_error"] <= te), None)
+        res["reached"] = next((p for p in points if p["success_rate"] >= ts and p["mean_error"] <= te and p["meets"]),
+                              None)
         starts = sorted(p["launch_s"] - p["wall_s"] for p in points)
         res["clock_offset_s"] = starts[len(starts) // 2]
     with open(os.path.join(run, "bench.json"), "w") as f: json.dump(res, f, indent=1)
@@ -466,10 +479,34 @@ def cmd_summary(a):
     print("%d of %d seeds reached the target (success >= %g, settled error <= %g m)" % (n_ok, len(results), ts, te))
     return 0 if all_ok and n_ok == len(results) else 1
 
+def cmd_sweep_summary(a):
+    """summary.json of a snapshot's sweep: the worst nominal point, the worst extreme, and
+    whether every point reaches the PID's success there (pid_sweep.json)."""
+    rows = json.load(open(a["sweep"]))["rows"]
+    pid = {}
+    if a.get("pid"):
+        for r in json.load(open(a["pid"]))["rows"]: pid[(r["axis"], r["value"])] = r["success_rate"]
+    nominal = [r for r in rows if r["nominal"]]
+    extreme = [r for r in rows if not r["nominal"]]
+    behind = [r for r in rows if r["success_rate"] + 1e-9 < pid.get((r["axis"], r["value"]), 0.0)]
+    ext = min((r["success_rate"] for r in extreme), default=1.0)
+    ts, te, tx = float(a["target_success"]), float(a["target_error"]), float(a["target_extreme"])
+    e = dict(success_rate=min(r["success_rate"] for r in nominal), mean_error=max(r["mean_error"] for r in nominal),
+             peak_tilt_deg=max(r["peak_tilt_deg"] for r in rows), crashes=sum(r["crashes"] for r in rows),
+             extreme_success=ext, points=len(rows), behind_pid=["%s=%g" % (r["axis"], r["value"]) for r in behind])
+    e["meets"] = e["success_rate"] >= ts and e["mean_error"] <= te and ext >= tx and not behind
+    with open(a["out"], "w") as f: json.dump(e, f, indent=1)
+    return 0
+
 def cmd_brief(path):
     e = json.load(open(path))
     print("success %.0f %%, settled error %.4f m, peak tilt %.1f deg, %d crashes"
-          % (100 * e["success_rate"], e["mean_error"], e["peak_tilt_deg"], e["crashes"]))
+          % (100 * e["success_rate"], e["mean_error"], e["peak_tilt_deg"], e["crashes"]) +
+          ("" if "extreme_success" not in e else "; extremes %.0f %%%s%s" % (
+              100 * e["extreme_success"], "; behind the PID at %d points (%s%s)" % (
+                  len(e["behind_pid"]), ", ".join(e["behind_pid"][:3]), ", ..." if len(e["behind_pid"]) > 3 else "")
+              if e["behind_pid"] else "",
+              "; MEETS" if e["meets"] else "")))
 
 def kv(args):
     d = {}
@@ -491,6 +528,8 @@ if __name__ == "__main__":
             except (OSError, ValueError) as e:
                 print("bench_learning.sh: %s: %s" % (p, e), file=sys.stderr); sys.exit(1)
             print(p)
+    elif cmd == "sweep_summary":
+        sys.exit(cmd_sweep_summary(kv(args)))
     elif cmd == "brief":
         cmd_brief(args[0])
     elif cmd == "seed":
@@ -568,8 +607,13 @@ n_actors_text="${actors:-$(field distributed num_actors)}"
   echo
   echo "- config: $config_md"
   echo "- trainer: $how; budget $budget s of wall time per seed, a policy snapshot every $interval s; seeds $seeds"
-  echo "- evaluation: skyforge_eval $eval_args_text, $trials trials, trial seed $eval_seed, after training"
-  echo "- target: success >= $target_success and settled error <= $target_error m"
+  if [[ $sweep -eq 1 ]]; then
+    echo "- evaluation: skyforge_eval --sweep (the robustness sweep), $trials trials per point, trial seed $eval_seed, after training"
+    echo "- target: at every nominal point success >= $target_success and settled error <= $target_error m; at every extreme success >= $target_extreme; at every point at least the payload-tuned PID's success (pid_sweep/)"
+  else
+    echo "- evaluation: skyforge_eval $eval_args_text, $trials trials, trial seed $eval_seed, after training"
+    echo "- target: success >= $target_success and settled error <= $target_error m"
+  fi
   echo "- CPU time: $([[ $mode == single ]] && echo "the trainer's process CPU time (snapshot cpu_s)" ||
                       echo "all run processes (launcher, replay, learner, actors, monitor), sampled from /proc every 0.5 s")"
   echo "- machine: $(nproc) cores, $(awk -F': ' '/^model name/ { print $2; exit }' /proc/cpuinfo); $(date -u '+%Y-%m-%d %H:%M UTC'); commit $commit"
@@ -577,9 +621,18 @@ n_actors_text="${actors:-$(field distributed num_actors)}"
 { printf '%q ' "$0" "$config" --seeds "$seeds" --budget-s "$budget" --interval-s "$interval" --trials "$trials" \
     --eval-seed "$eval_seed" --target-success "$target_success" --target-error "$target_error" --eval-args "$eval_args_text" \
     --out "$out"; [[ $distributed -eq 1 ]] && printf '%q ' --distributed ${actors:+--actors "$actors"}
+  [[ $sweep -eq 1 ]] && printf '%q ' --sweep --target-extreme "$target_extreme"
   for s in "${user_sets[@]}"; do printf '%q ' --set "$s"; done; echo; } > "$out/command.txt"
 
 echo "$me: $name, $how, budget $budget s, snapshots every $interval s, seeds: $seeds -> $out"
+if [[ $sweep -eq 1 ]]; then
+  # The payload-tuned PID's sweep on the run's config (training does not change it), once.
+  echo "$me: the payload-tuned PID's sweep ($trials trials per point) -> $out/pid_sweep/"
+  mkdir -p "$out/pid_sweep"
+  "$bin/learner/skyforge_eval" -c "$config" "${resolve_sets[@]}" --pid-payload --sweep --trials "$trials" \
+    --seed "$eval_seed" --out "$out/pid_sweep" > "$out/pid_sweep/eval.log" 2>&1 ||
+    { tail -n 5 "$out/pid_sweep/eval.log" >&2; die "the PID's sweep failed (see $out/pid_sweep/eval.log)"; }
+fi
 
 # ------------------------------------------------------------------------ the seeds
 free_domain() {  # a DDS domain no running process uses
@@ -667,9 +720,17 @@ for s in $seeds; do
     tag="$(basename "$snap" .pb)"; tag="${tag#policy_}"
     edir="$run/eval/$tag"
     mkdir -p "$edir"
-    start_child "$edir/eval.log" "$bin/learner/skyforge_eval" --checkpoint "$snap" -c "$run/config.pbtxt" --trials "$trials" \
-      --seed "$eval_seed" --no-baselines "${eval_args[@]}" --out "$edir"
-    wait_child; erc=$?
+    if [[ $sweep -eq 1 ]]; then
+      start_child "$edir/eval.log" "$bin/learner/skyforge_eval" --checkpoint "$snap" -c "$run/config.pbtxt" --trials "$trials" \
+        --seed "$eval_seed" --no-baselines --sweep --out "$edir"
+      wait_child; erc=$?
+      [[ $erc -eq 0 ]] && { helper sweep_summary sweep="$edir/sweep.json" pid="$out/pid_sweep/sweep.json" out="$edir/summary.json" \
+        target_success="$target_success" target_error="$target_error" target_extreme="$target_extreme" || erc=1; }
+    else
+      start_child "$edir/eval.log" "$bin/learner/skyforge_eval" --checkpoint "$snap" -c "$run/config.pbtxt" --trials "$trials" \
+        --seed "$eval_seed" --no-baselines "${eval_args[@]}" --out "$edir"
+      wait_child; erc=$?
+    fi
     if [[ $interrupted -eq 1 || $erc -eq 130 ]]; then echo "$me: interrupted during the evaluation of $snap" >&2; exit 130; fi
     if [[ $erc -ne 0 || ! -s "$edir/summary.json" ]]; then
       echo "seed $s: evaluation of $snap FAILED (exit status $erc):" >&2

@@ -9,7 +9,6 @@ skyforge_library(sim
     src/batch_env.cpp
     src/env_state.cpp
     src/pid.cpp
-    src/speed_governor.cpp
   DEPS skyforge::common Eigen3::Eigen)
 
 skyforge_executable(skyforge_sim SOURCES tools/sim_main.cpp DEPS skyforge::sim CLI11::CLI11)

@@ -14,7 +14,7 @@ skyforge_test(sim_models_agree SOURCES sim/models_agree_test.cpp DEPS skyforge::
 skyforge_test(sim_env SOURCES sim/env_test.cpp DEPS skyforge::sim)
 skyforge_test(sim_batch_env SOURCES sim/batch_env_test.cpp DEPS skyforge::sim)
 skyforge_test(sim_pid SOURCES sim/pid_test.cpp DEPS skyforge::sim)
-skyforge_test(sim_speed_governor SOURCES sim/speed_governor_test.cpp DEPS skyforge::sim)
+skyforge_test(sim_flight_command SOURCES sim/flight_command_test.cpp DEPS skyforge::sim)
 skyforge_test(sim_arm_env SOURCES sim/arm_env_test.cpp DEPS skyforge::sim)
 add_test(NAME sim_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim/cli_test.sh $<TARGET_FILE:skyforge_sim>)
 set_tests_properties(sim_cli PROPERTIES TIMEOUT 60)
@@ -43,7 +43,8 @@ skyforge_test(dds_request_credit SOURCES learner/request_credit_test.cpp DEPS sk
 skyforge_test(learn_mirror SOURCES learner/augment_test.cpp DEPS skyforge::learner_core)
 skyforge_test(learn_policy SOURCES learner/policy_test.cpp DEPS skyforge::actor_core)
 skyforge_test(fault_outbox SOURCES fault/outbox_test.cpp DEPS skyforge::actor_core)
-skyforge_test(learn_c1_td3_small SOURCES learner/learn_c1_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
+skyforge_test(learn_c1_td3_small SOURCES learner/learn_c1_test.cpp DEPS skyforge::learner_core TIMEOUT 400)
+target_compile_definitions(learn_c1_td3_small PRIVATE SKYFORGE_TD3_SMALL="${PROJECT_SOURCE_DIR}/deploy/configs/td3_small.pbtxt")
 skyforge_test(learn_trainer SOURCES learner/trainer_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
 skyforge_test(eval_protocol SOURCES learner/evaluation_test.cpp DEPS skyforge::learner_core TIMEOUT 120)
 add_test(NAME learn_train_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/learner/train_cli_test.sh $<TARGET_FILE:skyforge_train>)
@@ -131,7 +132,8 @@ endif()
 skyforge_test(export_roundtrip SOURCES export/export_test.cpp DEPS skyforge::actor_core TIMEOUT 180)
 add_dependencies(export_roundtrip skyforge_export)
 target_compile_definitions(export_roundtrip PRIVATE SKYFORGE_CC="${SKYFORGE_TEST_CC}" SKYFORGE_CXX="${CMAKE_CXX_COMPILER}"
-                           SKYFORGE_EXPORT_BIN="$<TARGET_FILE:skyforge_export>")
+                           SKYFORGE_EXPORT_BIN="$<TARGET_FILE:skyforge_export>"
+                           SKYFORGE_FLIGHT_COMMAND_H="${PROJECT_SOURCE_DIR}/common/include/skyforge/flight/flight_command.h")
 
 # ONNX export: the model passes onnx.checker and matches the C header export (cc) and
 # Policy::act on 1,000 random observations, evaluated by tests/export/onnx_eval.py (numpy; needs

@@ -9,6 +9,11 @@
 #include <vector>
 
 #include "skyforge/actor/snapshot.h"
+#include "skyforge/flight/flight_params.h"
+
+namespace skyforge::embedded {
+extern const char* const flight_command_h;
+}  // namespace skyforge::embedded
 
 namespace skyforge::actor {
 
@@ -73,57 +78,83 @@ std::string fmt_num(double v) {
   return buf;
 }
 
-// The layout the snapshot's env flags give (sim/env.h), checked against the network's input count.
-std::string observation_note(const config::PolicySnapshot& s, int obs_dim) {
-  const int expected = (s.observe_acceleration() ? 13 : 10) + (s.observe_last_action() ? 3 : 0) +
-                       (s.observe_fine_error() ? 3 : 0);
-  if (expected != obs_dim) return " *   " + std::to_string(obs_dim) + " values (not one of the simulator's layouts).\n";
+// The names of the observation slots (flight_command.h), as the header's comment lists them.
+const char* slot_name(int slot) {
+  static const char* const kNames[SKYFORGE_FC_NUM_SLOTS] = {
+      "a_x", "a_y", "a_z", "dx", "dy", "dz", "v_x", "v_y", "v_z", "roll", "pitch", "yaw", "z",
+      "h1_roll", "h1_pitch", "h1_thrust", "tanh(dx/s)", "tanh(dy/s)", "tanh(dz/s)",
+      "h2_roll", "h2_pitch", "h2_thrust", "h3_roll", "h3_pitch", "h3_thrust", "e_x", "e_y", "e_z"};
+  return kNames[slot];
+}
+
+// The layout the policy's flight command gives (flight_command.h), checked against the
+// network's input count.
+std::string observation_note(const skyforge_fc_params& p, int obs_dim) {
+  int index[SKYFORGE_FC_NUM_SLOTS];
+  const int n = skyforge_fc_layout(&p, index);
+  if (n != obs_dim) return " *   " + std::to_string(obs_dim) + " values (not one of the simulator's layouts).\n";
+  std::vector<int> order(static_cast<std::size_t>(n));
+  for (int k = 0; k < SKYFORGE_FC_NUM_SLOTS; ++k)
+    if (index[k] >= 0) order[static_cast<std::size_t>(index[k])] = k;
   std::string o = " *   [";
-  o += s.observe_acceleration() ? "a_x, a_y, a_z, " : "";
-  o += "dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z";
-  if (s.observe_last_action()) o += ", a_roll, a_pitch, a_thrust";
-  if (s.observe_fine_error()) o += ",\n *    tanh(dx/s), tanh(dy/s), tanh(dz/s)";
-  o += "]\n";
-  if (s.observe_acceleration()) o += " *   a: world kinematic acceleration (m/s^2),\n";
-  o += " *   d = p_target - p (m), v: world velocity (m/s), roll, pitch, yaw: ZYX Euler angles\n"
-       " *   (rad), z: height (m)";
-  if (s.observe_last_action()) o += ",\n *   a_*: the previous output of this policy, each clamped to [-1, 1]";
-  if (s.observe_fine_error()) o += ",\n *   s = " + fmt_num(s.fine_error_scale()) + " m (env.fine_error_scale)";
-  return o + ".\n";
+  std::string line;
+  for (int i = 0; i < n; ++i) {
+    const std::string item = std::string(slot_name(order[static_cast<std::size_t>(i)])) + (i + 1 < n ? ", " : "]");
+    if (line.size() + item.size() > 80) {
+      o += line + "\n *    ";
+      line.clear();
+    }
+    line += item;
+  }
+  o += line + "\n";
+  if (p.frame == SKYFORGE_FC_HEADING)
+    o += " *   in the heading frame (the world turned by the held heading, the yaw at the first\n"
+         " *   observation after a reset); roll, pitch: the thrust axis's tilt at that heading,\n";
+  else
+    o += " *   in the world frame; roll, pitch, yaw: ZYX Euler angles (rad),\n";
+  if (p.observe_acceleration) o += " *   a: kinematic acceleration (m/s^2, gravity excluded),\n";
+  o += " *   d = p_target - p (m), v: velocity (m/s), z: height (m)";
+  if (p.history > 0)
+    o += ",\n *   h1..h" + std::to_string(p.history) +
+         ": the last flown commands, newest first (roll / max_tilt, pitch / max_tilt, thrust action)";
+  if (p.observe_fine_error) o += ",\n *   s = " + fmt_num(p.fine_error_scale) + " m (env.fine_error_scale)";
+  if (p.observe_disturbance && p.observe_acceleration)
+    o += ",\n *   e: the disturbance estimate (m/s^2, filtered over " + fmt_num(p.disturbance_time) + " s)";
+  return o + ".\n *   skyforge_fc_observe() (below) builds it from a measured state.\n";
 }
 
-bool governed(const config::PolicySnapshot& s) {
-  return s.cruise_speed() > 0 && s.speed_governor_rate() > 0 && s.governor_dt() > 0;
-}
+bool governed(const skyforge_fc_params& p) { return p.max_speed > 0 && p.governor_rate > 0; }
 
-std::string action_note(const config::PolicySnapshot& s, int action_dim, bool tanh_out) {
+std::string action_note(const skyforge_fc_params& p, bool recorded, int action_dim, bool tanh_out) {
   std::string o;
   if (action_dim == 3) {
-    const bool recorded = s.has_max_tilt_command();
-    const std::string tilt = recorded ? fmt_num(s.max_tilt_command()) + " rad" : "max_tilt";
+    const std::string tilt = recorded ? fmt_num(p.max_tilt) + " rad" : "max_tilt";
     o = " *   [roll, pitch, thrust], normalised to [-1, 1] (docs/SIMULATOR.md). Clamp each to [-1, 1],\n";
-    if (s.tilt_disc())
+    if (p.tilt_disc)
       o += " *   then map (roll, pitch) from the square onto the unit disc along rays: multiply both\n"
            " *   by max(|roll|, |pitch|) / hypot(roll, pitch); then times " + tilt + " (the thrust axis\n"
            " *   never tilts more than that);\n";
     else
       o += " *   then roll, pitch times " + tilt + ";\n";
-    const std::string tmax = recorded ? fmt_num(s.max_thrust_command()) + " N" : "max_thrust";
-    if (s.thrust_hover_centered())
-      o += " *   thrust a -> H (1 + a) for a <= 0, H + a (" + tmax + " - H) for a > 0, H = " + fmt_num(s.hover_thrust()) +
-           " N\n *   (the dry airframe's hover thrust); yaw rate held at 0.\n";
+    const std::string tmax = recorded ? fmt_num(p.max_thrust) + " N" : "max_thrust";
+    if (p.thrust_map == SKYFORGE_FC_THRUST_HOVER)
+      o += " *   thrust a -> H (1 + a) for a <= 0, H + a (" + tmax + " - H) for a > 0, H = " + fmt_num(p.hover_thrust) +
+           " N\n *   (the dry airframe's hover thrust); the heading is held.\n";
     else
-      o += " *   thrust a -> 0.5 (a + 1) " + tmax + "; yaw rate held at 0.\n";
+      o += " *   thrust a -> 0.5 (a + 1) " + tmax + "; the heading is held.\n";
   } else {
     o = " *   " + std::to_string(action_dim) + " values (not the simulator's 3-value layout).\n";
   }
-  if (action_dim == 3 && s.has_max_tilt_command()) {
+  if (action_dim == 3 && recorded) {
     o += " *   The C header's *_command() does all of this";
-    if (governed(s))
-      o += ", then the speed governor the policy was trained\n *   with (sim/speed_governor.h): the speed stays at most " +
-           fmt_num(s.cruise_speed()) + " m/s (barrier rate " + fmt_num(s.speed_governor_rate()) +
-           " /s);\n *   it needs the observation and the current mass";
-    o += ".\n";
+    if (governed(p))
+      o += ", then the speed governor the policy was trained\n *   with (flight_command.h): the speed stays at most " +
+           fmt_num(p.max_speed) + " m/s (barrier rate " + fmt_num(p.governor_rate) + " /s, lead " +
+           fmt_num(p.governor_lead) + " s)";
+    if (p.history > 0 && (p.max_tilt_rate > 0 || p.max_thrust_rate > 0))
+      o += ",\n *   then the rate limit (tilt " + fmt_num(p.max_tilt_rate) + " rad/s, thrust " + fmt_num(p.max_thrust_rate) +
+           " N/s)";
+    o += ";\n *   *_control() builds the observation from a measured state as well.\n";
   }
   o += tanh_out ? " *   The tanh output keeps every value in [-1, 1].\n"
                 : " *   Linear output: values are not bounded; clamp to [-1, 1] before use.\n";
@@ -189,11 +220,14 @@ void append_header_comment(std::string& o, const config::PolicySnapshot& s, cons
        " * Observation (" + std::to_string(obs_dim) +
        " floats): raw observation as the simulator produces it; normalised inside\n"
        " * as (obs - mean) / std in double, exactly as skyforge::actor::Policy::act does:\n" +
-       observation_note(s, obs_dim) + " * Action (" + std::to_string(net.outputs()) + " floats):\n" +
-       action_note(s, net.outputs(), tanh_out) +
+       observation_note(snapshot_flight(s), obs_dim) + " * Action (" + std::to_string(net.outputs()) + " floats):\n" +
+       action_note(snapshot_flight(s), s.has_max_tilt_command(), net.outputs(), tanh_out) +
        " *\n"
        " * Usage: float obs[" + n.P + "_OBS_DIM], action[" + n.P + "_ACTION_DIM];  " + n.prefix +
        "_forward(obs, action);\n"
+       " * or, once per control period from a measured state (" + n.P + "_CONTROL_API):\n"
+       " *   " + n.prefix + "_state st; " + n.prefix + "_reset(&st, mass);  " + n.prefix +
+       "_control(&st, pos, vel, acc, rpy, target, mass, command);\n"
        " * C99 or C++, only <math.h> (link with -lm in C), no allocation: two float stack buffers of\n"
        " * " + n.P + "_MAX_WIDTH. Weights are stored row-major [out][in].\n"
        " */\n";
@@ -301,167 +335,84 @@ void append_forward(std::string& o, const HeaderNames& n, const nn::Mlp& net, bo
   o += "}\n\n";
 }
 
-// PREFIX_command(): the policy's action as a flight command, computed as the simulator computes
-// it (sim/env.cpp EnvModel::command: clamp, the tilt disc, the tilt and thrust scaling, then the
-// speed governor of sim/speed_governor.cpp, step for step), in double.
-void append_command(std::string& o, const HeaderNames& n, const config::PolicySnapshot& s) {
-  const std::string& p = n.prefix;
-  const std::string F64 = n.P + "_TO_F64_", F32 = n.P + "_TO_F32_";
-  const double t_max = s.max_thrust_command();
-  const double hover = std::min(s.hover_thrust(), t_max);
-  const int off = s.observe_acceleration() ? 0 : 3;  // the observation's indices shift without accelerations
-  const auto at = [&](int full) { return "obs[" + std::to_string(full - off) + "]"; };
-  o += "/* obs: the observation the action was computed from (its velocity and attitude); action:\n"
-       " * this policy's output; mass: the current total mass (kg; airframe + material). command:\n"
-       " * roll, pitch (rad), yaw rate (rad/s, always 0), collective thrust (N), as the simulator\n"
-       " * flies them. */\n";
-  o += "static inline void " + p + "_command(const float obs[" + n.P + "_OBS_DIM], const float action[3], float mass,\n"
-       "    float command[4]) {\n"
-       "  double a[3], roll, pitch, thrust;\n"
-       "  int i;\n"
-       "  for (i = 0; i < 3; ++i) {\n"
-       "    const double x = " + F64 + "(action[i]);\n"
-       "    a[i] = x != x ? 0.0 : (x < -1.0 ? -1.0 : (x > 1.0 ? 1.0 : x));\n"
-       "  }\n";
-  if (s.tilt_disc())
-    o += "  {\n"
-         "    const double r = hypot(a[0], a[1]);\n"
-         "    if (r > 0.0) {\n"
-         "      const double k = fmax(fabs(a[0]), fabs(a[1])) / r;\n"
-         "      a[0] *= k;\n"
-         "      a[1] *= k;\n"
-         "    }\n"
-         "  }\n";
-  o += "  roll = " + double_literal(s.max_tilt_command()) + " * a[0];\n"
-       "  pitch = " + double_literal(s.max_tilt_command()) + " * a[1];\n";
-  if (s.thrust_hover_centered())
-    o += "  thrust = a[2] <= 0.0 ? " + double_literal(hover) + " * (1.0 + a[2]) : " + double_literal(hover) + " + a[2] * " +
-         double_literal(t_max - hover) + ";\n";
-  else
-    o += "  thrust = 0.5 * (a[2] + 1.0) * " + double_literal(t_max) + ";\n";
-  if (governed(s)) {
-    const double tilt = std::min(s.max_tilt_command(), 1.5707963267948966 - 1e-9);
-    const double gamma = std::min(1.0, s.speed_governor_rate() * s.governor_dt());
-    const std::string T = double_literal(t_max);
-    o += "  {\n"
-         "    /* Speed governor: the velocity after one control period, v_next = c + k T b (thrust T\n"
-         "     * along b), must stay within radius r: r^2 = gamma v_max^2 + (1 - gamma) |v|^2. */\n"
-         "    const double dt = " + double_literal(s.governor_dt()) + ", g = " + double_literal(s.gravity()) +
-         ", m = " + F64 + "(mass);\n"
-         "    const double v[3] = {" + F64 + "(" + at(6) + "), " + F64 + "(" + at(7) + "), " + F64 + "(" + at(8) + ")};\n"
-         "    const double r_now = " + F64 + "(" + at(9) + "), p_now = " + F64 + "(" + at(10) + "), yaw = " + F64 + "(" +
-         at(11) + ");\n"
-         "    const double v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];\n"
-         "    const double cy = cos(yaw), sy = sin(yaw);\n"
-         "    if (v2 < 1e300 && r_now == r_now && p_now == p_now && m > 0.0) {\n"
-         "      const double kd = -(" + double_literal(s.drag_linear()) + " + " + double_literal(s.drag_quadratic()) +
-         " * sqrt(v2));\n"
-         "      const double k = dt / m;\n"
-         "      const double r2 = " + double_literal(gamma * s.cruise_speed() * s.cruise_speed()) + " + " +
-         double_literal(1.0 - gamma) + " * v2;\n"
-         "      double c[3], bn[3], f[3], bx, by, bz, q, nn, lo_n, hi_n, lo_o, hi_o, lo, hi;\n"
-         "      int cmd_ok, now_ok;\n"
-         "      c[0] = v[0] + dt * (kd * v[0] / m);\n"
-         "      c[1] = v[1] + dt * (kd * v[1] / m);\n"
-         "      c[2] = v[2] + dt * (kd * v[2] / m - g);\n"
-         "      /* thrust direction now (the loop below lags) and commanded, in the world */\n"
-         "      bx = cos(r_now) * sin(p_now); by = -sin(r_now); bz = cos(r_now) * cos(p_now);\n"
-         "      bn[0] = cy * bx - sy * by; bn[1] = sy * bx + cy * by; bn[2] = bz;\n"
-         "      bx = cos(roll) * sin(pitch); by = -sin(roll); bz = cos(roll) * cos(pitch);\n"
-         "      f[0] = thrust * (cy * bx - sy * by); f[1] = thrust * (sy * bx + cy * by); f[2] = thrust * bz;\n"
-         "      nn = 0.0; q = 0.0;\n"
-         "      for (i = 0; i < 3; ++i) {\n"
-         "        const double x = c[i] + k * f[i], y = c[i] + k * thrust * bn[i];\n"
-         "        nn += x * x;\n"
-         "        q += y * y;\n"
-         "      }\n"
-         "      cmd_ok = nn <= r2;\n"
-         "      now_ok = q <= r2;\n"
-         "      if (!(cmd_ok && now_ok)) {\n"
-         "        if (!cmd_ok) {\n"
-         "          /* v_next onto the sphere of radius r, then back into the envelope */\n"
-         "          const double scale = sqrt(r2 / nn);\n"
-         "          double f_xy, max_xy, fx, fy;\n"
-         "          for (i = 0; i < 3; ++i) f[i] = ((c[i] + k * f[i]) * scale - c[i]) / k;\n"
-         "          f[2] = f[2] < 0.0 ? 0.0 : (f[2] > " + T + " ? " + T + " : f[2]);\n"
-         "          f_xy = hypot(f[0], f[1]);\n"
-         "          max_xy = fmin(f[2] * " + double_literal(std::tan(tilt)) + ", sqrt(fmax(0.0, " +
-         double_literal(t_max * t_max) + " - f[2] * f[2])));\n"
-         "          if (f_xy > max_xy) {\n"
-         "            f[0] *= max_xy / f_xy;\n"
-         "            f[1] *= max_xy / f_xy;\n"
-         "          }\n"
-         "          fx = cy * f[0] + sy * f[1];\n"
-         "          fy = -sy * f[0] + cy * f[1];\n"
-         "          pitch = atan2(fx, f[2]);\n"
-         "          roll = atan2(-fy, hypot(fx, f[2]));\n"
-         "          thrust = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);\n"
-         "        }\n"
-         "        /* the thrusts that keep v_next inside along the present direction, and along the\n"
-         "         * new one: keep the thrust in both, else in the present one's, else the slowest */\n"
-         "        " + p + "_thrusts_inside_(c, k, bn, r2, &lo_n, &hi_n);\n"
-         "        if (!(thrust >= lo_n && thrust <= hi_n)) {\n"
-         "          double bo[3];\n"
-         "          if (thrust > 0.0) {\n"
-         "            bx = cos(roll) * sin(pitch); by = -sin(roll); bz = cos(roll) * cos(pitch);\n"
-         "            bo[0] = thrust * (cy * bx - sy * by) / thrust;\n"
-         "            bo[1] = thrust * (sy * bx + cy * by) / thrust;\n"
-         "            bo[2] = thrust * bz / thrust;\n"
-         "          } else {\n"
-         "            for (i = 0; i < 3; ++i) bo[i] = bn[i];\n"
-         "          }\n"
-         "          " + p + "_thrusts_inside_(c, k, bo, r2, &lo_o, &hi_o);\n"
-         "          lo = fmax(lo_n, lo_o);\n"
-         "          hi = fmin(fmin(hi_n, hi_o), " + T + ");\n"
-         "          if (lo <= hi) {\n"
-         "            thrust = thrust < lo ? lo : (thrust > hi ? hi : thrust);\n"
-         "          } else if (lo_n <= hi_n && lo_n <= " + T + ") {\n"
-         "            hi = fmin(hi_n, " + T + ");\n"
-         "            thrust = thrust < lo_n ? lo_n : (thrust > hi ? hi : thrust);\n"
-         "          } else {\n"
-         "            const double t = -(c[0] * bn[0] + c[1] * bn[1] + c[2] * bn[2]) / k;\n"
-         "            thrust = t < 0.0 ? 0.0 : (t > " + T + " ? " + T + " : t);\n"
-         "          }\n"
-         "        }\n"
-         "      }\n"
-         "    }\n"
-         "  }\n";
-  } else {
-    o += "  (void)obs;\n  (void)mass;\n";
+// The shared flight command (flight_command.h, verbatim) and this policy's constants for it.
+void append_flight_command(std::string& o, const HeaderNames& n, const skyforge_fc_params& p) {
+  o += "/* ---- skyforge/flight/flight_command.h, as the simulator compiles it ---- */\n";
+  o += embedded::flight_command_h;
+  o += "/* ---- end of flight_command.h ---- */\n\n";
+  o += "#define " + n.P + "_CONTROL_API 1\n\n";
+  o += "/* The flight command this policy was trained with (skyforge_fc_params, in its order). */\n";
+  o += "static const skyforge_fc_params " + n.prefix + "_flight = {\n";
+  const auto fields = flight_fields();
+  for (std::size_t k = 0; k < fields.size(); ++k) {
+    const FlightField& f = fields[k];
+    o += "  " + (f.i ? std::to_string(p.*f.i) : double_literal(p.*f.d)) + (k + 1 < fields.size() ? "," : "") + " /* " +
+         f.name + " */\n";
   }
-  o += "  command[0] = " + F32 + "(roll);\n"
-       "  command[1] = " + F32 + "(pitch);\n"
-       "  command[2] = 0.0f;\n"
-       "  command[3] = " + F32 + "(thrust);\n"
-       "}\n\n";
+  o += "};\n\n";
 }
 
-// The helper the governor in PREFIX_command() uses: the thrusts T >= 0 with |c + k T b| <= r,
-// [lo, hi] (lo > hi when there are none), as sim/speed_governor.cpp computes them.
-void append_thrusts_inside(std::string& o, const HeaderNames& n) {
-  o += "static inline void " + n.prefix + "_thrusts_inside_(const double c[3], double k, const double b[3], double r2,\n"
-       "    double* lo, double* hi) {\n"
-       "  const double beta = c[0] * b[0] + c[1] * b[1] + c[2] * b[2];\n"
-       "  const double disc = beta * beta - (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) + r2;\n"
-       "  if (disc < 0.0) {\n"
-       "    *lo = 1.0;\n"
-       "    *hi = 0.0;\n"
-       "  } else {\n"
-       "    const double root = sqrt(disc);\n"
-       "    *lo = fmax(0.0, (-beta - root) / k);\n"
-       "    *hi = (-beta + root) / k;\n"
+// PREFIX_command() (the action as a flight command, from the observation it was taken on) and
+// the state-level PREFIX_state / PREFIX_reset() / PREFIX_control(), each a call into the shared
+// flight command as the simulator makes it.
+void append_control(std::string& o, const HeaderNames& n) {
+  const std::string& p = n.prefix;
+  const std::string F64 = n.P + "_TO_F64_", F32 = n.P + "_TO_F32_";
+  o += "/* obs: the observation the action was computed from; action: this policy's output; mass:\n"
+       " * the current total mass (kg; airframe + material). command: roll, pitch (rad, at the held\n"
+       " * heading), 0 (the heading is held), collective thrust (N), as the simulator flies them. */\n";
+  o += "static inline void " + p + "_command(const float obs[" + n.P + "_OBS_DIM], const float action[3], float mass,\n"
+       "    float command[4]) {\n"
+       "  double c[4];\n"
+       "  int i;\n"
+       "  skyforge_fc_command(&" + p + "_flight, obs, action, " + F64 + "(mass), c);\n"
+       "  for (i = 0; i < 4; ++i) command[i] = " + F32 + "(c[i]);\n"
+       "}\n\n";
+  o += "/* What the controller remembers between control periods (opaque to the caller). */\n"
+       "typedef struct " + p + "_state {\n"
+       "  skyforge_fc_state flight;\n"
+       "} " + p + "_state;\n\n";
+  o += "/* Before the first " + p + "_control() of a flight: mass_kg is the total mass at take-off. */\n"
+       "static inline void " + p + "_reset(" + p + "_state* s, float mass_kg) {\n"
+       "  skyforge_fc_reset(&" + p + "_flight, &s->flight, " + F64 + "(mass_kg));\n"
+       "}\n\n";
+  o += "/* Once per control period, from the measured state: world frame x-y-z with z up; pos (m),\n"
+       " * vel (m/s), acc (kinematic acceleration, m/s^2, gravity excluded), rpy (ZYX Euler angles,\n"
+       " * rad), target (m), mass_kg (the current total mass). command: roll, pitch, yaw (rad, the\n"
+       " * attitude setpoint; the yaw is the heading held since the reset) and collective thrust (N),\n"
+       " * with the envelope, the speed governor and the rate limit applied. */\n"
+       "static inline void " + p + "_control(" + p + "_state* s, const float pos[3], const float vel[3],\n"
+       "    const float acc[3], const float rpy[3], const float target[3], float mass_kg, float command[4]) {\n"
+       "  double ps[3], vs[3], as[3], rs[3], ts[3], c[4];\n"
+       "  const double m = " + F64 + "(mass_kg);\n"
+       "  float obs[" + n.P + "_OBS_DIM], action[" + n.P + "_ACTION_DIM];\n"
+       "  int i;\n"
+       "  for (i = 0; i < 3; ++i) {\n"
+       "    ps[i] = " + F64 + "(pos[i]);\n"
+       "    vs[i] = " + F64 + "(vel[i]);\n"
+       "    as[i] = " + F64 + "(acc[i]);\n"
+       "    rs[i] = " + F64 + "(rpy[i]);\n"
+       "    ts[i] = " + F64 + "(target[i]);\n"
        "  }\n"
+       "  skyforge_fc_observe(&" + p + "_flight, &s->flight, ps, vs, as, rs, ts, m, obs);\n"
+       "  " + p + "_forward(obs, action);\n"
+       "  skyforge_fc_command(&" + p + "_flight, obs, action, m, c);\n"
+       "  skyforge_fc_record(&" + p + "_flight, &s->flight, c, m);\n"
+       "  command[0] = " + F32 + "(c[0]);\n"
+       "  command[1] = " + F32 + "(c[1]);\n"
+       "  command[2] = " + F32 + "(s->flight.yaw_setpoint);\n"
+       "  command[3] = " + F32 + "(c[3]);\n"
        "}\n\n";
 }
 
 }  // namespace
 
 std::string describe_observation(const config::PolicySnapshot& s, int obs_dim) {
-  return strip_comment_margin(observation_note(s, obs_dim));
+  return strip_comment_margin(observation_note(snapshot_flight(s), obs_dim));
 }
 
 std::string describe_action(const config::PolicySnapshot& s, int action_dim, bool tanh_out) {
-  return strip_comment_margin(action_note(s, action_dim, tanh_out));
+  return strip_comment_margin(action_note(snapshot_flight(s), s.has_max_tilt_command(), action_dim, tanh_out));
 }
 
 bool is_valid_export_prefix(const std::string& p) {
@@ -490,16 +441,19 @@ std::string export_c_header(const config::PolicySnapshot& s, const std::string& 
   // The header in the order a reader meets it: what it is, its sizes, the constants, the code.
   std::string o;
   o.reserve(net.params().size() * 18 + 8192);
+  const bool commands = net.outputs() == 3 && s.has_max_tilt_command();
+  const skyforge_fc_params flight = snapshot_flight(s);
+  if (commands && skyforge_fc_obs_dim(&flight) != net.inputs())
+    throw std::invalid_argument("the snapshot's flight command observes " + std::to_string(skyforge_fc_obs_dim(&flight)) +
+                                " values but its network takes " + std::to_string(net.inputs()));
   append_header_comment(o, s, names, net, tanh_out);
   append_guard_and_sizes(o, names, net);
+  if (commands) append_flight_command(o, names, flight);
   append_normaliser(o, names, policy);
   append_layer_arrays(o, names, net, tanh_out);
   append_cast_macros(o, names);
   append_forward(o, names, net, tanh_out);
-  if (net.outputs() == 3 && s.has_max_tilt_command()) {
-    if (governed(s)) append_thrusts_inside(o, names);
-    append_command(o, names, s);
-  }
+  if (commands) append_control(o, names);
   o += "#undef " + P + "_TO_F32_\n#undef " + P + "_TO_F64_\n\n";
   o += "#endif /* " + names.guard + " */\n";
   return o;

@@ -8,6 +8,7 @@
 
 #include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
+#include "skyforge/flight/flight_params.h"
 #include "skyforge/nn/policy_check.h"
 
 namespace skyforge::actor {
@@ -47,6 +48,17 @@ Policy policy_from_snapshot(const config::PolicySnapshot& s) {
   return Policy(std::move(net), {s.norm_mean().begin(), s.norm_mean().end()}, {s.norm_std().begin(), s.norm_std().end()});
 }
 
+namespace {
+
+std::string fmt_value(double v) {
+  std::ostringstream ss;
+  ss.precision(10);
+  ss << v;
+  return ss.str();
+}
+
+}  // namespace
+
 void check_snapshot_fits(const config::PolicySnapshot& s, const config::Experiment& cfg, const std::string& what) {
   const auto& env = cfg.env();
   auto mismatch = [&](const std::string& field, const std::string& trained, const std::string& now) {
@@ -74,6 +86,14 @@ void check_snapshot_fits(const config::PolicySnapshot& s, const config::Experime
     mismatch("env.thrust_map HOVER_CENTERED", b(s.thrust_hover_centered()), b(env.thrust_map() == config::Env::HOVER_CENTERED));
   if (s.has_tilt_disc() && s.tilt_disc() != (env.tilt_limit() == config::Env::DISC))
     mismatch("env.tilt_limit DISC", b(s.tilt_disc()), b(env.tilt_limit() == config::Env::DISC));
+  if (s.has_flight()) {
+    const skyforge_fc_params trained = from_proto(s.flight()), now = flight_params(cfg);
+    const std::string field = first_difference(trained, now);
+    for (const FlightField& f : flight_fields())
+      if (field == f.name)
+        mismatch("the flight command's " + field + " (flight/flight_command.h)", fmt_value(f.get(trained)),
+                 fmt_value(f.get(now)));
+  }
 }
 
 namespace {
@@ -112,6 +132,32 @@ void set_env_fields(const config::Experiment& cfg, config::PolicySnapshot& s) {
   s.set_drag_linear(cfg.sim().airframe().drag_linear());
   s.set_drag_quadratic(cfg.sim().airframe().drag_quadratic());
   s.set_governor_dt(cfg.sim().dt());
+  *s.mutable_flight() = to_proto(flight_params(cfg));
+}
+
+skyforge_fc_params snapshot_flight(const config::PolicySnapshot& s) {
+  if (s.has_flight()) return from_proto(s.flight());
+  // Before the flight command was recorded whole: the world frame, the last action at most, no
+  // rate limit and a governor without lead.
+  skyforge_fc_params p{};
+  p.frame = SKYFORGE_FC_WORLD;
+  p.observe_acceleration = s.observe_acceleration() ? 1 : 0;
+  p.history = s.observe_last_action() ? 1 : 0;
+  p.observe_fine_error = s.observe_fine_error() ? 1 : 0;
+  p.fine_error_scale = s.has_fine_error_scale() ? s.fine_error_scale() : 0.1;
+  p.tilt_disc = s.tilt_disc() ? 1 : 0;
+  p.max_tilt = s.max_tilt_command();
+  p.thrust_map = s.thrust_hover_centered() ? SKYFORGE_FC_THRUST_HOVER : SKYFORGE_FC_THRUST_LINEAR;
+  p.max_thrust = s.max_thrust_command();
+  p.hover_thrust = s.hover_thrust();
+  p.gravity = s.has_gravity() ? s.gravity() : 9.81;
+  p.dt = s.governor_dt();
+  const bool governed = s.cruise_speed() > 0 && s.speed_governor_rate() > 0 && s.governor_dt() > 0;
+  p.max_speed = governed ? s.cruise_speed() : 0.0;
+  p.governor_rate = governed ? s.speed_governor_rate() : 0.0;
+  p.drag_linear = s.drag_linear();
+  p.drag_quadratic = s.drag_quadratic();
+  return p;
 }
 
 void save_snapshot(const std::string& path, const config::PolicySnapshot& s) {

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "skyforge/config/options.pb.h"
+#include "skyforge/flight/flight_params.h"
 
 namespace skyforge {
 namespace embedded {
@@ -250,6 +251,38 @@ config::Experiment load_experiment(const std::string& path, const std::vector<st
   return resolve_experiment(read_file(path), path, set_snippets);
 }
 
+namespace {
+
+// Each of sim.plant's ranges: lo <= hi and inside what the field can mean.
+void validate_plant(const config::Experiment& e, std::vector<std::string>& errors) {
+  if (!e.sim().has_plant()) return;
+  const config::Plant& pl = e.sim().plant();
+  auto check = [&](bool has, const config::Range& r, const char* name, double lo, double hi, bool open_lo) {
+    if (!has) return;
+    const std::string f = std::string("sim.plant.") + name;
+    if (!(r.lo() <= r.hi())) errors.push_back(f + ": lo must be <= hi (got " + fmt_double(r.lo()) + ", " + fmt_double(r.hi()) + ")");
+    if (open_lo ? !(r.lo() > lo) : !(r.lo() >= lo))
+      errors.push_back(f + ".lo: must be " + (open_lo ? "> " : ">= ") + fmt_double(lo) + " (got " + fmt_double(r.lo()) + ")");
+    if (!(r.hi() <= hi)) errors.push_back(f + ".hi: must be <= " + fmt_double(hi) + " (got " + fmt_double(r.hi()) + ")");
+  };
+  check(pl.has_attitude_response(), pl.attitude_response(), "attitude_response", 0.0, 10.0, true);
+  check(pl.has_motor_time_constant(), pl.motor_time_constant(), "motor_time_constant", 0.0, 1.0, true);
+  check(pl.has_command_latency(), pl.command_latency(), "command_latency", 0.0, kMaxCommandLatency, false);
+  if (pl.has_command_latency() && (pl.command_latency().lo() != std::floor(pl.command_latency().lo()) ||
+                                   pl.command_latency().hi() != std::floor(pl.command_latency().hi())))
+    errors.push_back("sim.plant.command_latency: must be whole control periods");
+  check(pl.has_observation_latency(), pl.observation_latency(), "observation_latency", 0.0, e.sim().dt(), false);
+  check(pl.has_thrust_coeff_scale(), pl.thrust_coeff_scale(), "thrust_coeff_scale", 0.0, 10.0, true);
+  check(pl.has_torque_coeff_scale(), pl.torque_coeff_scale(), "torque_coeff_scale", 0.0, 10.0, true);
+  check(pl.has_inertia_scale(), pl.inertia_scale(), "inertia_scale", 0.0, 10.0, true);
+  check(pl.has_mass_scale(), pl.mass_scale(), "mass_scale", 0.0, 10.0, true);
+  check(pl.has_com_offset(), pl.com_offset(), "com_offset", 0.0, 1.0, false);
+  check(pl.has_yaw_torque(), pl.yaw_torque(), "yaw_torque", 0.0, 1.0, false);
+  check(pl.has_initial_yaw(), pl.initial_yaw(), "initial_yaw", -10.0, 10.0, false);
+}
+
+}  // namespace
+
 std::vector<std::string> validate_experiment(const config::Experiment& e) {
   std::vector<std::string> errors;
   validate_fields(e, "", errors);
@@ -296,6 +329,12 @@ std::vector<std::string> validate_experiment(const config::Experiment& e) {
   }
   if (e.env().speed_governor_rate() > 0 && !(e.env().cruise_speed() > 0))
     errors.push_back("env.speed_governor_rate: needs env.cruise_speed > 0 (the speed it bounds)");
+  if ((e.env().max_tilt_rate() > 0 || e.env().max_thrust_rate() > 0) && command_history(e.env()) == 0)
+    errors.push_back("env.max_tilt_rate: a rate limit needs the flown command observed "
+                     "(env.command_history >= 1 or env.observe_last_action)");
+  if (e.env().observe_disturbance() && !e.env().observe_acceleration())
+    errors.push_back("env.observe_disturbance: needs env.observe_acceleration (the estimate is made from it)");
+  validate_plant(e, errors);
   const auto& task = e.env().task();
   if (task.crash_height() >= task.fixed_start().z())
     errors.push_back("env.task.fixed_start.z: must be above env.task.crash_height");
@@ -304,11 +343,6 @@ std::vector<std::string> validate_experiment(const config::Experiment& e) {
   if (task.waypoint_box().z().lo() <= task.crash_height())
     errors.push_back("env.task.waypoint_box.z.lo: must be above env.task.crash_height");
   return errors;
-}
-
-int observation_dim(const config::Env& env) {
-  return (env.observe_acceleration() ? 13 : 10) + (env.observe_last_action() ? 3 : 0) +
-         (env.observe_fine_error() ? 3 : 0);
 }
 
 std::string to_text(const pb::Message& m) {

@@ -7,11 +7,11 @@ Mirror::Mirror(const sim::EnvModel& model) {
   for (int i = 0; i < static_cast<int>(layout.size()); ++i) {
     switch (layout[static_cast<std::size_t>(i)]) {
       case sim::kObsAx: case sim::kObsDx: case sim::kObsVx: case sim::kObsPitch: case sim::kObsLastPitch:
-      case sim::kObsFineDx:
+      case sim::kObsLast2Pitch: case sim::kObsLast3Pitch: case sim::kObsFineDx: case sim::kObsDistX:
         x_obs_.push_back(i);
         break;
       case sim::kObsAy: case sim::kObsDy: case sim::kObsVy: case sim::kObsRoll: case sim::kObsLastRoll:
-      case sim::kObsFineDy:
+      case sim::kObsLast2Roll: case sim::kObsLast3Roll: case sim::kObsFineDy: case sim::kObsDistY:
         y_obs_.push_back(i);
         break;
       case sim::kObsYaw:

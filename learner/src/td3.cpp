@@ -112,9 +112,36 @@ void Td3::actor_step(const replay::Batch& b, UpdateStats& st) {
   grad_discard_.assign(critics_[0].num_params(), 0.0f);  // critic gradient is discarded
   critics_[0].backward(wc, dq_actor_, grad_discard_, &dx_);
   grad_actor_.assign(actor_.num_params(), 0.0f);
-  actor_.backward(ws_actor_, dx_.bottomRows(action_dim_), grad_actor_, nullptr);
+  dy_actor_ = dx_.bottomRows(action_dim_);
+  add_smoothness(b, st);
+  actor_.backward(ws_actor_, dy_actor_, grad_actor_, nullptr);
   st.actor_grad_norm = nn::clip_grad_norm(grad_actor_, static_cast<float>(cfg_.grad_clip()));
   actor_opt_.step(actor_.params(), grad_actor_);
+}
+
+// The CAPS terms: each adds lambda mean_b |mu(s) - mu(x)|^2 with x the next state (temporal) or
+// a perturbed copy of s (spatial), backpropagated through both forward passes: into dy_actor_
+// for mu(s), and directly into grad_actor_ for mu(x).
+void Td3::add_smoothness(const replay::Batch& b, UpdateStats& st) {
+  const auto cols = static_cast<Eigen::Index>(b.size);
+  const double inv_n = 1.0 / static_cast<double>(b.size);
+  auto term = [&](double lambda, const Eigen::Ref<const nn::Matrix>& x, nn::Workspace& ws) {
+    actor_.forward(x, ws);
+    caps_diff_ = ws_actor_.output() - ws.output();
+    st.smoothness_loss += lambda * inv_n * static_cast<double>(caps_diff_.squaredNorm());
+    caps_diff_ *= static_cast<float>(2.0 * lambda * inv_n);
+    dy_actor_ += caps_diff_;
+    caps_diff_ = -caps_diff_;
+    actor_.backward(ws, caps_diff_, grad_actor_, nullptr);
+  };
+  if (cfg_.caps_temporal() > 0)
+    term(cfg_.caps_temporal(), nn::ConstMatrixMap(b.next_obs.data(), obs_dim_, cols), ws_caps_next_);
+  if (cfg_.caps_spatial() > 0) {
+    caps_near_in_ = nn::ConstMatrixMap(b.obs.data(), obs_dim_, cols);
+    for (Eigen::Index k = 0; k < caps_near_in_.size(); ++k)
+      caps_near_in_.data()[k] += static_cast<float>(cfg_.caps_spatial_std() * rng_.normal());
+    term(cfg_.caps_spatial(), caps_near_in_, ws_caps_near_);
+  }
 }
 
 UpdateStats Td3::update(const replay::Batch& b, std::vector<double>* td_error) {

@@ -6,6 +6,7 @@
 //   skyforge_eval --checkpoint RUN/checkpoints/policy_final.pb --config RUN/config.pbtxt
 //                 --mode multi --noise --mass variable --out evals/td3_multi
 //   skyforge_eval --pid --mode single --out evals/pid_single
+//   skyforge_eval --checkpoint RUN/checkpoints/policy_final.pb -c RUN/config.pbtxt --sweep --out evals/sweep
 //   skyforge_eval --reward-surface surface.csv --stage 0
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
@@ -21,6 +22,7 @@
 #include "skyforge/common/csv.h"
 #include "skyforge/common/log.h"
 #include "skyforge/learner/evaluation.h"
+#include "skyforge/learner/sweep.h"
 
 namespace {
 
@@ -29,7 +31,8 @@ namespace sl = skyforge::learner;
 struct Options {
   std::string config_path, checkpoint, out_dir, mode = "single", mass = "fixed", surface_path, log_level = "warn";
   std::vector<std::string> sets;
-  bool pid = false, pid_payload = false, noise = false, wind = false, no_baselines = false;
+  bool pid = false, pid_payload = false, noise = false, wind = false, no_baselines = false, sweep = false;
+  std::vector<std::string> axes;
   int trials = 100, waypoints = 0, keep = 3, stage = 0;
   std::uint64_t seed = 900;
   double half_width = 3.0, grid = 0.05;
@@ -58,6 +61,12 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--seed", o.seed, "Seed of the trials (same seed = same trials for every controller)");
   app.add_option("--trajectories", o.keep, "Full trajectories written for the first N trials")->check(CLI::Range(0, 1000));
   app.add_option("-o,--out", o.out_dir, "Output directory (summary.json, summary.md, trials.csv, trajectory_*.csv)");
+  app.add_flag("--sweep", o.sweep,
+               "Robustness sweep (learner/sweep.h): the controller(s) on target reaching, one plant or condition "
+               "axis at a time, --trials per point; writes sweep.csv, sweep.md, sweep.json to --out");
+  app.add_option("--axes", o.axes, "With --sweep: only these axes (attitude_response, motor_time_constant, "
+                                   "command_latency, mass, thrust_coeff, wind, noise, initial_yaw)")
+      ->delimiter(',');
   app.add_option("--reward-surface", o.surface_path, "Write the reward surface of --stage over x-y to this CSV and exit");
   app.add_option("--stage", o.stage, "Stage index for --reward-surface")->check(CLI::Range(0, 63));
   app.add_option("--half-width", o.half_width, "Half width of the reward surface grid, m")->check(CLI::PositiveNumber);
@@ -107,6 +116,41 @@ std::vector<sl::EvalReport> fly_baselines(const skyforge::config::Experiment& cf
   return out;
 }
 
+// The controllers a sweep flies at every point: the one asked for, and with a checkpoint both
+// PID baselines unless --no-baselines.
+std::vector<sl::ControllerFactory> sweep_controllers(const Options& o) {
+  std::vector<sl::ControllerFactory> out;
+  const auto n = static_cast<std::size_t>(o.trials);
+  if (!o.checkpoint.empty()) {
+    const auto snap = std::make_shared<skyforge::config::PolicySnapshot>(skyforge::actor::load_snapshot(o.checkpoint));
+    out.push_back([snap, o](const skyforge::config::Experiment& c) -> std::unique_ptr<sl::Controller> {
+      skyforge::actor::check_snapshot_fits(*snap, c, "checkpoint " + o.checkpoint);
+      return std::make_unique<sl::PolicyController>(skyforge::actor::policy_from_snapshot(*snap),
+                                                    snap->algorithm() + " " + snap->experiment());
+    });
+  }
+  const bool baselines = !o.checkpoint.empty() && !o.no_baselines;
+  if (o.pid || baselines)
+    out.push_back([n](const skyforge::config::Experiment& c) { return std::make_unique<sl::PidBaseline>(c, c.pid(), n); });
+  if (o.pid_payload || baselines)
+    out.push_back(
+        [n](const skyforge::config::Experiment& c) { return std::make_unique<sl::PidBaseline>(c, c.pid_payload(), n); });
+  return out;
+}
+
+int run_sweep(const skyforge::config::Experiment& cfg, const Options& o) {
+  if (o.out_dir.empty()) {
+    std::fprintf(stderr, "skyforge_eval: --sweep needs --out DIR\n");
+    return 2;
+  }
+  const auto points = sl::sweep_points(cfg, o.axes);
+  const auto rows = sl::run_sweep(cfg, points, sweep_controllers(o), o.trials, o.seed);
+  std::printf("%s", sl::sweep_markdown(rows).c_str());
+  sl::write_sweep(rows, o.out_dir, o.trials, o.seed);
+  std::printf("wrote %s/{sweep.csv,sweep.md,sweep.json}\n", o.out_dir.c_str());
+  return 0;
+}
+
 int run(const Options& o) {
   skyforge::init_logging(o.log_level);
   const skyforge::config::Experiment cfg = skyforge::load_experiment(o.config_path, o.sets);
@@ -118,6 +162,7 @@ int run(const Options& o) {
     std::fprintf(stderr, "skyforge_eval: give --checkpoint FILE, --pid or --pid-payload\n");
     return 2;
   }
+  if (o.sweep) return run_sweep(cfg, o);
   const sl::EvalSpec spec = spec_of(o);
   const auto controller = make_controller(cfg, o);
   const sl::EvalReport r = sl::run_evaluation(cfg, *controller, spec);

@@ -1,6 +1,7 @@
 #include "skyforge/sim/env.h"
 
 #include "skyforge/common/config.h"
+#include "skyforge/flight/flight_params.h"
 
 #include <algorithm>
 #include <cmath>
@@ -40,24 +41,16 @@ double cross_track_distance(const Vec3& p, const Vec3& a, const Vec3& b) {
 EnvModel::EnvModel(const config::Experiment& cfg)
     : cfg_(cfg),
       vehicle_(make_vehicle(cfg.sim())),
-      observe_accel_(cfg.env().observe_acceleration()),
-      observe_last_action_(cfg.env().observe_last_action()),
+      flight_(flight_params(cfg)),
       obs_dim_(observation_dim(cfg.env())),
       dwell_steps_(std::max(1, static_cast<int>(std::ceil(cfg.env().task().dwell_time() / cfg.sim().dt() - 1e-9)))),
-      hover_thrust_(cfg.sim().airframe().mass() * cfg.sim().gravity()) {
-  governor_.max_speed = cfg_.env().cruise_speed();
-  governor_.rate = cfg_.env().speed_governor_rate();
-  governor_.dt = vehicle_->dt();
-  governor_.gravity = cfg_.sim().gravity();
-  governor_.max_tilt = cfg_.env().max_tilt_command();
-  governor_.max_thrust = cfg_.env().max_thrust_command();
-  governor_.drag_linear = cfg_.sim().airframe().drag_linear();
-  governor_.drag_quadratic = cfg_.sim().airframe().drag_quadratic();
+      settle_steps_(static_cast<int>(std::ceil(cfg.env().task().settle_time() / cfg.sim().dt() - 1e-9))) {
   const auto& dep = cfg_.env().deposition();
   const double area = std::numbers::pi * dep.nozzle_diameter() * dep.nozzle_diameter() / 4.0;
   mass_flow_ = dep.density() * area * dep.exit_speed();
   deposition_force_ = mass_flow_ * dep.exit_speed();
   if (cfg_.curriculum().stage_size() == 0) throw std::invalid_argument("curriculum: no stages");
+  skyforge_fc_layout(&flight_, index_.data());
 
   // Built-in normaliser: zero mean except height (centre of the waypoint box); standard
   // deviations of the order of each variable's spread over the task.
@@ -65,16 +58,23 @@ EnvModel::EnvModel(const config::Experiment& cfg)
   const double half_extent = 0.5 * std::max({task.waypoint_box().x().hi() - task.waypoint_box().x().lo(),
                                              task.waypoint_box().y().hi() - task.waypoint_box().y().lo(),
                                              task.waypoint_box().z().hi() - task.waypoint_box().z().lo(), 0.2});
-  const std::array<double, kMaxObsDim> full_mean = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-                                                    box_center(task.waypoint_box().z()), 0, 0, 0, 0, 0, 0};
-  const std::array<double, kMaxObsDim> full_std = {3.0, 3.0, 3.0, half_extent, half_extent, half_extent,
-                                                   1.5, 1.5, 1.5, 0.3, 0.3, 0.3, std::max(0.1, half_extent / 2),
-                                                   0.5, 0.5, 0.5, 0.5, 0.5, 0.5};
-  for (int k = observe_accel_ ? kObsAx : kObsDx; k <= kObsZ; ++k) layout_.push_back(k);
-  if (observe_last_action_)
-    for (int k = kObsLastRoll; k <= kObsLastThrust; ++k) layout_.push_back(k);
-  if (cfg_.env().observe_fine_error())
-    for (int k = kObsFineDx; k <= kObsFineDz; ++k) layout_.push_back(k);
+  std::array<double, kMaxObsDim> full_mean{}, full_std{};
+  full_std.fill(0.5);  // the command history and the fine-scale error
+  full_mean[kObsZ] = box_center(task.waypoint_box().z());
+  for (int k = 0; k < 3; ++k) {
+    full_std[kObsAx + k] = 3.0;
+    full_std[kObsDx + k] = half_extent;
+    full_std[kObsVx + k] = 1.5;
+  }
+  full_std[kObsRoll] = full_std[kObsPitch] = full_std[kObsYaw] = 0.3;
+  full_mean[kObsDistZ] = -cfg_.sim().gravity();  // at hover the estimate is gravity alone
+  full_std[kObsDistX] = full_std[kObsDistY] = full_std[kObsDistZ] = 1.0;
+  full_std[kObsZ] = std::max(0.1, half_extent / 2);
+  layout_.assign(static_cast<std::size_t>(obs_dim_), 0);
+  for (int k = 0; k < kMaxObsDim; ++k) {
+    const int at = index_[static_cast<std::size_t>(k)];
+    if (at >= 0) layout_[static_cast<std::size_t>(at)] = k;
+  }
   const auto& norm = cfg_.env().normalizer();
   int i = 0;
   for (int k : layout_) {
@@ -99,20 +99,9 @@ const config::Stage& EnvModel::stage(int i) const {
 std::vector<int> EnvModel::observation_layout() const { return layout_; }
 
 std::array<double, kActionDim> EnvModel::clamp_action(std::span<const float> a) const {
-  std::array<double, kActionDim> c;
-  for (int i = 0; i < kActionDim; ++i) c[i] = std::isnan(a[i]) ? 0.0 : std::clamp(static_cast<double>(a[i]), -1.0, 1.0);
-  if (cfg_.env().tilt_limit() == config::Env::DISC) {
-    // The square [-1, 1]^2 onto the unit disc along rays (each square of half-width r onto
-    // the circle of radius r): one to one and continuous, so every output of a tanh policy is
-    // a distinct command and no region of the action space is a plateau to drift along.
-    const double r = std::hypot(c[0], c[1]);
-    if (r > 0.0) {
-      const double k = std::max(std::abs(c[0]), std::abs(c[1])) / r;
-      c[0] *= k;
-      c[1] *= k;
-    }
-  }
-  return c;
+  double c[kActionDim];
+  skyforge_fc_clamp_action(&flight_, a.data(), c);
+  return {c[0], c[1], c[2]};
 }
 
 std::array<double, 2> EnvModel::tilt_to_square(double u, double v) const {
@@ -124,42 +113,38 @@ std::array<double, 2> EnvModel::tilt_to_square(double u, double v) const {
   return {u * r / m, v * r / m};
 }
 
-AttitudeCommand EnvModel::scale_action(std::span<const float> a) const {
-  const double tilt = cfg_.env().max_tilt_command();
+AttitudeCommand EnvModel::scale_action(std::span<const float> a, double mass) const {
   const auto c = clamp_action(a);
   AttitudeCommand cmd;
-  cmd.roll = tilt * c[0];
-  cmd.pitch = tilt * c[1];
-  cmd.yaw_rate = 0.0;
-  cmd.thrust = thrust_of(c[2]);
+  cmd.roll = flight_.max_tilt * c[0];
+  cmd.pitch = flight_.max_tilt * c[1];
+  cmd.thrust = thrust_of(c[2], mass);
   return cmd;
 }
 
 AttitudeCommand EnvModel::command(std::span<const float> a, const EnvState& s) const {
-  const AttitudeCommand cmd = scale_action(a);
-  return governor_.apply(cmd, s.vehicle.velocity, s.vehicle.euler[0], s.vehicle.euler[1], s.vehicle.euler[2], s.mass);
+  double c[4];
+  skyforge_fc_command(&flight_, s.obs.data(), a.data(), s.mass, c);
+  AttitudeCommand cmd;
+  cmd.roll = c[0];
+  cmd.pitch = c[1];
+  cmd.thrust = c[3];
+  cmd.yaw = s.flight.yaw_setpoint;
+  return cmd;
 }
 
-double EnvModel::thrust_of(double a) const {
-  const double t_max = cfg_.env().max_thrust_command();
-  if (cfg_.env().thrust_map() == config::Env::LINEAR) return 0.5 * (a + 1.0) * t_max;
-  const double hover = std::min(hover_thrust_, t_max);
-  return a <= 0.0 ? hover * (1.0 + a) : hover + a * (t_max - hover);
+double EnvModel::thrust_of(double a, double mass) const {
+  return skyforge_fc_thrust_of(&flight_, a, mass > 0.0 ? mass : dry_mass());
 }
 
-double EnvModel::thrust_action(double thrust) const {
-  const double t_max = cfg_.env().max_thrust_command();
-  if (cfg_.env().thrust_map() == config::Env::LINEAR) return std::clamp(2.0 * thrust / t_max - 1.0, -1.0, 1.0);
-  const double hover = std::min(hover_thrust_, t_max);
-  const double a = thrust <= hover ? thrust / hover - 1.0 : (thrust - hover) / std::max(1e-12, t_max - hover);
-  return std::clamp(a, -1.0, 1.0);
+double EnvModel::thrust_action(double thrust, double mass) const {
+  return skyforge_fc_thrust_action(&flight_, thrust, mass > 0.0 ? mass : dry_mass());
 }
 
-std::array<float, kActionDim> EnvModel::unscale_action(const AttitudeCommand& cmd) const {
-  const double tilt = cfg_.env().max_tilt_command();
+std::array<float, kActionDim> EnvModel::unscale_action(const AttitudeCommand& cmd, double mass) const {
+  const double tilt = flight_.max_tilt;
   const auto rp = tilt_to_square(cmd.roll / tilt, cmd.pitch / tilt);
-  return {static_cast<float>(rp[0]), static_cast<float>(rp[1]),
-          static_cast<float>(thrust_action(cmd.thrust))};
+  return {static_cast<float>(rp[0]), static_cast<float>(rp[1]), static_cast<float>(thrust_action(cmd.thrust, mass))};
 }
 
 Vec3 EnvModel::sample_in_box(const config::Box& b, Rng& rng) const {
@@ -215,12 +200,43 @@ EpisodeConditions EnvModel::sample_conditions(const config::Stage& st, const Res
   return c;
 }
 
+// The plant's deviations from the model, each drawn only when sim.plant sets its range (and it
+// is not a single value), in a fixed order, so that configs without them keep their streams.
+PlantInstance EnvModel::sample_plant(Rng& rng) const {
+  PlantInstance p;
+  if (!cfg_.sim().has_plant()) return p;
+  const config::Plant& pl = cfg_.sim().plant();
+  if (pl.has_attitude_response()) p.attitude_p = 1.0 / sample(pl.attitude_response(), rng);
+  if (pl.has_motor_time_constant()) p.motor_time_constant = sample(pl.motor_time_constant(), rng);
+  if (pl.has_command_latency()) {
+    const auto lo = static_cast<int>(pl.command_latency().lo()), hi = static_cast<int>(pl.command_latency().hi());
+    p.command_latency = lo == hi ? lo : lo + static_cast<int>(rng.uniform_index(static_cast<std::uint64_t>(hi - lo + 1)));
+  }
+  if (pl.has_observation_latency()) {
+    const double h = dt() / vehicle_->substeps();
+    p.observation_latency = static_cast<int>(std::lround(sample(pl.observation_latency(), rng) / h));
+  }
+  if (pl.has_thrust_coeff_scale()) p.thrust_scale = sample(pl.thrust_coeff_scale(), rng);
+  if (pl.has_torque_coeff_scale()) p.torque_scale = sample(pl.torque_coeff_scale(), rng);
+  if (pl.has_inertia_scale()) p.inertia_scale = sample(pl.inertia_scale(), rng);
+  if (pl.has_mass_scale()) p.mass_scale = sample(pl.mass_scale(), rng);
+  if (pl.has_com_offset()) {
+    const double r = sample(pl.com_offset(), rng), phi = rng.uniform(0.0, 2.0 * std::numbers::pi);
+    p.com_x = r * std::cos(phi);
+    p.com_y = r * std::sin(phi);
+  }
+  if (pl.has_yaw_torque()) p.yaw_torque = sample(pl.yaw_torque(), rng) * (rng.uniform01() < 0.5 ? -1.0 : 1.0);
+  if (pl.has_initial_yaw()) p.initial_yaw = sample(pl.initial_yaw(), rng);
+  return p;
+}
+
 void EnvModel::reset(int stage_index, const ResetOptions& opt, EnvState& s, Rng& rng) const {
   const config::Stage& st = stage(stage_index);
   s = EnvState{};
   s.stage = stage_index;
   s.test_mode = opt.test_mode;
   s.cond = sample_conditions(st, opt, rng);
+  s.plant = sample_plant(rng);
   s.payload = s.cond.payload;
   s.mass = dry_mass() + s.payload;
   s.segment_start = s.cond.start;
@@ -228,12 +244,18 @@ void EnvModel::reset(int stage_index, const ResetOptions& opt, EnvState& s, Rng&
   // Gusts start from their stationary distribution.
   const double g = st.wind().gust_std();
   for (int i = 0; i < 3; ++i) s.gust[i] = g > 0 ? g * (i == 2 ? st.wind().gust_vertical_fraction() : 1.0) * rng.normal() : 0.0;
-  vehicle_->reset(s.cond.start, 0.0, dry_mass() + s.payload, s.vehicle);
+  // At rest with the rotors at the model's hover for the model's mass: a vehicle that differs
+  // from the model starts to drift as it would leaving a hand.
+  vehicle_->reset(s.cond.start, s.plant.initial_yaw, s.mass, s.vehicle);
   s.vehicle.velocity = s.cond.start_velocity;
-  // The starting action is the hover command, so "last action" is meaningful from step 0.
+  s.measured = s.vehicle;
+  // The controller starts from the hover command: the history and every pending command hold it.
+  skyforge_fc_reset(&flight_, &s.flight, s.mass);
   AttitudeCommand hover;
-  hover.thrust = (dry_mass() + s.payload) * cfg_.sim().gravity();
-  const auto a = unscale_action(hover);
+  hover.thrust = s.mass * cfg_.sim().gravity();
+  hover.yaw = s.plant.initial_yaw;
+  s.pending.fill(hover);
+  const auto a = unscale_action(hover, s.mass);
   for (int i = 0; i < kActionDim; ++i) s.last_action[i] = a[i];
 }
 
@@ -304,7 +326,8 @@ EnvModel::StepLoad EnvModel::step_load(const config::Stage& st, double dt, EnvSt
   StepLoad load;
   StepInputs& in = load.inputs;
   in.payload = s.payload;
-  in.mass = dry_mass() + s.payload;
+  in.mass = dry_mass() * s.plant.mass_scale + s.payload;
+  in.plant = &s.plant;
   in.wind = s.cond.steady_wind + s.gust;
   const bool started = st.extrude_from_first_waypoint()
                            ? (s.cond.waypoints.size() == 1 || s.waypoint_index >= 1)
@@ -320,9 +343,11 @@ EnvModel::StepLoad EnvModel::step_load(const config::Stage& st, double dt, EnvSt
 
 // The step's reward before its events (the waypoint and success bonuses, the crash penalty):
 // the shaping terms, then the costs on overspeed, on the action's rate of change, on speed near
-// the target (what makes a policy settle instead of orbit) and on tilt, each when weighted.
+// the target (what makes a policy settle instead of orbit), on tilt and on the roll and pitch
+// rates, each when weighted.
 double EnvModel::step_reward(const config::Reward& rw, const EnvState& s, const Vec3& p_prev, const Vec3& target,
-                             double d, double speed, std::span<const float> action, double action_rate2) const {
+                             double d, double speed, std::span<const float> action,
+                             double action_rate2) const {
   double reward = shaping_reward(s.stage, p_prev, s.vehicle.position, target, s.segment_start);
   const double cruise = cfg_.env().cruise_speed();
   if (rw.w_overspeed() > 0 && cruise > 0 && speed > cruise) reward -= rw.w_overspeed() * (speed - cruise) * (speed - cruise);
@@ -335,6 +360,10 @@ double EnvModel::step_reward(const config::Reward& rw, const EnvState& s, const 
     const auto c = clamp_action(action);
     reward -= rw.w_tilt() * (c[0] * c[0] + c[1] * c[1]);
   }
+  if (rw.w_body_rate() > 0) {
+    const Vec3& w = s.vehicle.rates;
+    reward -= rw.w_body_rate() * (w.x() * w.x() + w.y() * w.y());
+  }
   return reward;
 }
 
@@ -345,6 +374,17 @@ double EnvModel::step_reward(const config::Reward& rw, const EnvState& s, const 
 void EnvModel::track_arrival(const config::Reward& rw, const Vec3& target, double d, double speed, StepResult& res,
                              EnvState& s) const {
   const auto& task = cfg_.env().task();
+  if (s.succeeded && s.settle_steps < settle_steps_) {
+    // The settle window after the last waypoint: its mean distance is the settled error.
+    s.settle_sum += d;
+    if (++s.settle_steps == settle_steps_) {
+      s.settled_error = s.settle_sum / settle_steps_;
+      res.settled_error = s.settled_error;
+      res.crossing_error = s.crossing_error;
+      if (!task.hold_after_success() || s.test_mode) res.end = EpisodeEnd::kSuccess;
+    }
+    return;
+  }
   if (d <= task.success_tolerance() && speed < task.success_speed()) {
     if (s.hold_steps == 0) s.hold_entry_distance = d;
     ++s.hold_steps;
@@ -366,7 +406,9 @@ void EnvModel::track_arrival(const config::Reward& rw, const Vec3& target, doubl
       s.waypoint_index = s.cond.waypoints.size() - 1;  // keep tracking the last one
       s.succeeded = true;
       s.settled_error = res.settled_error;
-      if (!task.hold_after_success() || s.test_mode) res.end = EpisodeEnd::kSuccess;
+      s.crossing_error = res.crossing_error;
+      const bool ends = (!task.hold_after_success() || s.test_mode) && settle_steps_ == 0;
+      if (ends) res.end = EpisodeEnd::kSuccess;
     }
   }
 }
@@ -383,7 +425,10 @@ void EnvModel::check_failure_or_time_limit(const config::Reward& rw, const EnvSt
   else if (!std::isfinite(d_now)) res.end = EpisodeEnd::kOutOfRange;  // numerical blow-up
   else if (s.time >= s.time_limit - 1e-9) res.end = s.succeeded ? EpisodeEnd::kSuccess : EpisodeEnd::kTimeLimit;
   if (res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange) res.reward -= rw.crash_penalty();
-  if (res.end == EpisodeEnd::kSuccess) res.settled_error = s.settled_error;  // held on to the time limit
+  if (res.end == EpisodeEnd::kSuccess) {  // held on to the time limit (a settle window cut short by it counts)
+    res.settled_error = s.settle_steps > 0 ? s.settle_sum / s.settle_steps : s.settled_error;
+    res.crossing_error = s.crossing_error;
+  }
 }
 
 StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) const {
@@ -391,16 +436,24 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
   const config::Stage& st = stage(s.stage);
   const double dt = vehicle_->dt();
 
-  // What the vehicle model integrates over dt: the command (scale_action maps the clamped action
-  // to it, the speed governor bounds it), the wind with this step's gusts, the mass and the
-  // deposition's reaction force.
+  // The flight command for the action, computed from the observation it was taken on; kept in
+  // the observed history, and flown after the plant's command latency.
   const AttitudeCommand cmd = command(action, s);
+  const double flown[4] = {cmd.roll, cmd.pitch, 0.0, cmd.thrust};
+  skyforge_fc_record(&flight_, &s.flight, flown, s.mass);
   const double action_rate2 = record_action(action, s);
+  for (int k = kMaxCommandDelay; k > 0; --k) s.pending[static_cast<std::size_t>(k)] = s.pending[static_cast<std::size_t>(k - 1)];
+  s.pending[0] = cmd;
+  const AttitudeCommand& applied = s.pending[static_cast<std::size_t>(std::min(s.plant.command_latency, kMaxCommandDelay))];
+
+  // What the vehicle model integrates over dt: the wind with this step's gusts, the mass and
+  // the deposition's reaction force.
   advance_gusts(st.wind(), dt, s.gust, rng);
   const StepLoad load = step_load(st, dt, s);
 
   const Vec3 p_prev = s.vehicle.position;
-  vehicle_->step(cmd, load.inputs, s.vehicle);
+  vehicle_->step(applied, load.inputs, s.vehicle, StepProbe{s.plant.observation_latency, &s.measured});
+  if (s.plant.observation_latency <= 0) s.measured = s.vehicle;
   s.payload -= load.extruded;
   s.mass = dry_mass() + s.payload;
   s.time += dt;
@@ -421,30 +474,22 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
   return res;
 }
 
-namespace {
-
-// Observation from a (possibly noise-corrupted) measured state, in the full 16 layout.
-std::array<double, kMaxObsDim> observation_of(const Vec3& acc, const Vec3& pos, const Vec3& vel,
-                                              const Vec3& euler, const Vec3& target,
-                                              const std::array<double, kActionDim>& last, double fine_scale) {
-  const Vec3 d = target - pos;
-  return {acc.x(), acc.y(), acc.z(), d.x(), d.y(), d.z(), vel.x(), vel.y(), vel.z(),
-          euler[0], euler[1], euler[2], pos.z(), last[0], last[1], last[2],
-          std::tanh(d.x() / fine_scale), std::tanh(d.y() / fine_scale), std::tanh(d.z() / fine_scale)};
+void EnvModel::observation_of(const Vec3& acc, const Vec3& pos, const Vec3& vel, const Vec3& euler, const Vec3& target,
+                              double mass, skyforge_fc_state& flight, std::span<float> out) const {
+  skyforge_fc_observe(&flight_, &flight, pos.data(), vel.data(), acc.data(), euler.data(), target.data(), mass,
+                      out.data());
 }
-
-}  // namespace
 
 void EnvModel::observe_true(const EnvState& s, std::span<float> out) const {
   const VehicleState& v = s.vehicle;
-  const auto full = observation_of(v.acceleration, v.position, v.velocity, v.euler, s.cond.waypoints[s.waypoint_index],
-                                   s.last_action, cfg_.env().fine_error_scale());
-  select(full, out);
+  skyforge_fc_state flight = s.flight;
+  observation_of(v.acceleration, v.position, v.velocity, v.euler, s.cond.waypoints[s.waypoint_index], s.mass, flight,
+                 out);
 }
 
-void EnvModel::observe(const EnvState& s, Rng& rng, std::span<float> out) const {
+void EnvModel::observe(EnvState& s, Rng& rng, std::span<float> out) const {
   const config::Stage& st = stage(s.stage);
-  const VehicleState& v = s.vehicle;
+  const VehicleState& v = s.measured;
   // Uniform noise on each measured quantity (not on derived ones separately): the position
   // error and the height share the position measurement's noise, as a real sensor would.
   auto noisy = [&rng](const Vec3& x, double w) {
@@ -453,17 +498,12 @@ void EnvModel::observe(const EnvState& s, Rng& rng, std::span<float> out) const 
     for (int i = 0; i < 3; ++i) y[i] += rng.uniform(-w, w);
     return y;
   };
-  const Vec3 acc = observe_accel_ ? noisy(v.acceleration, st.noise_accel()) : v.acceleration;
+  const Vec3 acc = observes_acceleration() ? noisy(v.acceleration, st.noise_accel()) : v.acceleration;
   const Vec3 pos = noisy(v.position, st.noise_position());
   const Vec3 vel = noisy(v.velocity, st.noise_velocity());
   const Vec3 euler = noisy(v.euler, st.noise_attitude());
-  const auto full =
-      observation_of(acc, pos, vel, euler, s.cond.waypoints[s.waypoint_index], s.last_action, cfg_.env().fine_error_scale());
-  select(full, out);
-}
-
-void EnvModel::select(const std::array<double, kMaxObsDim>& full, std::span<float> out) const {
-  for (std::size_t i = 0; i < layout_.size(); ++i) out[i] = static_cast<float>(full[static_cast<std::size_t>(layout_[i])]);
+  observation_of(acc, pos, vel, euler, s.cond.waypoints[s.waypoint_index], s.mass, s.flight, out);
+  std::copy(out.begin(), out.begin() + obs_dim_, s.obs.begin());
 }
 
 void EnvModel::normalize(std::span<float> obs) const {

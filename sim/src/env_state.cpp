@@ -12,23 +12,42 @@ namespace skyforge::sim {
 namespace {
 
 template <class F>
-void visit(EnvState& s, F&& f) {
-  VehicleState& v = s.vehicle;
+void visit_vehicle(VehicleState& v, F& f) {
   f(v.position), f(v.velocity), f(v.acceleration), f(v.attitude), f(v.euler), f(v.rates), f(v.thrust);
   for (double& w : v.motor_omega) f(w);
   for (double& p : v.motor_pwm) f(p);
+  f(v.rate_integral), f(v.rate_prev);
+}
+
+template <class F>
+void visit(EnvState& s, F&& f) {
+  visit_vehicle(s.vehicle, f);
   EpisodeConditions& c = s.cond;
   f(c.start), f(c.start_velocity), f(c.payload), f(c.extrude), f(c.extrude_start_time), f(c.steady_wind);
+  PlantInstance& p = s.plant;
+  f(p.attitude_p), f(p.motor_time_constant), f(p.command_latency), f(p.observation_latency), f(p.thrust_scale),
+      f(p.torque_scale), f(p.inertia_scale), f(p.mass_scale), f(p.com_x), f(p.com_y), f(p.yaw_torque),
+      f(p.initial_yaw);
   f(s.stage), f(s.waypoint_index), f(s.segment_start), f(s.time), f(s.time_limit), f(s.payload), f(s.mass),
       f(s.extruding), f(s.gust), f(s.last_force);
   for (double& a : s.last_action) f(a);
+  f(s.flight.started), f(s.flight.yaw_setpoint);
+  for (auto& h : s.flight.history)
+    for (double& x : h) f(x);
+  for (double& x : s.flight.disturbance) f(x);
+  f(s.flight.thrust_root);
+  for (float& o : s.obs) f(o);
+  for (AttitudeCommand& q : s.pending) f(q.roll), f(q.pitch), f(q.yaw_rate), f(q.thrust), f(q.yaw);
+  visit_vehicle(s.measured, f);
   f(s.hold_steps), f(s.hold_distance_sum), f(s.hold_entry_distance), f(s.test_mode), f(s.succeeded), f(s.settled_error);
+  f(s.crossing_error), f(s.settle_steps), f(s.settle_sum);
   f(s.episode_return), f(s.steps), f(s.end);
 }
 
 struct Writer {
   config::EnvRecord* out;
   void operator()(double& x) const { out->add_values(x); }
+  void operator()(float& x) const { out->add_values(static_cast<double>(x)); }
   void operator()(bool& x) const { out->add_values(x ? 1.0 : 0.0); }
   void operator()(int& x) const { out->add_values(static_cast<double>(x)); }
   void operator()(std::size_t& x) const { out->add_values(static_cast<double>(x)); }
@@ -51,6 +70,7 @@ struct Reader {
     return v;
   }
   void operator()(double& x) const { x = next(); }
+  void operator()(float& x) const { x = static_cast<float>(next()); }
   void operator()(bool& x) const { x = whole(next(), 0, 1) != 0.0; }
   void operator()(int& x) const { x = static_cast<int>(whole(next(), 0, 1e9)); }
   void operator()(std::size_t& x) const { x = static_cast<std::size_t>(whole(next(), 0, 1e9)); }

@@ -67,8 +67,10 @@ void GuidanceModel::reset(const Vec3& position, double yaw, double mass, Vehicle
   s.thrust = std::min(mass * gravity_, max_thrust_);
 }
 
-void GuidanceModel::step(const AttitudeCommand& cmd, const StepInputs& in, VehicleState& s) const {
-  const double thrust_c = std::clamp(cmd.thrust, 0.0, max_thrust_);
+void GuidanceModel::step(const AttitudeCommand& cmd, const StepInputs& in, VehicleState& s,
+                         const StepProbe& probe) const {
+  const double thrust_scale = in.plant ? in.plant->thrust_scale : 1.0;
+  const double thrust_c = std::clamp(cmd.thrust, 0.0, max_thrust_) * thrust_scale;
   const double inv_m = 1.0 / in.mass;
   const Vec3 g(0.0, 0.0, -gravity_);
 
@@ -99,6 +101,7 @@ void GuidanceModel::step(const AttitudeCommand& cmd, const StepInputs& in, Vehic
   const double dv_gain = (1.0 - full_.thrust_decay) / k_t;      // integral of exp(-k t) over h
   const double dp_gain = h_ / k_t - dv_gain / k_t;               // double integral over h
 
+  if (probe.out && probe.substeps_before_end >= substeps_) *probe.out = s;  // a whole period old
   Inner x{s.euler[0], s.rates[0], s.euler[1], s.rates[1], s.euler[2], s.rates[2], s.thrust};
   Vec3 p = s.position, v = s.velocity;
   for (int k = 0; k < substeps_; ++k) {
@@ -116,6 +119,17 @@ void GuidanceModel::step(const AttitudeCommand& cmd, const StepInputs& in, Vehic
     p += (h_ / 6.0) * (k1p + 2.0 * k2p + 2.0 * k3p + k4p) + dp_gain * transient;
     v += (h_ / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v) + dv_gain * transient;
     x = x1;
+    if (probe.out && probe.substeps_before_end > 0 && k + 1 == substeps_ - probe.substeps_before_end) {
+      VehicleState& o = *probe.out;
+      o = s;
+      o.position = p;
+      o.velocity = v;
+      o.euler = Vec3(x.roll, x.pitch, x.yaw);
+      o.rates = Vec3(x.roll_dot, x.pitch_dot, x.yaw_dot);
+      o.thrust = x.thrust;
+      o.attitude = quat_from_euler(x.roll, x.pitch, x.yaw);
+      o.acceleration = accel(x, x.thrust, v);
+    }
   }
   s.position = p;
   s.velocity = v;

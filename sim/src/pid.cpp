@@ -3,14 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
-#include "skyforge/sim/speed_governor.h"
 
 namespace skyforge::sim {
 
 double speed_setpoint_limit(const config::Pid& cfg, const EnvModel& model) {
   const double cruise = model.config().env().cruise_speed();
   if (!(cruise > 0)) return cfg.max_speed();
-  const double bound = model.speed_governor().active() ? kGovernorHeadroom * cruise : cruise;
+  const double bound = model.flight().max_speed > 0.0 ? kGovernorHeadroom * cruise : cruise;
   return std::min(cfg.max_speed(), bound);
 }
 
@@ -20,7 +19,10 @@ PidController::PidController(const config::Pid& cfg, const EnvModel& model)
       mass_(cfg.nominal_mass() > 0 ? cfg.nominal_mass() : model.dry_mass()),
       g_(model.config().sim().gravity()),
       dt_(model.dt()),
-      offset_(model.observes_acceleration() ? 0 : 3),
+      ax_(model.obs_index(kObsAx)),
+      dx_(model.obs_index(kObsDx)),
+      vx_(model.obs_index(kObsVx)),
+      yaw_(model.obs_index(kObsYaw)),
       max_tilt_(std::min(cfg.max_tilt(), model.config().env().max_tilt_command())),
       max_speed_(speed_setpoint_limit(cfg, model)),
       max_thrust_(model.config().env().max_thrust_command()),
@@ -36,14 +38,15 @@ void PidController::reset() {
 }
 
 std::array<float, kActionDim> PidController::act(std::span<const float> obs) {
-  auto at = [&](int full_index) { return static_cast<double>(obs[full_index - offset_]); };
-  const Vec3 e(at(kObsDx), at(kObsDy), at(kObsDz));
-  const Vec3 v(at(kObsVx), at(kObsVy), at(kObsVz));
-  const double yaw = at(kObsYaw);
+  auto vec = [&](int at) { return Vec3(obs[static_cast<std::size_t>(at)], obs[static_cast<std::size_t>(at) + 1],
+                                       obs[static_cast<std::size_t>(at) + 2]); };
+  const Vec3 e = vec(dx_);
+  const Vec3 v = vec(vx_);
+  const double yaw = yaw_ >= 0 ? static_cast<double>(obs[static_cast<std::size_t>(yaw_)]) : 0.0;
 
   // Mass estimate from the last step's vertical thrust and the measured vertical acceleration.
   if (estimate_ && !first_) {
-    const double az_g = at(kObsAz) + g_;
+    const double az_g = static_cast<double>(obs[static_cast<std::size_t>(ax_) + 2]) + g_;
     if (az_g > 0.3 * g_) {
       const double m_meas = std::clamp(last_vertical_thrust_ / az_g, mass_, mass_ + cfg_.max_extra_mass());
       m_hat_ += std::min(1.0, dt_ / cfg_.mass_estimate_time_constant()) * (m_meas - m_hat_);
@@ -70,16 +73,26 @@ std::array<float, kActionDim> PidController::act(std::span<const float> obs) {
     a.x() *= cfg_.max_accel() / a_xy;
     a.y() *= cfg_.max_accel() / a_xy;
   }
+  if (model_.flight().action_space == SKYFORGE_FC_ACTION_ACCELERATION) {
+    // The flight command turns a desired acceleration into thrust against its disturbance
+    // estimate (gravity, the mass, the wind): ask for the acceleration itself.
+    const skyforge_fc_params& fp = model_.flight();
+    const auto rp = model_.tilt_to_square(-a.y() / fp.max_accel_xy, a.x() / fp.max_accel_xy);
+    return {static_cast<float>(rp[0]), static_cast<float>(rp[1]),
+            static_cast<float>(std::clamp(a.z() / fp.max_accel_z, -1.0, 1.0))};
+  }
   Vec3 f = m_hat_ * (a + Vec3(0, 0, g_));
   // Never ask for downward thrust; keep the tilt within max_tilt and the thrust within the
   // airframe's by shrinking the horizontal part (height first).
   f.z() = std::clamp(f.z(), 0.05 * m_hat_ * g_, max_thrust_);
-  limit_horizontal(f, max_tilt_, max_thrust_);
+  skyforge_fc_limit_horizontal(f.data(), max_tilt_, max_thrust_);
   last_vertical_thrust_ = f.z();
 
-  // Body z along f at the current yaw.
-  const AttitudeCommand cmd = attitude_for_thrust(f, yaw);
-  return model_.unscale_action(cmd);
+  // Body z along f at the current yaw (the command frame's heading).
+  AttitudeCommand cmd;
+  skyforge_fc_attitude_for(f.data(), yaw, &cmd.roll, &cmd.pitch);
+  cmd.thrust = f.norm();
+  return model_.unscale_action(cmd, model_.dry_mass());
 }
 
 }  // namespace skyforge::sim

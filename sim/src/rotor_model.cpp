@@ -49,6 +49,8 @@ struct Dynamics {
   double d;      // rotor offset along body x and y, L / sqrt 2
   double yaw_k;  // rotor drag torque per newton of thrust, km / kf
   double ixx, iyy, izz, inv_ixx, inv_iyy, inv_izz;
+  double com_x, com_y;  // centre of mass in body x, y, m
+  double yaw_torque;    // N m about body z
   std::array<double, 4> w_cmd;  // rotor speed commands held over the substep
 
   void derivative(const StateVec& s, StateVec& ds) const {
@@ -66,10 +68,12 @@ struct Dynamics {
     // tau_y = -sum x_i f_i, tau_z = km/kf (f_2 + f_3 - f_0 - f_1). Written as differences of
     // pair sums, so equal rotors give exactly zero torque whatever the compiler contracts
     // into FMAs (otherwise rounding residues of 1e-21 N m appear, e.g. in a level free fall).
+    // A centre of mass at c = (com_x, com_y, 0) moves every lever arm by -c: the thrust adds
+    // (-com_y T, com_x T) (zero, so no rounding residue, when c is).
     const double thrust = (f[0] + f[1]) + (f[2] + f[3]);
-    const double tau_x = d * ((f[1] + f[2]) - (f[0] + f[3]));
-    const double tau_y = d * ((f[1] + f[3]) - (f[0] + f[2]));
-    const double tau_z = yaw_k * ((f[2] + f[3]) - (f[0] + f[1]));
+    const double tau_x = d * ((f[1] + f[2]) - (f[0] + f[3])) - com_y * thrust;
+    const double tau_y = d * ((f[1] + f[3]) - (f[0] + f[2])) + com_x * thrust;
+    const double tau_z = yaw_k * ((f[2] + f[3]) - (f[0] + f[1])) + yaw_torque;
 
     for (int i = 0; i < 3; ++i) ds[kPos + i] = s[kVel + i];
     lin.accel(q, thrust, &s[kVel], &ds[kVel]);
@@ -91,12 +95,6 @@ struct Dynamics {
 // out = a + c b, elementwise over the state.
 inline void axpy(const StateVec& a, double c, const StateVec& b, StateVec& out) {
   for (int i = 0; i < kDim; ++i) out[i] = a[i] + c * b[i];
-}
-
-// Yaw (ZYX) of a unit quaternion; the same formula as euler_from_quat, without roll and pitch.
-inline double yaw_of(const Quat& q) {
-  return std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()),
-                    1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
 }
 
 // Desaturation of the mixer's per-rotor thrusts when one leaves [f_min, f_max], priorities
@@ -155,7 +153,6 @@ RotorModel::RotorModel(const config::Sim& cfg)
       w_max_(cfg.airframe().rotor().omega_max()) {
   const config::RotorModel& r = airframe_.rotor();
   inertia_ = Vec3(r.ixx(), r.iyy(), r.izz());
-  inertia_inv_ = inertia_.cwiseInverse();
   max_thrust_ = 4.0 * kf_ * w_max_ * w_max_;
 
   // PX4 quad-X: 0 front-right CCW, 1 back-left CCW, 2 front-left CW, 3 back-right CW.
@@ -190,25 +187,48 @@ void RotorModel::reset(const Vec3& position, double yaw, double mass, VehicleSta
   s.thrust = std::clamp(mass * gravity_, 4.0 * kf_ * w_min_ * w_min_, max_thrust_);
 }
 
-// `mass` is unused: the loop shapes angular acceleration only and the collective is commanded
-// in newtons.
-std::array<double, 4> RotorModel::control(const AttitudeCommand& cmd, double /*mass*/,
-                                          const VehicleState& s) const {
+Vec3 RotorModel::rate_setpoint(const AttitudeCommand& cmd, const Quat& q, double attitude_p) const {
   const config::RotorModel& g = airframe_.rotor();
-  const Quat& q = s.attitude;
+  Quat qd = quat_from_euler(cmd.roll, cmd.pitch, cmd.yaw);
+  // Tilt first: the shortest rotation (in the world) taking the body z axis onto the desired
+  // one, applied to the present attitude, gives the attitude with the desired tilt and about the
+  // present yaw; the yaw still to go is then scaled by yaw_weight. (A tilt of nearly 180 degrees
+  // has no shortest rotation: the full desired attitude is used.)
+  const Vec3 e_z = q * Vec3::UnitZ(), e_z_d = qd * Vec3::UnitZ();
+  Quat qd_red = Quat::FromTwoVectors(e_z, e_z_d);
+  if (std::abs(qd_red.x()) > 1.0 - 1e-5 || std::abs(qd_red.y()) > 1.0 - 1e-5) {
+    qd_red = qd;
+  } else {
+    qd_red = qd_red * q;
+  }
+  Quat q_mix = qd_red.conjugate() * qd;
+  if (q_mix.w() < 0.0) q_mix.coeffs() = -q_mix.coeffs();
+  const double yw = g.yaw_weight();
+  const double mw = std::clamp(q_mix.w(), -1.0, 1.0), mz = std::clamp(q_mix.z(), -1.0, 1.0);
+  qd = qd_red * Quat(std::cos(yw * std::acos(mw)), 0.0, 0.0, std::sin(yw * std::asin(mz)));
+  Quat qe = q.conjugate() * qd;
+  if (qe.w() < 0.0) qe.coeffs() = -qe.coeffs();  // the shorter way round
+  const Vec3 e = 2.0 * qe.vec();
+  const double yaw_gain = yw > 1e-4 ? g.yaw_p() / yw : 0.0;
+  const double rp = g.max_rate_rp(), ry = g.max_rate_yaw();
+  return {std::clamp(attitude_p * e.x(), -rp, rp), std::clamp(attitude_p * e.y(), -rp, rp),
+          std::clamp(yaw_gain * e.z(), -ry, ry)};
+}
+
+std::array<double, 4> RotorModel::control(const AttitudeCommand& cmd, double attitude_p, double h,
+                                          VehicleState& s) const {
+  const config::RotorModel& g = airframe_.rotor();
   const Vec3& omega = s.rates;
+  const Vec3 e = rate_setpoint(cmd, s.attitude, attitude_p) - omega;
 
-  // Attitude error as a body-frame rotation from the current to the desired attitude (the
-  // desired one keeps the current yaw); 2 vec(q_e) ~ rotation vector for small errors.
-  const Quat q_d = quat_from_euler(cmd.roll, cmd.pitch, yaw_of(q));
-  Quat q_e = q.conjugate() * q_d;
-  if (q_e.w() < 0.0) q_e.coeffs() = -q_e.coeffs();  // the shorter way round
-  const Vec3 e = 2.0 * q_e.vec();
-
-  const Vec3 alpha(g.att_kp() * e.x() - g.att_kd() * omega.x(),
-                   g.att_kp() * e.y() - g.att_kd() * omega.y(),
-                   g.yaw_rate_kp() * (cmd.yaw_rate - omega.z()));
-  const Vec3 tau = inertia_.cwiseProduct(alpha) + omega.cross(inertia_.cwiseProduct(omega));
+  // Rate PID: the integral's contribution bounded per axis, the derivative on the measured rates
+  // (as PX4's, so a setpoint step gives no derivative kick).
+  const double lim = g.rate_i_limit();
+  s.rate_integral = (s.rate_integral + g.rate_ki() * h * e).cwiseMax(-lim).cwiseMin(lim);
+  const Vec3 omega_dot = (omega - s.rate_prev) / h;
+  s.rate_prev = omega;
+  const Vec3 alpha = g.rate_kp() * e + s.rate_integral - g.rate_kd() * omega_dot;
+  const Vec3 tau = inertia_.cwiseProduct(alpha);
   const double collective = std::clamp(cmd.thrust, 0.0, max_thrust_);
 
   // Per-rotor thrusts split into collective, roll/pitch and yaw parts.
@@ -241,17 +261,24 @@ std::array<double, 4> RotorModel::control(const AttitudeCommand& cmd, double /*m
 
 void RotorModel::substep(const std::array<double, 4>& pwm, const StepInputs& in, const Vec3& inertia, double h,
                          VehicleState& s) const {
+  const PlantInstance nominal;
+  const PlantInstance& pl = in.plant ? *in.plant : nominal;
+  const double kf = kf_ * pl.thrust_scale, km = km_ * pl.torque_scale;
+  const double tau_m = pl.motor_time_constant > 0.0 ? pl.motor_time_constant : tau_m_;
   const Dynamics dyn{LinearParams(airframe_, in, gravity_),
-                     kf_,
-                     1.0 / tau_m_,
+                     kf,
+                     1.0 / tau_m,
                      rotor_x_[2],  // front-left rotor: (+d, +d)
-                     km_ / kf_,
+                     km / kf,
                      inertia.x(),
                      inertia.y(),
                      inertia.z(),
                      1.0 / inertia.x(),
                      1.0 / inertia.y(),
                      1.0 / inertia.z(),
+                     pl.com_x,
+                     pl.com_y,
+                     pl.yaw_torque,
                      {w_min_ + pwm[0] * (w_max_ - w_min_), w_min_ + pwm[1] * (w_max_ - w_min_),
                       w_min_ + pwm[2] * (w_max_ - w_min_), w_min_ + pwm[3] * (w_max_ - w_min_)}};
 
@@ -296,23 +323,43 @@ void RotorModel::substep(const std::array<double, 4>& pwm, const StepInputs& in,
   for (int i = 0; i < 4; ++i) s.motor_omega[i] = x1[kRotor + i];
 }
 
-void RotorModel::step(const AttitudeCommand& cmd, const StepInputs& in, VehicleState& s) const {
-  const double h = dt_ / substeps_;
-  // The body carries the payload: its inertia adds to the airframe's (the attitude controller
-  // does not know it and keeps shaping torques for the dry airframe).
-  const Vec3 inertia = inertia_ + payload_inertia(airframe_, in.payload);
-  std::array<double, 4> pwm = s.motor_pwm;
-  for (int k = 0; k < substeps_; ++k) {
-    pwm = control(cmd, in.mass, s);
-    substep(pwm, in, inertia, h, s);
-  }
+namespace {
+
+// Collective thrust, Euler angles and the kinematic acceleration of a state just integrated.
+void finish_state(const config::Airframe& a, const StepInputs& in, double g, double kf, VehicleState& s) {
   double thrust = 0.0;
-  for (const double w : s.motor_omega) thrust += kf_ * w * w;
+  for (const double w : s.motor_omega) thrust += kf * w * w;
   s.euler = euler_from_quat(s.attitude);
   s.thrust = thrust;
-  s.motor_pwm = pwm;
   const double q[4] = {s.attitude.w(), s.attitude.x(), s.attitude.y(), s.attitude.z()};
-  LinearParams(airframe_, in, gravity_).accel(q, thrust, s.velocity.data(), s.acceleration.data());
+  LinearParams(a, in, g).accel(q, thrust, s.velocity.data(), s.acceleration.data());
+}
+
+}  // namespace
+
+void RotorModel::step(const AttitudeCommand& cmd, const StepInputs& in, VehicleState& s,
+                      const StepProbe& probe) const {
+  const double h = dt_ / substeps_;
+  const PlantInstance nominal;
+  const PlantInstance& pl = in.plant ? *in.plant : nominal;
+  const double attitude_p = pl.attitude_p > 0.0 ? pl.attitude_p : airframe_.rotor().att_p();
+  // The body carries the payload: its inertia adds to the airframe's (the flight stack does not
+  // know it and keeps shaping torques for the modelled airframe).
+  const Vec3 inertia = inertia_ * pl.inertia_scale + payload_inertia(airframe_, in.payload);
+  const double kf = kf_ * pl.thrust_scale;
+  if (probe.out && probe.substeps_before_end >= substeps_) *probe.out = s;  // a whole period old
+  std::array<double, 4> pwm = s.motor_pwm;
+  for (int k = 0; k < substeps_; ++k) {
+    pwm = control(cmd, attitude_p, h, s);
+    substep(pwm, in, inertia, h, s);
+    if (probe.out && probe.substeps_before_end > 0 && k + 1 == substeps_ - probe.substeps_before_end) {
+      *probe.out = s;
+      probe.out->motor_pwm = pwm;
+      finish_state(airframe_, in, gravity_, kf, *probe.out);
+    }
+  }
+  s.motor_pwm = pwm;
+  finish_state(airframe_, in, gravity_, kf, s);
 }
 
 }  // namespace skyforge::sim

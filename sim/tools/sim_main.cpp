@@ -151,9 +151,11 @@ class Pilot {
     if (kind_ == "pid") {
       a = pid_.act(env.observation());
     } else if (kind_ == "hover") {
+      // Zero acceleration against the disturbance estimate, or the hover attitude command.
       skyforge::sim::AttitudeCommand hover;
       hover.thrust = env.state().mass * cfg_.sim().gravity();
-      a = model_.unscale_action(hover);
+      a = model_.flight().action_space == SKYFORGE_FC_ACTION_ACCELERATION ? std::array<float, 3>{0, 0, 0}
+                                                                         : model_.unscale_action(hover, env.state().mass);
     } else {
       if (k_ >= actions_.size()) return false;
       a = actions_[k_++];

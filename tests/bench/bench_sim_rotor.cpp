@@ -49,7 +49,7 @@ void BM_rotor_control_and_substep(benchmark::State& bs) {
   const AttitudeCommand cmd = f.command();
   const double h = f.model.dt() / f.model.substeps();
   for (auto _ : bs) {
-    const std::array<double, 4> pwm = f.model.control(cmd, f.mass, f.state);
+    const std::array<double, 4> pwm = f.model.control(cmd, 6.5, h, f.state);
     f.model.substep(pwm, f.in, h, f.state);
     benchmark::DoNotOptimize(f.state);
   }

@@ -74,14 +74,14 @@ TEST(Config, DefaultArmIsSkyforge) {
   EXPECT_EQ(e.env().tilt_limit(), config::Env::DISC);
   EXPECT_DOUBLE_EQ(e.env().max_thrust_command(), 3.5);
   EXPECT_DOUBLE_EQ(e.env().cruise_speed(), 2.0);
-  // The last action observed: 13 + 3 observations (10 + 3 without accelerations), and 3 more
-  // with the fine-scale error.
-  EXPECT_TRUE(e.env().observe_last_action());
-  const int fine = e.env().observe_fine_error() ? 3 : 0;
-  EXPECT_EQ(observation_dim(e.env()), 16 + fine);
+  // The heading frame (no yaw): a, d, v, tilt, z (12), the last two flown commands (6), the
+  // fine-scale error (3) and the disturbance estimate (3, only with the accelerations).
+  EXPECT_EQ(e.env().frame(), config::Env::HEADING);
+  EXPECT_EQ(e.env().command_history(), 2u);
+  EXPECT_EQ(observation_dim(e.env()), 12 + 6 + 3 + 3);
   config::Env no_accel = e.env();
   no_accel.set_observe_acceleration(false);
-  EXPECT_EQ(observation_dim(no_accel), 13 + fine);
+  EXPECT_EQ(observation_dim(no_accel), 9 + 6 + 3);
   // Settled arrival: 0.5 s inside 5 cm below 0.1 m/s; the final success is not terminal.
   EXPECT_DOUBLE_EQ(e.env().task().success_tolerance(), 0.05);
   EXPECT_DOUBLE_EQ(e.env().task().success_speed(), 0.1);
@@ -185,8 +185,8 @@ TEST(Config, PresetAppliedUnderUserAirframeFields) {
   const auto heavy = resolve_experiment("sim { airframe { preset: \"crazyflie2\" mass: 0.03 } }", "t");
   EXPECT_DOUBLE_EQ(heavy.sim().airframe().mass(), 0.03);
   EXPECT_DOUBLE_EQ(heavy.sim().airframe().rotor().ixx(), 1.395e-5);
-  const auto set = resolve_experiment("", "t", {"sim { airframe { rotor { att_kp: 123 } } }"});
-  EXPECT_DOUBLE_EQ(set.sim().airframe().rotor().att_kp(), 123);
+  const auto set = resolve_experiment("", "t", {"sim { airframe { rotor { att_p: 12.5 } } }"});
+  EXPECT_DOUBLE_EQ(set.sim().airframe().rotor().att_p(), 12.5);
   EXPECT_DOUBLE_EQ(set.sim().airframe().mass(), 0.1);
 }
 

@@ -34,7 +34,7 @@ url="http://127.0.0.1:$port/"
 sets=(--set 'curriculum { enabled: true gate: TRAINING_EPISODES window: 5 promote_success_rate: 0 }'
       --set 'trainer { total_steps: 100000000 eval_interval_steps: 4000 eval_episodes: 4 checkpoint_interval_steps: 0 }'
       --set 'distributed { weights_every_updates: 50 stats_period_s: 0.25 }')
-SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" \
+SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/waypoints.pbtxt" \
   --actors 2 --domain "$domain" --run-dir "$run" --dashboard "$port" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
 

@@ -18,7 +18,7 @@ sets=(--set 'curriculum { enabled: true gate: EVALUATION promote_evals: 1 promot
       --set 'trainer { num_envs: 8 total_steps: 400000 eval_interval_steps: 5000 eval_episodes: 2 checkpoint_interval_steps: 20000 }'
       --set 'distributed { weights_every_updates: 50 stats_period_s: 0.25 }')
 # A background job of a script starts with SIGINT ignored; restore it as a terminal would have it.
-SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" --actors 2 --domain "$domain" \
+SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/waypoints.pbtxt" --actors 2 --domain "$domain" \
   --run-dir "$run" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
 

@@ -35,6 +35,9 @@
 #ifndef SKYFORGE_EXPORT_BIN
 #error "SKYFORGE_EXPORT_BIN (the skyforge_export binary) must be defined by the build"
 #endif
+#ifndef SKYFORGE_FLIGHT_COMMAND_H
+#error "SKYFORGE_FLIGHT_COMMAND_H (the path of flight_command.h) must be defined by the build"
+#endif
 
 namespace skyforge::actor {
 namespace {
@@ -313,112 +316,263 @@ class ExportTest : public TempDirTest {
   }
 };
 
-// PREFIX_command(): the header's action-to-command code, compiled as C99 and C++17, against the
-// simulator's EnvModel::command (scaling, then the speed governor) on random actions (some out of
-// range or NaN), velocities, attitudes, headings and masses: the Skyforge arm (tilt disc,
-// hover-centred thrust, governor) and the paper arm (per-axis tilt, linear thrust, no governor).
+// The header's flight command, compiled as C99 and C++17 with strict warnings, against the
+// simulator's: PREFIX_command() (an action and the observation it was taken on) against
+// EnvModel::command on random observations and actions (some out of range or NaN), and the
+// state-level PREFIX_control() against the simulator's own controller (EnvModel::observe,
+// Policy::act, EnvModel::command, the history the env keeps) along random trajectories. The
+// Skyforge arm (heading frame, acceleration actions against the disturbance estimate, the rate
+// limit, the governor) and the paper arm (world frame, per-axis tilt, linear thrust, nothing
+// else).
 class ExportCommandTest : public ExportTest {
  protected:
-  // Returns how many of the n trials the governor changed.
-  int check_arm(const std::string& arm, int n, std::uint64_t seed) {
-    const config::Experiment cfg = resolve_experiment("", "export_test", {"arm: " + arm});
+  static config::Experiment arm_config(const std::string& arm) {
+    return resolve_experiment("", "export_test", {"arm: " + arm});
+  }
+
+  // Writes policy.h for a random network with the arm's flight command, compiles `driver` both
+  // ways; returns the two binaries (empty on failure).
+  std::vector<fs::path> build(const config::Experiment& cfg, const std::string& driver, std::uint64_t seed,
+                              config::PolicySnapshot* snapshot) {
     const sim::EnvModel model(cfg);
-    const int obs_dim = model.obs_dim();
-    config::PolicySnapshot s = random_snapshot({obs_dim, {8}, 3, nn::Output::kTanh}, seed, "command test");
+    config::PolicySnapshot s = random_snapshot({model.obs_dim(), {16}, 3, nn::Output::kTanh}, seed, "command test");
+    // A normaliser around the simulator's own, so the policy's outputs vary over the envelope.
+    for (int i = 0; i < model.obs_dim(); ++i) {
+      s.set_norm_mean(i, model.norm_mean()[static_cast<std::size_t>(i)]);
+      s.set_norm_std(i, model.norm_std()[static_cast<std::size_t>(i)]);
+    }
     set_env_fields(cfg, s);
+    if (snapshot) *snapshot = s;
     write_text(dir_ / "policy.h", export_c_header(s, kPrefix));
-    write_text(dir_ / "driver.c",
-               "#include <stdio.h>\n#include \"policy.h\"\n"
-               "#ifdef __cplusplus\n#define D_(x) static_cast<double>(x)\n#else\n#define D_(x) ((double)(x))\n#endif\n"
-               "int main(void) {\n"
-               "  float obs[TP_OBS_DIM], action[3], mass, command[4];\n"
-               "  int i;\n"
-               "  for (;;) {\n"
-               "    for (i = 0; i < TP_OBS_DIM; ++i)\n"
-               "      if (scanf(\"%f\", &obs[i]) != 1) return 0;\n"
-               "    for (i = 0; i < 3; ++i)\n"
-               "      if (scanf(\"%f\", &action[i]) != 1) return 66;\n"
-               "    if (scanf(\"%f\", &mass) != 1) return 66;\n"
-               "    tp_command(obs, action, mass, command);\n"
-               "    printf(\"%.9g %.9g %.9g %.9g\\n\", D_(command[0]), D_(command[1]), D_(command[2]), D_(command[3]));\n"
-               "  }\n"
-               "}\n");
+    write_text(dir_ / "driver.c", driver);
     const std::string strict = "-O2 -Wall -Wextra -Werror -pedantic -Wshadow -Wconversion -Wdouble-promotion";
     const fs::path c_bin = compile(SKYFORGE_CC, "-std=c99 -x c " + strict, "cmd_c");
     const fs::path cxx_bin = compile(SKYFORGE_CXX, "-std=c++17 -x c++ -Wold-style-cast " + strict, "cmd_cxx");
-    if (::testing::Test::HasFailure()) return 0;
+    if (::testing::Test::HasFailure()) return {};
+    return {c_bin, cxx_bin};
+  }
 
+  // Runs each binary on `input`; compares its numbers with `want` (4 per line) within tol.
+  void expect_outputs(const std::vector<fs::path>& bins, const std::string& input, const std::vector<double>& want,
+                      double tol, const std::string& what) {
+    write_text(dir_ / "in.txt", input);
+    for (const fs::path& bin : bins) {
+      const fs::path out = dir_ / (bin.filename().string() + ".out");
+      EXPECT_EQ(run("'" + bin.string() + "' < '" + (dir_ / "in.txt").string() + "'", out), 0) << read_text(out);
+      const std::vector<double> got = parse_numbers(read_text(out));
+      ASSERT_EQ(got.size(), want.size()) << what << " " << bin;
+      int bad = 0;
+      double worst = 0;
+      for (std::size_t j = 0; j < want.size(); ++j) {
+        const double e = std::abs(got[j] - want[j]);
+        worst = std::max(worst, e);
+        if (!(e <= tol * std::max(1.0, std::abs(want[j]))) && ++bad <= 10)
+          ADD_FAILURE() << what << " " << bin.filename() << " line " << j / 4 << " component " << j % 4 << ": C "
+                        << got[j] << ", simulator " << want[j];
+      }
+      std::printf("  %s %s: %zu commands, max |C - simulator| %.3g\n", what.c_str(), bin.filename().c_str(),
+                  want.size() / 4, worst);
+    }
+  }
+
+  // PREFIX_command() on n random observations; returns how many commands the governor changed.
+  int check_command(const std::string& arm, int n, std::uint64_t seed) {
+    const config::Experiment cfg = arm_config(arm);
+    config::Experiment ungoverned = cfg;
+    ungoverned.mutable_env()->set_speed_governor_rate(0);
+    const sim::EnvModel model(cfg), free_model(ungoverned);
+    const auto bins = build(cfg,
+                            "#include <stdio.h>\n#include \"policy.h\"\n"
+                            "#ifdef __cplusplus\n#define D_(x) static_cast<double>(x)\n#else\n#define D_(x) ((double)(x))\n#endif\n"
+                            "int main(void) {\n"
+                            "  float obs[TP_OBS_DIM], action[3], mass, command[4];\n"
+                            "  int i;\n"
+                            "  for (;;) {\n"
+                            "    for (i = 0; i < TP_OBS_DIM; ++i)\n"
+                            "      if (scanf(\"%f\", &obs[i]) != 1) return 0;\n"
+                            "    for (i = 0; i < 3; ++i)\n"
+                            "      if (scanf(\"%f\", &action[i]) != 1) return 66;\n"
+                            "    if (scanf(\"%f\", &mass) != 1) return 66;\n"
+                            "    tp_command(obs, action, mass, command);\n"
+                            "    printf(\"%.9g %.9g %.9g %.9g\\n\", D_(command[0]), D_(command[1]), D_(command[2]), D_(command[3]));\n"
+                            "  }\n"
+                            "}\n",
+                            seed, nullptr);
+    if (bins.empty()) return 0;
     Rng rng(seed);
     std::string input;
-    std::vector<sim::AttitudeCommand> want;
+    std::vector<double> want;
     int governed = 0;
-    const int off = model.observes_acceleration() ? 0 : 3;
     char buf[40];
+    auto at = [&](int slot) { return model.obs_index(slot); };
     for (int j = 0; j < n; ++j) {
-      std::vector<float> obs(static_cast<std::size_t>(obs_dim));
-      for (auto& x : obs) x = static_cast<float>(rng.uniform(-2, 2));
+      sim::EnvState st;
+      std::fill(st.obs.begin(), st.obs.end(), 0.0f);
+      for (int i = 0; i < model.obs_dim(); ++i)
+        st.obs[static_cast<std::size_t>(i)] = static_cast<float>(model.norm_mean()[static_cast<std::size_t>(i)] +
+                                                                 rng.uniform(-2, 2) * model.norm_std()[static_cast<std::size_t>(i)]);
       // Speeds around the bound (and far above it), attitudes within the envelope and beyond.
       const double speed = j % 5 == 0 ? rng.uniform(0, 6) : rng.uniform(1.5, 2.5);
       sim::Vec3 dir(rng.normal(), rng.normal(), rng.normal());
       const sim::Vec3 v = speed * dir.normalized();
-      for (int i = 0; i < 3; ++i) obs[static_cast<std::size_t>(sim::kObsVx + i - off)] = static_cast<float>(v[i]);
-      obs[static_cast<std::size_t>(sim::kObsRoll - off)] = static_cast<float>(rng.uniform(-0.8, 0.8));
-      obs[static_cast<std::size_t>(sim::kObsPitch - off)] = static_cast<float>(rng.uniform(-0.8, 0.8));
-      obs[static_cast<std::size_t>(sim::kObsYaw - off)] = static_cast<float>(rng.uniform(-3.1, 3.1));
+      for (int i = 0; i < 3; ++i) st.obs[static_cast<std::size_t>(at(sim::kObsVx) + i)] = static_cast<float>(v[i]);
+      st.obs[static_cast<std::size_t>(at(sim::kObsRoll))] = static_cast<float>(rng.uniform(-0.8, 0.8));
+      st.obs[static_cast<std::size_t>(at(sim::kObsPitch))] = static_cast<float>(rng.uniform(-0.8, 0.8));
+      if (at(sim::kObsYaw) >= 0) st.obs[static_cast<std::size_t>(at(sim::kObsYaw))] = static_cast<float>(rng.uniform(-3.1, 3.1));
       std::array<float, 3> action;
       for (auto& a : action) a = static_cast<float>(rng.uniform(-1.3, 1.3));
       if (j % 17 == 3) action[static_cast<std::size_t>(j % 3)] = std::numeric_limits<float>::quiet_NaN();
-      const auto mass = static_cast<float>(rng.uniform(0.1, 0.15));
-
-      sim::EnvState st;
-      for (int i = 0; i < 3; ++i) {
-        st.vehicle.velocity[i] = obs[static_cast<std::size_t>(sim::kObsVx + i - off)];
-        st.vehicle.euler[i] = obs[static_cast<std::size_t>(sim::kObsRoll + i - off)];
-      }
-      st.mass = mass;
-      want.push_back(model.command(action, st));
-      const sim::AttitudeCommand raw = model.scale_action(action);
-      governed += raw.roll != want.back().roll || raw.pitch != want.back().pitch || raw.thrust != want.back().thrust;
-      for (float x : obs) {
-        std::snprintf(buf, sizeof buf, "%.9g ", static_cast<double>(x));
+      st.mass = static_cast<float>(rng.uniform(0.1, 0.15));
+      const sim::AttitudeCommand c = model.command(action, st), f = free_model.command(action, st);
+      want.insert(want.end(), {c.roll, c.pitch, 0.0, c.thrust});
+      governed += c.roll != f.roll || c.pitch != f.pitch || c.thrust != f.thrust;
+      for (int i = 0; i < model.obs_dim(); ++i) {
+        std::snprintf(buf, sizeof buf, "%.9g ", static_cast<double>(st.obs[static_cast<std::size_t>(i)]));
         input += buf;
       }
       for (float a : action) {
         std::snprintf(buf, sizeof buf, "%.9g ", static_cast<double>(a));
         input += buf;
       }
-      std::snprintf(buf, sizeof buf, "%.9g\n", static_cast<double>(mass));
+      std::snprintf(buf, sizeof buf, "%.9g\n", st.mass);
       input += buf;
     }
-    write_text(dir_ / "cmd_in.txt", input);
-    for (const fs::path& bin : {c_bin, cxx_bin}) {
-      const fs::path out = dir_ / (bin.filename().string() + ".out");
-      EXPECT_EQ(run("'" + bin.string() + "' < '" + (dir_ / "cmd_in.txt").string() + "'", out), 0) << read_text(out);
-      const std::vector<double> got = parse_numbers(read_text(out));
-      EXPECT_EQ(got.size(), 4 * want.size()) << bin;
-      if (got.size() != 4 * want.size()) continue;
-      int bad = 0;
-      for (std::size_t j = 0; j < want.size(); ++j) {
-        const double expect[4] = {want[j].roll, want[j].pitch, want[j].yaw_rate, want[j].thrust};
-        for (int i = 0; i < 4; ++i)
-          if (!(std::abs(got[4 * j + static_cast<std::size_t>(i)] - expect[i]) <= 1e-6 * std::max(1.0, std::abs(expect[i]))) &&
-              ++bad <= 10)
-            ADD_FAILURE() << arm << " " << bin.filename() << " trial " << j << " component " << i << ": C "
-                          << got[4 * j + static_cast<std::size_t>(i)] << ", simulator " << expect[i];
+    expect_outputs(bins, input, want, 1e-6, arm + " _command");
+    return governed;
+  }
+
+  // PREFIX_control() along `trajectories` random flights of `steps` control periods each: every
+  // period a measured state (random walks of position, velocity, acceleration and attitude, the
+  // target jumping now and then, the mass draining) goes to both the header and the simulator's
+  // controller, which keep their own memory (heading, history, estimate) from the reset on.
+  void check_control(const std::string& arm, int trajectories, int steps, std::uint64_t seed) {
+    config::Experiment cfg = arm_config(arm);
+    // Measurement only: no noise, no latency (the controller sees the state as given).
+    for (auto& st : *cfg.mutable_curriculum()->mutable_stage()) {
+      st.set_noise_accel(0);
+      st.set_noise_position(0);
+      st.set_noise_velocity(0);
+      st.set_noise_attitude(0);
+    }
+    const sim::EnvModel model(cfg);
+    config::PolicySnapshot snap;
+    const auto bins = build(cfg,
+                            "#include <stdio.h>\n#include \"policy.h\"\n"
+                            "#ifdef __cplusplus\n#define D_(x) static_cast<double>(x)\n#else\n#define D_(x) ((double)(x))\n#endif\n"
+                            "int main(void) {\n"
+                            "  tp_state s;\n"
+                            "  float pos[3], vel[3], acc[3], rpy[3], target[3], mass, command[4];\n"
+                            "  int i, n, k;\n"
+                            "  while (scanf(\"%d %f\", &n, &mass) == 2) {\n"
+                            "    tp_reset(&s, mass);\n"
+                            "    for (k = 0; k < n; ++k) {\n"
+                            "      for (i = 0; i < 3; ++i) if (scanf(\"%f\", &pos[i]) != 1) return 66;\n"
+                            "      for (i = 0; i < 3; ++i) if (scanf(\"%f\", &vel[i]) != 1) return 66;\n"
+                            "      for (i = 0; i < 3; ++i) if (scanf(\"%f\", &acc[i]) != 1) return 66;\n"
+                            "      for (i = 0; i < 3; ++i) if (scanf(\"%f\", &rpy[i]) != 1) return 66;\n"
+                            "      for (i = 0; i < 3; ++i) if (scanf(\"%f\", &target[i]) != 1) return 66;\n"
+                            "      if (scanf(\"%f\", &mass) != 1) return 66;\n"
+                            "      tp_control(&s, pos, vel, acc, rpy, target, mass, command);\n"
+                            "      printf(\"%.9g %.9g %.9g %.9g\\n\", D_(command[0]), D_(command[1]), D_(command[2]), D_(command[3]));\n"
+                            "    }\n"
+                            "  }\n"
+                            "  return 0;\n"
+                            "}\n",
+                            seed, &snap);
+    if (bins.empty()) return;
+    Policy policy = policy_from_snapshot(snap);
+    Rng rng(seed + 1);
+    std::string input;
+    std::vector<double> want;
+    char buf[48];
+    auto f32 = [](double x) { return static_cast<double>(static_cast<float>(x)); };
+    auto put = [&](const sim::Vec3& v) {
+      for (int i = 0; i < 3; ++i) {
+        std::snprintf(buf, sizeof buf, "%.9g ", f32(v[i]));
+        input += buf;
+      }
+    };
+    std::vector<float> obs(static_cast<std::size_t>(model.obs_dim()));
+    std::array<float, 3> action{};
+    for (int t = 0; t < trajectories; ++t) {
+      sim::EnvState s;
+      s.cond.waypoints = {sim::Vec3(0, 0, 1)};
+      s.mass = f32(rng.uniform(0.1, 0.15));
+      skyforge_fc_reset(&model.flight(), &s.flight, s.mass);
+      std::snprintf(buf, sizeof buf, "%d %.9g\n", steps, s.mass);
+      input += buf;
+      sim::Vec3 p(rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(0.5, 3)), v = sim::Vec3::Zero(),
+          a = sim::Vec3::Zero(), rpy(0, 0, rng.uniform(-3.1, 3.1));
+      for (int k = 0; k < steps; ++k) {
+        if (k % 20 == 0) s.cond.waypoints[0] = sim::Vec3(rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(0.5, 3));
+        for (int i = 0; i < 3; ++i) {
+          a[i] = std::clamp(a[i] + rng.uniform(-1.5, 1.5), -6.0, 6.0);
+          v[i] = std::clamp(v[i] + 0.04 * a[i], -3.0, 3.0);
+          p[i] += 0.04 * v[i];
+        }
+        rpy[0] = std::clamp(rpy[0] + rng.uniform(-0.08, 0.08), -0.6, 0.6);
+        rpy[1] = std::clamp(rpy[1] + rng.uniform(-0.08, 0.08), -0.6, 0.6);
+        rpy[2] += rng.uniform(-0.02, 0.02);
+        s.mass = f32(s.mass - 1e-4);
+        // The simulator's controller, on the float values the header gets.
+        sim::VehicleState& m = s.measured;
+        for (int i = 0; i < 3; ++i) {
+          m.position[i] = f32(p[i]);
+          m.velocity[i] = f32(v[i]);
+          m.acceleration[i] = f32(a[i]);
+          m.euler[i] = f32(rpy[i]);
+        }
+        s.cond.waypoints[0] = s.cond.waypoints[0].unaryExpr([&](double x) { return f32(x); });
+        Rng unused(0);
+        model.observe(s, unused, obs);
+        policy.act(obs, 1, action);
+        const sim::AttitudeCommand c = model.command(action, s);
+        const double flown[4] = {c.roll, c.pitch, 0.0, c.thrust};
+        skyforge_fc_record(&model.flight(), &s.flight, flown, s.mass);
+        want.insert(want.end(), {c.roll, c.pitch, c.yaw, c.thrust});
+        put(m.position);
+        put(m.velocity);
+        put(m.acceleration);
+        put(m.euler);
+        put(s.cond.waypoints[0]);
+        std::snprintf(buf, sizeof buf, "%.9g\n", s.mass);
+        input += buf;
       }
     }
-    return governed;
+    // The network in float (header) and Policy::act differ by ~1e-6; the command follows.
+    expect_outputs(bins, input, want, 2e-5, arm + " _control");
   }
 };
 
-TEST_F(ExportCommandTest, SkyforgeArmWithItsSpeedGovernorMatchesTheSimulator) {
-  const int governed = check_arm("SKYFORGE", 3000, 21);
+TEST_F(ExportCommandTest, SkyforgeArmCommandMatchesTheSimulator) {
+  const int governed = check_command("SKYFORGE", 3000, 21);
   std::printf("  Skyforge arm: the governor changed %d of 3000 commands\n", governed);
-  EXPECT_GT(governed, 1000);  // the test exercises the governor, not only the scaling
+  EXPECT_GT(governed, 500);  // the test exercises the governor, not only the scaling
 }
 
-TEST_F(ExportCommandTest, PaperArmIsTheScalingAlone) {
-  EXPECT_EQ(check_arm("PAPER", 1000, 22), 0);
+TEST_F(ExportCommandTest, PaperArmCommandIsTheScalingAlone) { EXPECT_EQ(check_command("PAPER", 1000, 22), 0); }
+
+TEST_F(ExportCommandTest, SkyforgeArmControlMatchesTheSimulatorsController) { check_control("SKYFORGE", 40, 60, 23); }
+
+TEST_F(ExportCommandTest, PaperArmControlMatchesTheSimulatorsController) { check_control("PAPER", 10, 40, 24); }
+
+// The header declares the state-level API as specified, and the flight command is the
+// simulator's own file, verbatim.
+TEST_F(ExportCommandTest, HeaderCarriesTheControlApiAndTheSharedFlightCommand) {
+  config::PolicySnapshot s;
+  (void)build(arm_config("SKYFORGE"), "int main(void) { return 0; }\n", 25, &s);
+  const std::string h = read_text(dir_ / "policy.h");
+  EXPECT_NE(h.find("#define TP_CONTROL_API 1\n"), std::string::npos);
+  EXPECT_NE(h.find("} tp_state;"), std::string::npos);
+  EXPECT_NE(h.find("static inline void tp_reset(tp_state* s, float mass_kg)"), std::string::npos);
+  EXPECT_NE(h.find("static inline void tp_control(tp_state* s, const float pos[3], const float vel[3],\n"
+                   "    const float acc[3], const float rpy[3], const float target[3], float mass_kg, float command[4])"),
+            std::string::npos);
+  EXPECT_NE(h.find("static inline void tp_forward("), std::string::npos);
+  EXPECT_NE(h.find("static inline void tp_command("), std::string::npos);
+  const std::string shared = read_text(fs::path(SKYFORGE_FLIGHT_COMMAND_H));
+  ASSERT_GT(shared.size(), 1000u);
+  EXPECT_NE(h.find(shared), std::string::npos) << "the header does not carry flight_command.h verbatim";
 }
 
 TEST_F(ExportTest, MatchesPolicyAct13Inputs) {

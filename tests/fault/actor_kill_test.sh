@@ -18,10 +18,11 @@ actor_pid() {  # the running skyforge_actor of this domain with --actor-id $1
 
 # Promotion on training episodes (the paper's gate), after every 5 whatever their outcome: a
 # stage other than the first exists within seconds, for the restarted actor to be told.
+# (The curriculum of the full task, waypoints.pbtxt: td3_small trains one stage.)
 sets=(--set 'curriculum { enabled: true gate: TRAINING_EPISODES window: 5 promote_success_rate: 0 }'
       --set 'trainer { total_steps: 100000000 eval_interval_steps: 0 checkpoint_interval_steps: 0 }'
       --set 'distributed { weights_every_updates: 50 stats_period_s: 0.25 }')
-SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" \
+SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/waypoints.pbtxt" \
   --actors 2 --domain "$domain" --run-dir "$run" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
 

@@ -3,6 +3,8 @@
 // transition is a transition the simulator itself produces from the reflected state.
 #include "skyforge/learner/augment.h"
 
+#include "../sim/test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -185,27 +187,32 @@ sim::EnvState reflected(const sim::EnvState& s, bool x, bool y) {
     if (x) v.x() = -v.x();
     if (y) v.y() = -v.y();
   };
-  sim::VehicleState& v = m.vehicle;
-  flip(v.position);
-  flip(v.velocity);
-  flip(v.acceleration);
-  if (x) {
-    v.euler[1] = -v.euler[1], v.euler[2] = -v.euler[2];
-    v.rates[1] = -v.rates[1], v.rates[2] = -v.rates[2];
-    m.last_action[1] = -m.last_action[1];
-  }
-  if (y) {
-    v.euler[0] = -v.euler[0], v.euler[2] = -v.euler[2];
-    v.rates[0] = -v.rates[0], v.rates[2] = -v.rates[2];
-    m.last_action[0] = -m.last_action[0];
-  }
-  v.attitude = sim::quat_from_euler(v.euler[0], v.euler[1], v.euler[2]);
+  auto reflect_vehicle = [&](sim::VehicleState& v) {
+    flip(v.position);
+    flip(v.velocity);
+    flip(v.acceleration);
+    if (x) v.euler[1] = -v.euler[1], v.euler[2] = -v.euler[2], v.rates[1] = -v.rates[1], v.rates[2] = -v.rates[2];
+    if (y) v.euler[0] = -v.euler[0], v.euler[2] = -v.euler[2], v.rates[0] = -v.rates[0], v.rates[2] = -v.rates[2];
+    v.attitude = sim::quat_from_euler(v.euler[0], v.euler[1], v.euler[2]);
+  };
+  reflect_vehicle(m.vehicle);
+  reflect_vehicle(m.measured);  // what the observation is made from
+  if (x) m.last_action[1] = -m.last_action[1];
+  if (y) m.last_action[0] = -m.last_action[0];
   flip(m.cond.start);
   flip(m.cond.start_velocity);
   for (Vec3& w : m.cond.waypoints) flip(w);
   flip(m.segment_start);
   flip(m.cond.steady_wind);
   flip(m.gust);
+  // The controller's memory: the flown commands' tilt, the heading, the disturbance estimate.
+  for (auto& h : m.flight.history) {
+    if (x) h[1] = -h[1];
+    if (y) h[0] = -h[0];
+  }
+  if (x != y) m.flight.yaw_setpoint = -m.flight.yaw_setpoint;
+  if (x) m.flight.disturbance[0] = -m.flight.disturbance[0];
+  if (y) m.flight.disturbance[1] = -m.flight.disturbance[1];
   return m;
 }
 
@@ -214,7 +221,7 @@ TEST(Mirror, AReflectedTransitionIsOneTheSimulatorMakes) {
   // to cover it), guidance model, C1: no noise, no wind. Fly a while with random actions to a tilted, moving state s; then from s with a,
   // and from the reflected s with the reflected a, 30 steps side by side: the observation of
   // the reflected run is the reflected observation of the original run at every step.
-  const auto cfg = resolve_experiment("env { observe_fine_error: true }", "t");
+  const auto cfg = resolve_experiment("", "t", {sim::testing::legacy_mechanics(), "env { observe_fine_error: true }"});
   ASSERT_EQ(cfg.sim().model(), config::Sim::GUIDANCE);
   const sim::EnvModel model(cfg);
   const Mirror mirror(model);
@@ -244,8 +251,9 @@ TEST(Mirror, AReflectedTransitionIsOneTheSimulatorMakes) {
   for (const auto& [x, y] : {std::pair{true, false}, std::pair{false, true}, std::pair{true, true}}) {
     sim::EnvState a = s, b = reflected(s, x, y);
     std::vector<float> oa(d), ob(d);
-    model.observe_true(a, oa);
-    model.observe_true(b, ob);
+    Rng na(9), nb(9);  // no noise: nothing is drawn
+    model.observe(a, na, oa);
+    model.observe(b, nb, ob);
     std::array<float, 3> unused{};
     mirror.reflect(oa, unused, x, y);
     for (std::size_t i = 0; i < d; ++i) ASSERT_NEAR(ob[i], oa[i], 1e-6) << "start, entry " << i;
@@ -256,8 +264,8 @@ TEST(Mirror, AReflectedTransitionIsOneTheSimulatorMakes) {
       mirror.reflect(scratch, act_m, x, y);
       const sim::StepResult ra_res = model.step(act, a, ra);
       const sim::StepResult rb_res = model.step(act_m, b, rb);
-      model.observe_true(a, oa);
-      model.observe_true(b, ob);
+      model.observe(a, na, oa);
+      model.observe(b, nb, ob);
       mirror.reflect(oa, unused, x, y);
       for (std::size_t i = 0; i < d; ++i) ASSERT_NEAR(ob[i], oa[i], 1e-6) << "x " << x << " y " << y << " step " << k << " entry " << i;
       EXPECT_NEAR(rb_res.reward, ra_res.reward, 1e-9);

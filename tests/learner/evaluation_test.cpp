@@ -16,6 +16,8 @@
 #include "skyforge/common/config.h"
 #include "skyforge/learner/evaluation.h"
 
+#include "../sim/test_util.h"
+
 namespace skyforge::learner {
 namespace {
 
@@ -114,9 +116,10 @@ class Constant final : public Controller {
 };
 
 TEST(Evaluation, MeasuresPeakTiltSpeedAndSaturationOfTheFlight) {
-  // Skyforge arm: tilt disc of 35 deg, 3.5 N; without the speed governor, so that the commands
-  // below are flown as given (the governor's own check is at the end).
-  const auto governed = default_experiment();
+  // Skyforge arm: tilt disc of 35 deg, 3.5 N, on its earlier mechanics (guidance model, attitude
+  // actions: the flight is what the actions say); without the speed governor, so that the
+  // commands below are flown as given (the governor's own check is at the end).
+  const auto governed = resolve_experiment("", "t", {sim::testing::legacy_mechanics()});
   auto cfg = governed;
   cfg.mutable_env()->set_speed_governor_rate(0);
   const sim::EnvModel model(cfg);
@@ -511,7 +514,7 @@ TEST(Evaluation, DeterministicForASeedAndPairedAcrossControllers) {
 TEST(Evaluation, VariableMassTrialsDepositFromTheFirstWaypoint) {
   // Skyforge arm (at dt 0.01 s, where the PID is tuned), three waypoints, 0-50 g: no material
   // leaves before the first waypoint is reached; after it, the mass goes down.
-  const auto cfg = resolve_experiment("sim { dt: 0.01 substeps: 10 }", "t");
+  const auto cfg = resolve_experiment("sim { dt: 0.01 substeps: 10 }", "t", {sim::testing::legacy_mechanics()});
   EvalSpec spec;
   spec.trials = 3;
   spec.waypoints = 3;
@@ -537,7 +540,7 @@ TEST(Evaluation, VariableMassTrialsDepositFromTheFirstWaypoint) {
 }
 
 TEST(Evaluation, PidReachesTheTargetAtNominalMassAndWritesTheReport) {
-  const auto cfg = default_experiment();
+  const auto cfg = resolve_experiment("", "t", {sim::testing::kNominalPlant});
   EvalSpec spec;
   spec.trials = 20;
   PidBaseline pid(cfg, cfg.pid(), 20);

@@ -7,6 +7,7 @@
 
 #include "skyforge/common/config.h"
 #include "skyforge/learner/trainer.h"
+#include "skyforge/flight/flight_params.h"
 
 namespace skyforge::learner {
 namespace {
@@ -57,7 +58,7 @@ TEST(Trainer, SkyforgeArmSameBitsOnOneOrTwoThreads) {
     for (int i = 0; i < 300; ++i) t.iterate();
     EXPECT_GT(t.counters().updates, 0u);
     EXPECT_EQ(t.snapshot().norm_mean_size(), observation_dim(cfg.env()));
-    EXPECT_TRUE(cfg.env().observe_last_action());
+    EXPECT_GT(command_history(cfg.env()), 0);
     std::string agent;
     t.save_checkpoint(false).agent().SerializeToString(&agent);
     return agent;

@@ -26,10 +26,12 @@ namespace {
 using testing::kNoDrag;
 using testing::skyforge_experiment;
 
-// The Skyforge arm at dt 0.01 s (10 substeps), arrival = 0.5 s held within 0.05 m below 0.1 m/s,
-// success not terminal and not held on to, then `sets`.
+// The Skyforge arm's task on its earlier mechanics (testing::legacy_mechanics: guidance model,
+// world-frame attitude actions) at dt 0.01 s (10 substeps), arrival = 0.5 s held within 0.05 m
+// below 0.1 m/s, success not terminal and not held on to, then `sets`.
 config::Experiment arm(std::vector<std::string> sets = {}) {
   std::vector<std::string> all{
+      testing::legacy_mechanics(),
       "sim { dt: 0.01 substeps: 10 } env { task { success_tolerance: 0.05 success_speed: 0.1 dwell_time: 0.5 "
       "success_terminates: false hold_after_success: false } }"};
   for (auto& x : sets) all.push_back(std::move(x));

@@ -25,8 +25,13 @@ for i in $(seq 10); do echo "0,0,-0.8038" >> "$tmp/act.csv"; done
 "$sim" --controller actions --actions "$tmp/act.csv" -o "$tmp/h.csv" 2>/dev/null
 [ "$(wc -l < "$tmp/h.csv")" -eq 12 ] || fail "action file: expected 12 lines"
 
-"$sim" --model rotor --controller pid --waypoints "0.5,0.5,1.5" -o "$tmp/r.csv" 2>/dev/null
+# The vehicle the flight stack expects (every sim.plant range at the model's value).
+nominal='sim { plant { attitude_response { lo: 0.154 hi: 0.154 } motor_time_constant { lo: 0.03 hi: 0.03 } command_latency { lo: 0 hi: 0 } observation_latency { lo: 0 hi: 0 } thrust_coeff_scale { lo: 1 hi: 1 } torque_coeff_scale { lo: 1 hi: 1 } inertia_scale { lo: 1 hi: 1 } mass_scale { lo: 1 hi: 1 } com_offset { lo: 0 hi: 0 } yaw_torque { lo: 0 hi: 0 } initial_yaw { lo: 0 hi: 0 } } }'
+"$sim" --model rotor --controller pid --set "$nominal" --waypoints "0.5,0.5,1.5" -o "$tmp/r.csv" 2>/dev/null
 tail -1 "$tmp/r.csv" | grep -q ",success$" || fail "rotor model PID did not reach the waypoint"
+"$sim" --model rotor --controller hover --set "$nominal" --waypoints "0,0,3" -o "$tmp/hv.csv" 2>/dev/null
+awk -F, 'NR > 1 { if ($6 * $6 + $7 * $7 + $8 * $8 > 0.01) bad = 1 } END { exit bad }' "$tmp/hv.csv" ||
+  fail "the hover controller does not hold still on the nominal rotor plant"
 
 expect_error() {  # expect_error <pattern> <args...>
   local pattern="$1"; shift

@@ -1,5 +1,5 @@
 // The guidance and rotor models agree on slow manoeuvres: the same PID, flying gently to the
-// same waypoints, traces nearly the same path in both.
+// same waypoints, traces nearly the same path in both when their attitude loops are as fast.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -12,7 +12,10 @@ namespace skyforge::sim {
 namespace {
 
 std::vector<Vec3> path(const std::string& model) {
-  const auto cfg = testing::experiment({testing::model_snippet(model), "pid { max_speed: 0.5 max_tilt: 0.2 }"});
+  // The rotor model's flight stack at a 33 ms attitude response, near the guidance model's PD
+  // (the default, PX4's 154 ms, lags it by design: docs/SIMULATOR.md).
+  const auto cfg = testing::experiment({testing::model_snippet(model), "pid { max_speed: 0.5 max_tilt: 0.2 }",
+                                        "sim { airframe { rotor { att_p: 30 } } }"});
   Environment env(cfg, 1);
   PidController pid(cfg.pid(), env.model());
   ResetOptions opt;

@@ -95,8 +95,9 @@ TEST(Pid, TiltsTowardsTheTargetWithinLimit) {
   EXPECT_LE(std::acos(z.z()), cfg.pid().max_tilt() + 1e-6);
 }
 
-// The payload-tuned PID (`pid_payload` of the Skyforge arm): the thrust feed-forward uses an
-// online mass estimate m = T cos(tilt) / (a_z + g). Hovering at the target with 40 g of
+// The payload-tuned PID with world-frame attitude actions (the paper arm's interface, here on the
+// Skyforge arm's task): the thrust feed-forward uses an online mass estimate m = T cos(tilt) /
+// (a_z + g). Hovering at the target with 40 g of
 // payload it does not know about, the estimate moves from the dry 0.1 kg to the true 0.14 kg
 // (filter time constant 0.2 s: within 1 % after 1 s) and the height sags less than with the
 // nominal PID, whose feed-forward stays at the dry mass.
@@ -130,7 +131,8 @@ Hover hover_with_payload(const config::Experiment& cfg, const config::Pid& gains
 TEST(PidPayload, MassEstimateConvergesAndHoldsHeightBetter) {
   // dt 0.01 s (the times below count steps of it); dwell_time 5 s: the hold at the target does
   // not end the 2 s episode.
-  const auto cfg = testing::skyforge_experiment({"sim { dt: 0.01 substeps: 10 } env { task { dwell_time: 5 } }"});
+  const auto cfg = testing::skyforge_experiment(
+      {testing::legacy_mechanics(), "sim { dt: 0.01 substeps: 10 } env { task { dwell_time: 5 } }"});
   ASSERT_GT(cfg.pid_payload().mass_estimate_time_constant(), 0.0);
   ASSERT_EQ(cfg.pid().mass_estimate_time_constant(), 0.0);
   const Hover tuned = hover_with_payload(cfg, cfg.pid_payload(), 0.04);
@@ -154,19 +156,31 @@ TEST(PidPayload, MassEstimateConvergesAndHoldsHeightBetter) {
 TEST(PidPayload, KeepsWithinTheEnvelope) {
   // Far targets: the PID's tilt stays within min(pid.max_tilt, env.max_tilt_command), its speed
   // command within env.cruise_speed, and its thrust within env.max_thrust_command.
-  const auto cfg = testing::skyforge_experiment();
+  // Through the arm's own flight command (acceleration actions against the disturbance estimate,
+  // the rate limit, the governor), from a hover with the target far away.
+  const auto cfg = testing::skyforge_experiment({testing::kNominalPlant});
   EnvModel m(cfg);
   for (const config::Pid* gains : {&cfg.pid(), &cfg.pid_payload()}) {
     PidController pid(*gains, m);
-    std::vector<float> obs(static_cast<std::size_t>(m.obs_dim()), 0.0f);  // the arm's layout, accelerations first
-    ASSERT_TRUE(m.observes_acceleration());
-    obs[kObsDx] = 8.0f;
-    obs[kObsDz] = 5.0f;
-    obs[kObsZ] = 1.0f;
-    const AttitudeCommand c = m.scale_action(pid.act(obs));
-    const Vec3 z = body_z_from_euler(c.roll, c.pitch, 0.0);
-    EXPECT_LE(std::acos(z.z()), std::min(gains->max_tilt(), cfg.env().max_tilt_command()) + 1e-6);
-    EXPECT_LE(c.thrust, cfg.env().max_thrust_command() + 1e-6);
+    EnvState s;
+    Rng rng(1);
+    ResetOptions opt;
+    opt.start = Vec3(0, 0, 1);
+    opt.waypoints = {Vec3(8, 0, 6)};
+    m.reset(0, opt, s, rng);
+    std::vector<float> obs(static_cast<std::size_t>(m.obs_dim()));
+    m.observe(s, rng, obs);
+    double tilt = 0, thrust = 0;
+    for (int k = 0; k < 25; ++k) {
+      const AttitudeCommand c = m.command(pid.act(obs), s);
+      tilt = std::max(tilt, std::acos(body_z_from_euler(c.roll, c.pitch, 0.0).z()));
+      thrust = std::max(thrust, c.thrust);
+      m.step(pid.act(obs), s, rng);
+      m.observe(s, rng, obs);
+    }
+    EXPECT_LE(tilt, std::min(gains->max_tilt(), cfg.env().max_tilt_command()) + 1e-6);
+    EXPECT_GT(tilt, 0.2);  // it does lean towards the target
+    EXPECT_LE(thrust, cfg.env().max_thrust_command() + 1e-6);
   }
 }
 
@@ -177,13 +191,13 @@ namespace skyforge::sim {
 namespace {
 
 // Under the Skyforge arm's speed governor the PID's speed setpoint keeps 5 % of headroom below
-// the cruise speed; with the setpoint at the bound itself the velocity integral winds up while
-// the governor slows the approach, and the PID overshoots (settled 16.7 mm against 5.6 mm on
-// 100 C1 trials when this was written). Both PIDs then settle within 1 cm on C1 and never pass
-// the bound.
+// the cruise speed (a setpoint at the bound itself is never reached: the governor slows the
+// approach to it). On C1 on the nominal plant both PIDs reach every target without passing the
+// bound; the one tuned for the plant family settles within 1 cm (measured 2.8 mm), the textbook
+// gains of `pid` within 4 cm (measured 30.6 mm: too soft for the flight stack's lag).
 TEST(PidUnderGovernor, SetpointHeadroomKeepsItPrecise) {
-  const auto arm = testing::skyforge_experiment({});
-  ASSERT_TRUE(EnvModel(arm).speed_governor().active());
+  const auto arm = testing::skyforge_experiment({testing::kNominalPlant});
+  ASSERT_GT(EnvModel(arm).flight().max_speed, 0.0);
   EXPECT_DOUBLE_EQ(speed_setpoint_limit(arm.pid(), EnvModel(arm)), kGovernorHeadroom * arm.env().cruise_speed());
   auto no_governor = arm;
   no_governor.mutable_env()->set_speed_governor_rate(0);
@@ -191,6 +205,7 @@ TEST(PidUnderGovernor, SetpointHeadroomKeepsItPrecise) {
   EXPECT_DOUBLE_EQ(speed_setpoint_limit(arm.pid(), EnvModel(experiment())), arm.pid().max_speed());  // paper arm
 
   for (const config::Pid& gains : {arm.pid(), arm.pid_payload()}) {
+    const bool tuned = gains.label() == arm.pid_payload().label();
     Environment env(arm, 77);
     PidController pid(gains, env.model());
     ResetOptions opt;
@@ -211,7 +226,7 @@ TEST(PidUnderGovernor, SetpointHeadroomKeepsItPrecise) {
     }
     std::printf("[pid under governor] %d/%d, settled %.4f m, peak speed %.3f m/s\n", successes, kTrials, settled, peak);
     EXPECT_EQ(successes, kTrials);
-    EXPECT_LT(settled, 0.01);
+    EXPECT_LT(settled, tuned ? 0.01 : 0.04);
     EXPECT_LE(peak, arm.env().cruise_speed() + 1e-3);
   }
 }

@@ -1,4 +1,6 @@
-// RotorModel: 6-DOF quadrotor with motor lag, inner attitude loop, mixer and RK4 substeps.
+// RotorModel: 6-DOF quadrotor with motor lag, a PX4-shaped flight stack (tilt-first attitude P,
+// rate PID with rate limits, airmode mixer), the flown vehicle's differences from the model
+// (PlantInstance) and RK4 substeps.
 // Every check compares against an independent expectation (closed-form solution, conservation
 // law, the documented rotor layout), so a wrong sign, coefficient or integrator fails it.
 #include "skyforge/sim/rotor_model.h"
@@ -146,7 +148,7 @@ TEST_P(RotorPreset, HoverHoldsPositionAndAttitude) {
   VehicleState s;
   const Vec3 p0(0.5, -1.0, 2.0);
   model_.reset(p0, 0.7, mass_, s);
-  const AttitudeCommand hover{0.0, 0.0, 0.0, mass_ * kG};
+  const AttitudeCommand hover{0.0, 0.0, 0.0, mass_ * kG, 0.7};
   for (int k = 0; k < 500; ++k) model_.step(hover, in_, s);
   EXPECT_LT((s.position - p0).norm(), 1e-6);
   EXPECT_LT((s.position - p0).norm(), 1e-9);
@@ -194,9 +196,8 @@ TEST_P(RotorPreset, ZeroThrustFreeFallMatchesMotorSpinDown) {
 
 // Tilt theta held with thrust m g / cos(theta): the vertical thrust balances gravity and the
 // horizontal part gives g tan(theta). Drag is off (otherwise the growing speed would bend the
-// result). The slowest closed-loop attitude mode (PD + motor lag, s^2 (tau_m s + 1) + kd s + kp)
-// decays at 7.5 1/s for crazyflie2 and 20 1/s for paper_100g, so after 4 s the error is below
-// e^{-30} and 1e-6 m/s^2 covers only rounding.
+// result). The cascade's slowest mode (the rate loop's integral, see below) has decayed to 1e-6
+// after 8 s.
 TEST_P(RotorPreset, SteadyTiltAccelerationMatchesTangent) {
   const RotorModel model(with("drag_quadratic: 0 drag_linear: 0"));
   const double theta = 0.2, a_h = kG * std::tan(theta);
@@ -216,194 +217,283 @@ TEST_P(RotorPreset, SteadyTiltAccelerationMatchesTangent) {
                  std::to_string(c.yaw));
     VehicleState s;
     model.reset(Vec3(0, 0, 1), c.yaw, mass_, s);
-    const AttitudeCommand cmd{c.roll, c.pitch, 0.0, mass_ * kG / std::cos(theta)};
-    for (int k = 0; k < 400; ++k) model.step(cmd, in_, s);
-    EXPECT_NEAR(s.euler[0], c.roll, 1e-9);
-    EXPECT_NEAR(s.euler[1], c.pitch, 1e-9);
-    EXPECT_NEAR(s.euler[2], c.yaw, 1e-9);
-    EXPECT_NEAR(s.acceleration.x(), c.expected.x(), 1e-6);
-    EXPECT_NEAR(s.acceleration.y(), c.expected.y(), 1e-6);
-    EXPECT_NEAR(s.acceleration.z(), 0.0, 1e-6);
+    const AttitudeCommand cmd{c.roll, c.pitch, 0.0, mass_ * kG / std::cos(theta), c.yaw};
+    for (int k = 0; k < 800; ++k) model.step(cmd, in_, s);
+    // The rate loop's integral leaves a slow mode (its zero at rate_ki / rate_kp = 1.3 1/s):
+    // after 8 s the attitude is within 1e-6 rad, the acceleration within 1e-5 m/s^2.
+    EXPECT_NEAR(s.euler[0], c.roll, 1e-6);
+    EXPECT_NEAR(s.euler[1], c.pitch, 1e-6);
+    EXPECT_NEAR(s.euler[2], c.yaw, 1e-6);
+    EXPECT_NEAR(s.acceleration.x(), c.expected.x(), 1e-5);
+    EXPECT_NEAR(s.acceleration.y(), c.expected.y(), 1e-5);
+    EXPECT_NEAR(s.acceleration.z(), 0.0, 1e-5);
     // The acceleration field is the actual kinematic one: compare with a finite difference.
     const Vec3 v0 = s.velocity;
     model.step(cmd, in_, s);
-    EXPECT_LT(((s.velocity - v0) / model.dt() - c.expected).norm(), 1e-6);
+    EXPECT_LT(((s.velocity - v0) / model.dt() - c.expected).norm(), 1e-5);
   }
 }
 
-struct StepResponse {
-  double settle_s;   // last sample time outside the 2% band
-  double overshoot;  // (peak - target) / target
-  double off_axis;   // largest |other tilt angle|
-  double yaw;        // largest |yaw|
-};
+// The flight stack's gains as the preset resolves them (defaults: PX4's).
+const config::RotorModel& gains(const config::Sim& sim) { return sim.airframe().rotor(); }
 
-// Steps roll (axis 0) or pitch (axis 1) to `target` from hover, recording every 10 ms for 1 s.
-StepResponse step_response(const RotorModel& model, double mass, int axis, double target) {
+// Attitude loop against hand values: a pure roll error e gives the body-rate setpoint
+// att_p * 2 sin(e / 2) about x (the quaternion error's vector part, times 2), nothing about y
+// or z; pitch the same about y; a large error is cut at max_rate_rp; a yaw error alone gives
+// yaw_p * 2 sin(e / 2) about z (PX4 rescales the gain by 1 / yaw_weight, which the mixed
+// quaternion's yaw_weight cancels for a pure yaw error, up to the sine's curvature).
+TEST_P(RotorPreset, AttitudeLoopRateSetpoints) {
+  const config::RotorModel& g = gains(sim_);
+  const Quat level = quat_from_euler(0.0, 0.0, 0.0);
+  const double p = g.att_p();
+  {
+    const Vec3 w = model_.rate_setpoint({0.1, 0.0, 0.0, 0.0, 0.0}, level, p);
+    EXPECT_NEAR(w.x(), p * 2.0 * std::sin(0.05), 1e-12);
+    EXPECT_NEAR(w.y(), 0.0, 1e-12);
+    EXPECT_NEAR(w.z(), 0.0, 1e-12);
+  }
+  {
+    const Vec3 w = model_.rate_setpoint({0.0, -0.1, 0.0, 0.0, 0.0}, level, p);
+    EXPECT_NEAR(w.y(), -p * 2.0 * std::sin(0.05), 1e-12);
+    EXPECT_NEAR(w.x(), 0.0, 1e-12);
+  }
+  {  // 35 degrees: 6.5 * 0.61 = 4.0 rad/s asked, cut at 220 deg/s
+    const Vec3 w = model_.rate_setpoint({0.6109, 0.0, 0.0, 0.0, 0.0}, level, p);
+    EXPECT_DOUBLE_EQ(w.x(), g.max_rate_rp());
+  }
+  {  // yaw alone
+    const double e = 0.2;
+    const Vec3 w = model_.rate_setpoint({0.0, 0.0, 0.0, 0.0, e}, level, p);
+    const double yw = g.yaw_weight();
+    // The mixed quaternion's yaw angle is yw * e, the error vector 2 sin(yw e / 2), times yaw_p / yw.
+    EXPECT_NEAR(w.z(), g.yaw_p() / yw * 2.0 * std::sin(0.5 * yw * e), 1e-12);
+    EXPECT_NEAR(w.x(), 0.0, 1e-12);
+    EXPECT_NEAR(w.y(), 0.0, 1e-12);
+  }
+  {  // tilt first: at a yaw error, a roll command still asks for the tilt about the body axes
+    const Quat yawed = quat_from_euler(0.0, 0.0, 0.5);
+    const Vec3 w = model_.rate_setpoint({0.1, 0.0, 0.0, 0.0, 0.5}, yawed, p);
+    EXPECT_NEAR(w.x(), p * 2.0 * std::sin(0.05), 1e-9);
+    EXPECT_NEAR(w.z(), 0.0, 1e-9);
+  }
+}
+
+// The mixer: hover gives four equal PWMs at the hover speed; the torque the PWMs produce is the
+// rate PID's first output times the nominal inertia, exactly: from rest, alpha =
+// (rate_kp + rate_ki h) w_sp (integral after one step of length h, no derivative), signs as the
+// documented layout (roll raises the left rotors 1 and 2, pitch the back ones 1 and 3, yaw the
+// CW ones 2 and 3).
+TEST_P(RotorPreset, MixerHoverAndTorques) {
+  const config::RotorModel& g = gains(sim_);
+  const double hover = mass_ * kG, h = model_.dt() / model_.substeps();
+  VehicleState level;
+  model_.reset(Vec3(0, 0, 1), 0.0, mass_, level);
+  {
+    VehicleState s = level;
+    const std::array<double, 4> pwm = model_.control({0.0, 0.0, 0.0, hover, 0.0}, g.att_p(), h, s);
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR(pwm[i], level.motor_pwm[i], 1e-12);
+  }
+  struct Case {
+    AttitudeCommand cmd;
+    int axis;            // 1 roll, 2 pitch, 3 yaw of the wrench
+    std::array<int, 2> raised;
+  };
+  const double yaw_sp = g.yaw_p() / g.yaw_weight() * 2.0 * std::sin(0.5 * g.yaw_weight() * 0.1);
+  const Vec3 inertia(g.ixx(), g.iyy(), g.izz());
+  for (const Case& c : {Case{{0.1, 0.0, 0.0, hover, 0.0}, 1, {1, 2}}, Case{{0.0, 0.1, 0.0, hover, 0.0}, 2, {1, 3}},
+                        Case{{0.0, 0.0, 0.0, hover, 0.1}, 3, {2, 3}}}) {
+    SCOPED_TRACE(c.axis);
+    VehicleState s = level;
+    const std::array<double, 4> pwm = model_.control(c.cmd, g.att_p(), h, s);
+    for (int i = 0; i < 4; ++i) {
+      const bool up = i == c.raised[0] || i == c.raised[1];
+      if (up) {
+        EXPECT_GT(pwm[i], level.motor_pwm[i]) << "rotor " << i;
+      } else {
+        EXPECT_LT(pwm[i], level.motor_pwm[i]) << "rotor " << i;
+      }
+    }
+    const std::array<double, 4> w = wrench(sim_, rotor_thrusts(sim_, pwm));
+    const double sp = c.axis == 3 ? yaw_sp : g.att_p() * 2.0 * std::sin(0.05);
+    const double want = inertia[c.axis - 1] * (g.rate_kp() + g.rate_ki() * h) * sp;
+    EXPECT_NEAR(w[0], hover, 1e-12);
+    EXPECT_NEAR(w[static_cast<std::size_t>(c.axis)], want, 1e-9 * std::abs(want));
+    for (int k = 1; k <= 3; ++k) {
+      if (k != c.axis) {
+        EXPECT_NEAR(w[static_cast<std::size_t>(k)], 0.0, 1e-12);
+      }
+    }
+  }
+  {  // and the body follows: after 50 ms body z leans the commanded way
+    VehicleState s = level;
+    for (int k = 0; k < 5; ++k) model_.step({0.1, 0.0, 0.0, hover, 0.0}, in_, s);
+    EXPECT_LT(body_z(s).y(), -0.01);
+    EXPECT_NEAR(body_z(s).x(), 0.0, 1e-9);
+    s = level;
+    for (int k = 0; k < 5; ++k) model_.step({0.0, 0.1, 0.0, hover, 0.0}, in_, s);
+    EXPECT_GT(body_z(s).x(), 0.01);
+    EXPECT_NEAR(body_z(s).y(), 0.0, 1e-9);
+  }
+}
+
+// Step response of the cascade to a 20 degree roll step: it reaches 63 % of the step about one
+// attitude time constant 1 / att_p after the command (plus the rate loop's and the motors'
+// lag), the body rate never exceeds max_rate_rp by more than the rate loop's overshoot, the
+// step settles without steady error (the rate loop's integral) and does not leak into pitch.
+// The plant's attitude response (PlantInstance::attitude_p) scales the time with it.
+struct StepTrace {
+  double t63 = 0.0, peak_rate = 0.0, final_roll = 0.0, max_pitch = 0.0, overshoot = 0.0;
+};
+StepTrace roll_step(const RotorModel& model, double mass, const PlantInstance* plant, double target) {
   VehicleState s;
   model.reset(Vec3(0, 0, 1), 0.0, mass, s);
-  AttitudeCommand cmd{0.0, 0.0, 0.0, mass * kG / std::cos(target)};
-  (axis == 0 ? cmd.roll : cmd.pitch) = target;
   StepInputs in;
   in.mass = mass;
-  StepResponse r{0.0, -1.0, 0.0, 0.0};
-  double peak = -1e9;
-  for (int k = 1; k <= 100; ++k) {
+  in.plant = plant;
+  const AttitudeCommand cmd{target, 0.0, 0.0, mass * kG / std::cos(target), 0.0};
+  StepTrace r;
+  double peak = 0.0;
+  for (int k = 1; k <= 300; ++k) {
     model.step(cmd, in, s);
-    const double angle = s.euler[axis];
-    peak = std::max(peak, angle);
-    if (std::abs(angle - target) > 0.02 * std::abs(target)) r.settle_s = k * model.dt();
-    r.off_axis = std::max(r.off_axis, std::abs(s.euler[1 - axis]));
-    r.yaw = std::max(r.yaw, std::abs(s.euler[2]));
+    if (r.t63 == 0.0 && s.euler[0] >= 0.632 * target) r.t63 = k * model.dt();
+    peak = std::max(peak, s.euler[0]);
+    r.peak_rate = std::max(r.peak_rate, std::abs(s.rates.x()));
+    r.max_pitch = std::max(r.max_pitch, std::abs(s.euler[1]));
   }
+  r.final_roll = s.euler[0];
   r.overshoot = (peak - target) / target;
   return r;
 }
 
-// A 0.3 rad roll or pitch step settles into the 2% band within 0.5 s with < 20% overshoot.
-// Measured (10 ms resolution): paper_100g 0.19 s / 1.6%, crazyflie2 0.44 s / 15% with the
-// preset gains. Roll-only and pitch-only steps are symmetric in the X layout, so they must not
-// leak into the other tilt axis or yaw.
-TEST_P(RotorPreset, AttitudeStepSettles) {
-  for (int axis = 0; axis < 2; ++axis) {
-    SCOPED_TRACE(axis == 0 ? "roll" : "pitch");
-    const StepResponse r = step_response(model_, mass_, axis, 0.3);
-    std::printf("[ %-10s ] %s step 0.3 rad: settles (2%%) in %.2f s, overshoot %.2f%%\n",
-                GetParam(), axis == 0 ? "roll " : "pitch", r.settle_s, 100.0 * r.overshoot);
-    RecordProperty(std::string(axis == 0 ? "roll" : "pitch") + "_settle_ms",
-                   static_cast<int>(std::lround(1000 * r.settle_s)));
-    EXPECT_LT(r.settle_s, 0.5);
-    EXPECT_LT(r.overshoot, 0.20);
-    EXPECT_LT(r.off_axis, 1e-9);
-    EXPECT_LT(r.yaw, 1e-9);
+TEST_P(RotorPreset, AttitudeStepResponseAndRateLimit) {
+  const RotorModel model(with("drag_quadratic: 0 drag_linear: 0"));
+  const config::RotorModel& g = gains(sim_);
+  const double target = 20.0 * std::numbers::pi / 180.0;
+  const StepTrace nominal = roll_step(model, mass_, nullptr, target);
+  std::printf("[ %-10s ] 20 deg roll step: 63%% at %.2f s (1/att_p = %.3f s), peak rate %.2f rad/s, overshoot %.1f%%\n",
+              GetParam(), nominal.t63, 1.0 / g.att_p(), nominal.peak_rate, 100.0 * nominal.overshoot);
+  EXPECT_GT(nominal.t63, 1.0 / g.att_p());
+  EXPECT_LT(nominal.t63, 1.0 / g.att_p() + 0.1);
+  EXPECT_LT(nominal.peak_rate, 1.1 * g.max_rate_rp());
+  EXPECT_NEAR(nominal.final_roll, target, 1e-4);
+  EXPECT_LT(nominal.overshoot, 0.1);
+  EXPECT_LT(nominal.max_pitch, 1e-9);
+  // A flight stack tuned to half the response time (att_p doubled) gets there sooner, a slow one
+  // (0.3 s) later; a fast loop on a 35 degree step is held to the rate limit.
+  PlantInstance fast, slow;
+  fast.attitude_p = 2.0 * g.att_p();
+  slow.attitude_p = 1.0 / 0.3;
+  const StepTrace f = roll_step(model, mass_, &fast, target), w = roll_step(model, mass_, &slow, target);
+  EXPECT_LT(f.t63, nominal.t63 - 0.03);
+  EXPECT_GT(w.t63, nominal.t63 + 0.08);
+  PlantInstance very_fast;
+  very_fast.attitude_p = 1.0 / 0.03;
+  const StepTrace big = roll_step(model, mass_, &very_fast, 35.0 * std::numbers::pi / 180.0);
+  EXPECT_LT(big.peak_rate, 1.1 * g.max_rate_rp());
+  EXPECT_GT(big.peak_rate, 0.9 * g.max_rate_rp());
+}
+
+// Motor lag: rotors commanded from hover to a new PWM follow w(t) = w_c + (w_0 - w_c) e^{-t/tau}
+// with the plant's time constant (here the airframe's, then a plant instance's).
+TEST_P(RotorPreset, MotorLagIsFirstOrder) {
+  const RotorModel model(with("drag_quadratic: 0 drag_linear: 0"));
+  const config::RotorModel& r = gains(sim_);
+  for (const double tau : {r.motor_time_constant(), 0.08}) {
+    SCOPED_TRACE(tau);
+    PlantInstance pl;
+    pl.motor_time_constant = tau;
+    StepInputs in = in_;
+    in.plant = &pl;
+    VehicleState s;
+    model.reset(Vec3::Zero(), 0.0, mass_, s);
+    const double w0 = s.motor_omega[0];
+    const std::array<double, 4> pwm{0.9, 0.9, 0.9, 0.9};
+    const double wc = r.omega_min() + 0.9 * (r.omega_max() - r.omega_min());
+    const double h = 1e-3;
+    for (int k = 1; k <= 100; ++k) {
+      model.substep(pwm, in, h, s);
+      ASSERT_NEAR(s.motor_omega[0], wc + (w0 - wc) * std::exp(-k * h / tau), 1e-6 * wc) << "t=" << k * h;
+    }
   }
 }
 
-// Yaw with a combined roll + pitch step. The yaw loop controls the body rate r only (the
-// z part of the attitude error is not used), so the tilt is reached by rotating about a
-// body-horizontal axis. Such a rotation has no z component in its quaternion, yet its ZYX yaw is
-// 2 atan(tan(phi/2) tan(theta/2)) != 0 (for roll 0.3, pitch -0.2: -0.030 rad). So the yaw
-// settles near that value instead of 0 (transient w^2-vs-w drag torques add a little), then
-// stays put: no drift once settled, yaw rate back to zero.
-TEST_P(RotorPreset, CombinedStepHoldsYaw) {
+// How a flown vehicle differs from the model enters the dynamics as documented: a thrust
+// coefficient scale scales every rotor's thrust at the same PWM, a centre-of-mass offset adds
+// (-c_y T, c_x T) to the roll and pitch torques, a yaw torque adds to tau_z, an inertia scale
+// divides the angular acceleration. Checked on one short open-loop substep from rest.
+TEST_P(RotorPreset, PlantDifferencesEnterTheDynamics) {
+  const config::Sim sim = with("drag_quadratic: 0 drag_linear: 0");
+  const RotorModel model(sim);
+  const config::RotorModel& r = sim.airframe().rotor();
+  const double h = 1e-6;
+  auto run = [&](const PlantInstance& pl) {
+    VehicleState s;
+    model.reset(Vec3::Zero(), 0.0, mass_, s);
+    StepInputs in = in_;
+    in.plant = &pl;
+    model.substep(s.motor_pwm, in, Vec3(r.ixx(), r.iyy(), r.izz()) * pl.inertia_scale, h, s);
+    return s;
+  };
+  const VehicleState base = run(PlantInstance{});
+  EXPECT_NEAR(base.velocity.z(), 0.0, 1e-12);
+  PlantInstance strong;
+  strong.thrust_scale = 1.2;
+  EXPECT_NEAR(run(strong).velocity.z() / h, 0.2 * kG, 1e-5);
+  PlantInstance offset;
+  offset.com_x = 0.01;
+  offset.com_y = -0.005;
+  const VehicleState o = run(offset);
+  EXPECT_NEAR(o.rates.x() / h, 0.005 * mass_ * kG / r.ixx(), 1e-3 * 0.005 * mass_ * kG / r.ixx());
+  EXPECT_NEAR(o.rates.y() / h, 0.01 * mass_ * kG / r.iyy(), 1e-3 * 0.01 * mass_ * kG / r.iyy());
+  PlantInstance twist;
+  twist.yaw_torque = 1e-3;
+  twist.inertia_scale = 2.0;
+  EXPECT_NEAR(run(twist).rates.z() / h, 1e-3 / (2.0 * r.izz()), 1e-6 / r.izz());
+}
+
+// Closed loop under a centre-of-mass offset and a yaw torque: the rate loop's integral takes
+// the steady error out (level attitude, yaw held at the setpoint) within 5 s.
+TEST_P(RotorPreset, RateIntegralHoldsAgainstConstantTorques) {
+  PlantInstance pl;
+  pl.com_x = 0.004;
+  pl.com_y = 0.003;
+  pl.yaw_torque = 0.2 * gains(sim_).torque_coeff() / gains(sim_).thrust_coeff() * mass_ * kG;
+  StepInputs in = in_;
+  in.plant = &pl;
   VehicleState s;
-  model_.reset(Vec3(0, 0, 1), 0.0, mass_, s);
-  const double roll = 0.3, pitch = -0.2;
-  const AttitudeCommand cmd{roll, pitch, 0.0, mass_ * kG};
-  double max_yaw = 0.0;
-  for (int k = 0; k < 300; ++k) {
-    model_.step(cmd, in_, s);
-    max_yaw = std::max(max_yaw, std::abs(s.euler[2]));
+  model_.reset(Vec3(0, 0, 1), 0.3, mass_, s);
+  const AttitudeCommand hold{0.0, 0.0, 0.0, mass_ * kG, 0.3};
+  double worst_yaw = 0.0;
+  for (int k = 0; k < 500; ++k) {
+    model_.step(hold, in, s);
+    worst_yaw = std::max(worst_yaw, std::abs(s.euler[2] - 0.3));
   }
-  const double yaw_settled = s.euler[2];
-  // ZYX yaw of the horizontal-axis rotation with this roll and pitch: the z component of
-  // qz(psi) qy(theta) qx(phi) vanishes for tan(psi/2) = tan(phi/2) tan(theta/2).
-  const double yaw_axis = 2.0 * std::atan(std::tan(0.5 * roll) * std::tan(0.5 * pitch));
-  std::printf(
-      "[ %-10s ] roll 0.3 + pitch -0.2 step: yaw settles at %.4f rad (max |yaw| %.4f, "
-      "horizontal-axis rotation %.4f)\n",
-      GetParam(), yaw_settled, max_yaw, yaw_axis);
-  for (int k = 0; k < 200; ++k) model_.step(cmd, in_, s);
-  EXPECT_LT(max_yaw, 0.06);
-  EXPECT_NEAR(yaw_settled, yaw_axis, 0.015);
-  EXPECT_NEAR(s.euler[2], yaw_settled, 1e-6);  // no drift from 3 s to 5 s
-  EXPECT_LT(std::abs(s.rates.z()), 1e-9);
-  EXPECT_NEAR(s.euler[0], roll, 1e-9);
-  EXPECT_NEAR(s.euler[1], pitch, 1e-9);
+  std::printf("[ %-10s ] constant torques: yaw wanders up to %.3f rad, then settles\n", GetParam(), worst_yaw);
+  EXPECT_GT(worst_yaw, 1e-3);  // the disturbance did act
+  EXPECT_NEAR(s.euler[0], 0.0, 1e-3);
+  EXPECT_NEAR(s.euler[1], 0.0, 1e-3);
+  EXPECT_NEAR(s.euler[2], 0.3, 2e-3);
 }
 
-// Yaw rate command: first-order tracking with yaw_rate_kp, level attitude kept. The yaw torque
-// needs a large rotor speed split (paper_100g: +-70% of hover thrust for 1 rad/s); the mixer keeps
-// the commanded sum of thrusts, but the speeds lag linearly in w while thrust goes with w^2, so by
-// Jensen sum w_i^2 dips during the transient: the vehicle sinks a little (paper_100g ~1 cm,
-// crazyflie2 ~0.15 mm), never rises, and has no horizontal drift.
-TEST_P(RotorPreset, YawRateTracks) {
-  VehicleState s;
-  model_.reset(Vec3(0, 0, 1), 0.0, mass_, s);
-  const AttitudeCommand cmd{0.0, 0.0, 1.0, mass_ * kG};
-  const double k = sim_.airframe().rotor().yaw_rate_kp();
-  double z_max = -1e9;
-  for (int i = 0; i < 100; ++i) {
-    model_.step(cmd, in_, s);
-    z_max = std::max(z_max, s.position.z());
-  }
-  // r(t) -> 1 - e^{-k t} (slightly slower through the motor lag); after 1 s both are ~1.
-  EXPECT_NEAR(s.rates.z(), 1.0, 1e-4);
-  EXPECT_NEAR(s.euler[2], 1.0 - 1.0 / k, 0.03);  // integral of 1 - e^{-k t}, minus motor lag
-  EXPECT_GT(s.euler[2], 0.9);
-  EXPECT_LT(std::abs(s.euler[0]) + std::abs(s.euler[1]), 1e-9);
-  EXPECT_LT(s.position.head<2>().norm(), 1e-9);
-  EXPECT_LE(z_max, 1.0 + 1e-12);
-  EXPECT_GT(s.position.z(), 1.0 - 0.02);
-  EXPECT_NEAR(s.acceleration.z(), 0.0, 1e-4);  // settled: thrust back to m g
-  EXPECT_NEAR(s.thrust, mass_ * kG, 1e-5 * mass_ * kG);
-}
-
-TEST_P(RotorPreset, MixerHoverGivesEqualPwm) {
-  VehicleState s;
-  model_.reset(Vec3::Zero(), 0.3, mass_, s);
-  const std::array<double, 4> pwm = model_.control({0.0, 0.0, 0.0, mass_ * kG}, mass_, s);
-  for (int i = 0; i < 4; ++i) {
-    EXPECT_NEAR(pwm[i], pwm[0], 1e-15);
-    EXPECT_NEAR(pwm[i], s.motor_pwm[i], 1e-12);
+// The observation-latency probe: the state `L` substeps before the end of a step is the state
+// after substeps - L substeps of the same step (the same command and inputs).
+TEST_P(RotorPreset, ProbeIsTheStateThatManySubstepsEarlier) {
+  const int n = model_.substeps();
+  VehicleState a;
+  model_.reset(Vec3(0, 0, 1), 0.0, mass_, a);
+  const AttitudeCommand cmd{0.2, -0.1, 0.0, 1.1 * mass_ * kG, 0.1};
+  for (int k = 0; k < 10; ++k) model_.step(cmd, in_, a);
+  for (const int late : {1, n / 2, n}) {
+    SCOPED_TRACE(late);
+    VehicleState s = a, probe, replay = a;
+    model_.step(cmd, in_, s, StepProbe{late, &probe});
+    const double h = model_.dt() / n;
+    for (int k = 0; k < n - late; ++k) model_.substep(model_.control(cmd, gains(sim_).att_p(), h, replay), in_, h, replay);
+    EXPECT_TRUE(bits_equal(probe.position.data(), replay.position.data(), 3));
+    EXPECT_TRUE(bits_equal(probe.velocity.data(), replay.velocity.data(), 3));
+    EXPECT_TRUE(bits_equal(probe.attitude.coeffs().data(), replay.attitude.coeffs().data(), 4));
   }
 }
-
-// The mixer against the documented layout: positive roll torque raises the +y (left) rotors
-// 1 and 2, so the left side lifts and body z tilts towards -y; positive pitch raises the back
-// rotors 1 and 3 (body z towards +x); positive yaw torque raises the CW rotors 2 and 3. The
-// torque the four PWMs produce equals I * att_kp * err exactly (zero rates: no damping term).
-TEST_P(RotorPreset, MixerSignsAndTorques) {
-  const config::RotorModel& r = sim_.airframe().rotor();
-  const double hover = mass_ * kG;
-  VehicleState level;
-  model_.reset(Vec3(0, 0, 1), 0.0, mass_, level);
-
-  {  // roll
-    const std::array<double, 4> pwm = model_.control({0.1, 0.0, 0.0, hover}, mass_, level);
-    EXPECT_GT(pwm[1], level.motor_pwm[1]);
-    EXPECT_GT(pwm[2], level.motor_pwm[2]);
-    EXPECT_LT(pwm[0], level.motor_pwm[0]);
-    EXPECT_LT(pwm[3], level.motor_pwm[3]);
-    const std::array<double, 4> w = wrench(sim_, rotor_thrusts(sim_, pwm));
-    EXPECT_NEAR(w[0], hover, 1e-12);
-    EXPECT_NEAR(w[1], r.ixx() * r.att_kp() * 2.0 * std::sin(0.05), 1e-9 * r.ixx() * r.att_kp());
-    EXPECT_NEAR(w[2], 0.0, 1e-12 * r.ixx() * r.att_kp());
-    EXPECT_NEAR(w[3], 0.0, 1e-12 * r.ixx() * r.att_kp());
-  }
-  {  // pitch
-    const std::array<double, 4> pwm = model_.control({0.0, 0.1, 0.0, hover}, mass_, level);
-    EXPECT_GT(pwm[1], level.motor_pwm[1]);
-    EXPECT_GT(pwm[3], level.motor_pwm[3]);
-    EXPECT_LT(pwm[0], level.motor_pwm[0]);
-    EXPECT_LT(pwm[2], level.motor_pwm[2]);
-    const std::array<double, 4> w = wrench(sim_, rotor_thrusts(sim_, pwm));
-    EXPECT_NEAR(w[0], hover, 1e-12);
-    EXPECT_NEAR(w[1], 0.0, 1e-12 * r.iyy() * r.att_kp());
-    EXPECT_NEAR(w[2], r.iyy() * r.att_kp() * 2.0 * std::sin(0.05), 1e-9 * r.iyy() * r.att_kp());
-  }
-  {  // yaw rate
-    const std::array<double, 4> pwm = model_.control({0.0, 0.0, 0.5, hover}, mass_, level);
-    EXPECT_GT(pwm[2], level.motor_pwm[2]);
-    EXPECT_GT(pwm[3], level.motor_pwm[3]);
-    EXPECT_LT(pwm[0], level.motor_pwm[0]);
-    EXPECT_LT(pwm[1], level.motor_pwm[1]);
-    const std::array<double, 4> w = wrench(sim_, rotor_thrusts(sim_, pwm));
-    EXPECT_NEAR(w[0], hover, 1e-12);
-    EXPECT_NEAR(w[3], r.izz() * r.yaw_rate_kp() * 0.5, 1e-9 * r.izz() * r.yaw_rate_kp());
-  }
-  {  // and the body follows: after 50 ms body z leans the commanded way
-    VehicleState s = level;
-    for (int k = 0; k < 5; ++k) model_.step({0.1, 0.0, 0.0, hover}, in_, s);
-    EXPECT_LT(body_z(s).y(), -0.01);
-    EXPECT_NEAR(body_z(s).x(), 0.0, 1e-12);
-    s = level;
-    for (int k = 0; k < 5; ++k) model_.step({0.0, 0.1, 0.0, hover}, in_, s);
-    EXPECT_GT(body_z(s).x(), 0.01);
-    EXPECT_NEAR(body_z(s).y(), 0.0, 1e-12);
-  }
-}
-
 // Open loop, the dynamics alone: rotors held at chosen speeds (PWM matching the speeds, so
 // there is no motor transient), level and at rest. Over a short substep the body rates grow by
 // I^-1 tau h and the vertical speed by (T / m - g) h, with T and tau from the documented layout.
@@ -430,28 +520,6 @@ TEST_P(RotorPreset, OpenLoopWrenchFromRotorSpeeds) {
     EXPECT_NEAR(s.motor_omega[i], r.omega_min() + pwm[i] * (r.omega_max() - r.omega_min()), 1e-9);
 }
 
-// The torque the mixer asks for includes the gyroscopic term: with body rates and a level
-// command, tau = I (-kd p, -kd q, -k_yaw r) + omega x I omega, delivered exactly by the PWMs.
-TEST_P(RotorPreset, MixerCompensatesGyroscopicTorque) {
-  const config::RotorModel& r = sim_.airframe().rotor();
-  VehicleState s;
-  model_.reset(Vec3(0, 0, 1), 0.0, mass_, s);
-  s.rates = Vec3(0.5, -1.0, 0.2);  // small enough that no rotor saturates
-  const double hover = mass_ * kG;
-  const std::array<double, 4> pwm = model_.control({0.0, 0.0, 0.0, hover}, mass_, s);
-  for (const double p : pwm) {
-    EXPECT_GT(p, 0.0);
-    EXPECT_LT(p, 1.0);
-  }
-  const Vec3 inertia(r.ixx(), r.iyy(), r.izz());
-  const Vec3 alpha(-r.att_kd() * s.rates.x(), -r.att_kd() * s.rates.y(),
-                   -r.yaw_rate_kp() * s.rates.z());
-  const Vec3 tau = inertia.cwiseProduct(alpha) + s.rates.cross(inertia.cwiseProduct(s.rates));
-  const std::array<double, 4> w = wrench(sim_, rotor_thrusts(sim_, pwm));
-  EXPECT_NEAR(w[0], hover, 1e-12);
-  for (int i = 0; i < 3; ++i) EXPECT_NEAR(w[1 + i], tau[i], 1e-9 * tau.norm()) << "axis " << i;
-}
-
 // q and -q are the same attitude: the controller must take the short way round either way.
 TEST_P(RotorPreset, ControlIgnoresQuaternionSign) {
   VehicleState s;
@@ -461,8 +529,9 @@ TEST_P(RotorPreset, ControlIgnoresQuaternionSign) {
   VehicleState flipped = s;
   flipped.attitude.coeffs() = -s.attitude.coeffs();
   const AttitudeCommand cmd{-0.1, 0.25, 0.2, mass_ * kG};
-  const std::array<double, 4> a = model_.control(cmd, mass_, s),
-                              b = model_.control(cmd, mass_, flipped);
+  const double h = model_.dt() / model_.substeps();
+  const std::array<double, 4> a = model_.control(cmd, sim_.airframe().rotor().att_p(), h, s),
+                              b = model_.control(cmd, sim_.airframe().rotor().att_p(), h, flipped);
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(a[i], b[i], 1e-12) << "rotor " << i;
 }
 
@@ -517,8 +586,11 @@ TEST_P(RotorPreset, SaturationAtFullAndZeroThrust) {
   VehicleState s;
   model_.reset(Vec3(0, 0, 1), 0.0, mass_, s);
   const AttitudeCommand full{0.0, 0.0, 0.0, 1e3};
-  for (const double pwm : model_.control(full, mass_, s)) EXPECT_EQ(pwm, 1.0);
-  for (const double pwm : model_.control({0.0, 0.0, 0.0, -5.0}, mass_, s)) EXPECT_EQ(pwm, 0.0);
+  const double p = sim_.airframe().rotor().att_p(), h = model_.dt() / model_.substeps();
+  VehicleState c = s;
+  for (const double pwm : model_.control(full, p, h, c)) EXPECT_EQ(pwm, 1.0);
+  c = s;
+  for (const double pwm : model_.control({0.0, 0.0, 0.0, -5.0}, p, h, c)) EXPECT_EQ(pwm, 0.0);
   for (int k = 0; k < 100; ++k) model_.step(full, in_, s);
   for (const double pwm : s.motor_pwm) EXPECT_EQ(pwm, 1.0);
   for (const double w : s.motor_omega) EXPECT_NEAR(w, sim_.airframe().rotor().omega_max(), 1e-9);
@@ -535,18 +607,20 @@ TEST_P(RotorPreset, DesaturationKeepsRollTorqueAtFullThrust) {
   VehicleState s;
   model_.reset(Vec3(0, 0, 1), 0.0, mass_, s);
   const AttitudeCommand cmd{0.1, 0.0, 0.0, 1e3};
-  const std::array<double, 4> pwm = model_.control(cmd, mass_, s);
+  const double h = model_.dt() / model_.substeps();
+  VehicleState c = s;
+  const std::array<double, 4> pwm = model_.control(cmd, r.att_p(), h, c);
   EXPECT_NEAR(pwm[1], 1.0, 1e-12);  // at the top (up to the rounding of the offset shift)
   EXPECT_NEAR(pwm[2], 1.0, 1e-12);
   EXPECT_LT(pwm[0], 0.99);
   EXPECT_NEAR(pwm[0], pwm[3], 1e-12);
   const std::array<double, 4> w = wrench(sim_, rotor_thrusts(sim_, pwm));
   EXPECT_LT(w[0], model_.max_thrust());
-  EXPECT_NEAR(w[1], r.ixx() * r.att_kp() * 2.0 * std::sin(0.05), 1e-9 * r.ixx() * r.att_kp());
-  // Closed loop: the roll is reached while climbing at (almost) full thrust (2 s: the slowest
-  // attitude mode, crazyflie2's 7.5 1/s, has decayed by e^{-15}).
-  for (int k = 0; k < 200; ++k) model_.step(cmd, in_, s);
-  EXPECT_NEAR(s.euler[0], 0.1, 1e-6);
+  const double want = r.ixx() * (r.rate_kp() + r.rate_ki() * h) * r.att_p() * 2.0 * std::sin(0.05);
+  EXPECT_NEAR(w[1], want, 1e-9 * want);
+  // Closed loop: the roll is reached while climbing at (almost) full thrust.
+  for (int k = 0; k < 400; ++k) model_.step(cmd, in_, s);
+  EXPECT_NEAR(s.euler[0], 0.1, 1e-4);
   EXPECT_GT(s.thrust, 0.99 * model_.max_thrust());
 }
 
@@ -645,7 +719,7 @@ TEST_P(RotorPreset, Rk4FourthOrderConvergence) {
       const AttitudeCommand cmd{0.2 * std::sin(2.0 * std::numbers::pi * t),
                                 0.15 * std::sin(1.4 * std::numbers::pi * t + 0.5), 0.5,
                                 mass_ * kG * (1.0 + 0.2 * std::sin(3.0 * t))};
-      const std::array<double, 4> pwm = model_.control(cmd, mass_, s);
+      const std::array<double, 4> pwm = model_.control(cmd, sim_.airframe().rotor().att_p(), 0.01, s);
       for (int i = 0; i < n; ++i) model_.substep(pwm, in_, 0.01 / n, s);
     }
     return s;

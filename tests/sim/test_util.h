@@ -25,6 +25,25 @@ inline config::Experiment skyforge_experiment(std::vector<std::string> sets = {}
   return resolve_experiment("", "test", all);
 }
 
+// Snippet that fixes the flown vehicle at the model (every sim.plant range a single nominal value).
+#define SKYFORGE_TEST_NOMINAL_PLANT                                                                       \
+  "plant { attitude_response { lo: 0.15384615384615385 hi: 0.15384615384615385 } "                        \
+  "motor_time_constant { lo: 0.03 hi: 0.03 } command_latency { lo: 0 hi: 0 } observation_latency { lo: 0 hi: 0 } " \
+  "thrust_coeff_scale { lo: 1 hi: 1 } torque_coeff_scale { lo: 1 hi: 1 } inertia_scale { lo: 1 hi: 1 } "      \
+  "mass_scale { lo: 1 hi: 1 } com_offset { lo: 0 hi: 0 } yaw_torque { lo: 0 hi: 0 } initial_yaw { lo: 0 hi: 0 } }"
+inline const char* kNominalPlant = "sim { " SKYFORGE_TEST_NOMINAL_PLANT " }";
+
+// Snippet that keeps the Skyforge arm's task and envelope but flies it as the arm did before the
+// realistic plant: the guidance model, the nominal plant, world-frame attitude actions, no rate
+// limit, no disturbance estimate, a governor without lead, the settled error over the arrival's
+// hold. The tests of those mechanisms (dwell, drag, gusts, extrusion, ...) pin it.
+inline std::string legacy_mechanics() {
+  return "sim { model: GUIDANCE " SKYFORGE_TEST_NOMINAL_PLANT
+         " } env { frame: WORLD action: ATTITUDE max_tilt_rate: 0 max_thrust_rate: 0 "
+         "observe_disturbance: false command_history: 0 observe_last_action: true speed_governor_lead: 0 "
+         "speed_governor_lead_z: 0 task { settle_time: 0 } }";
+}
+
 // Snippet that turns aerodynamic drag off (the preset's values are overridden).
 inline const char* kNoDrag = "sim { airframe { drag_linear: 0 drag_quadratic: 0 } }";
 

@@ -12,6 +12,7 @@
 #include "skyforge/common/checkpoint.h"
 #include "skyforge/config/config.pb.h"
 #include "skyforge/config/policy.pb.h"
+#include "skyforge/flight/flight_command.h"
 
 namespace skyforge::actor {
 
@@ -29,6 +30,9 @@ Policy policy_from_snapshot(const config::PolicySnapshot& s);
 // code and skyforge_export can use the snapshot without the config.
 void set_env_fields(const config::Experiment& cfg, config::PolicySnapshot& s);
 void check_snapshot_fits(const config::PolicySnapshot& s, const config::Experiment& cfg, const std::string& what);
+// The flight command the snapshot's policy was trained with (its `flight` field, or for older
+// snapshots what their separate fields give: the world frame, no rate limit).
+skyforge_fc_params snapshot_flight(const config::PolicySnapshot& s);
 
 void save_snapshot(const std::string& path, const config::PolicySnapshot& s);
 config::PolicySnapshot load_snapshot(const std::string& path);

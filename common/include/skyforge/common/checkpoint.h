@@ -29,7 +29,7 @@
 
 namespace skyforge {
 
-inline constexpr std::uint32_t kCheckpointSchemaVersion = 2;
+inline constexpr std::uint32_t kCheckpointSchemaVersion = 3;
 
 class CheckpointError : public std::runtime_error {
  public:

@@ -54,8 +54,10 @@ config::Experiment resolve_experiment(std::string_view text, std::string_view or
 // Validates a resolved experiment; returns all problems found (empty = valid).
 std::vector<std::string> validate_experiment(const config::Experiment& e);
 
-// Observation size an env config gives: 13, or 10 without accelerations, plus 3 with the last
-// action and 3 with the fine-scale position error (sim/env.h has the layout).
+// The most whole control periods sim.plant.command_latency may delay a command.
+inline constexpr int kMaxCommandLatency = 4;
+
+// Observation size an env config gives (the layout: flight/flight_command.h).
 int observation_dim(const config::Env& env);
 
 // Text-format dump (for run directories and --print-config).

@@ -7,7 +7,9 @@
 //   y   = r + gamma^n (1 - done) min_i Q_i,targ(s', a')                        (DDPG: one critic)
 //         (n = agent.n_step: r is then the discounted sum of n rewards, s' the state n steps on)
 //   critic loss  L_i = 1/2 mean_b w_b (Q_i(s, a) - y)^2   (w: importance weights, 1 if uniform)
-//   every policy_delay updates: actor loss = -mean_b Q_1(s, mu(s)), then soft target updates
+//   every policy_delay updates: actor loss = -mean_b Q_1(s, mu(s)) (+ the CAPS smoothness terms
+//   agent.caps_*: temporal |mu(s) - mu(s')|^2 and spatial |mu(s) - mu(s + e)|^2), then soft
+//   target updates
 // Gradients are clipped per network to L2 norm grad_clip (the paper's gradient threshold).
 // Pure: no clock; the only randomness (target smoothing) comes from its own Rng. With
 // agent.threads 2 the twin critics (their targets' forward passes, then their regressions,
@@ -37,6 +39,7 @@ struct UpdateStats {
   double critic_grad_norm = 0.0;  // before clipping (first critic)
   double actor_grad_norm = 0.0;
   bool actor_updated = false;
+  double smoothness_loss = 0.0;   // the CAPS terms of the actor's loss (when the actor was updated)
 };
 
 // What to report after update `now`: its stats, with the actor's loss and gradient norm those
@@ -82,6 +85,7 @@ class Td3 {
   void critic_step(std::size_t i, const replay::Batch& b, std::vector<double>* td_error);
   // Deterministic policy gradient through critic 0 (after its step).
   void actor_step(const replay::Batch& b, UpdateStats& st);
+  void add_smoothness(const replay::Batch& b, UpdateStats& st);
   // Runs f(0), f(1), ... for every critic: side by side for two critics on the TaskPair.
   template <class F>
   void for_each_critic(F&& f);
@@ -108,8 +112,8 @@ class Td3 {
   double mean_q0_ = 0.0;
   // Scratch, reused between updates.
   std::vector<CriticWork> work_;
-  nn::Workspace ws_actor_, ws_actor_target_, ws_actor_critic_;
-  nn::Matrix next_act_, act_, q_in_, q_next_in_, q_actor_in_, dq_actor_, dx_, y_;
+  nn::Workspace ws_actor_, ws_actor_target_, ws_actor_critic_, ws_caps_next_, ws_caps_near_;
+  nn::Matrix next_act_, act_, q_in_, q_next_in_, q_actor_in_, dq_actor_, dx_, y_, dy_actor_, caps_diff_, caps_near_in_;
   nn::AlignedVector grad_actor_, grad_discard_;
 };
 

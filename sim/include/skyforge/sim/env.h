@@ -1,23 +1,21 @@
 // The paper's MDP over a vehicle model: waypoint navigation with curriculum stages, material
-// deposition (mass change and reaction force), wind and uniform measurement noise.
+// deposition (mass change and reaction force), wind, uniform measurement noise, and a flown
+// vehicle that may differ from the model per episode (sim.plant: domain randomisation,
+// latencies).
 //
-// Observation (raw, before normalisation): 13 values, or 10 without accelerations, then the
-// previous action (3) when env.observe_last_action, then the fine-scale position error (3) when
-// env.observe_fine_error:
-//   [a_x, a_y, a_z, dx, dy, dz, v_x, v_y, v_z, roll, pitch, yaw, z, (a_roll, a_pitch, a_thrust),
-//    (tanh(dx / s), tanh(dy / s), tanh(dz / s))]
-// a: world kinematic acceleration; d = p_target - p (points at the target); v: world velocity;
-// roll, pitch, yaw: ZYX Euler angles; z: height; a_*: the previous normalised action. Noise is
-// uniform in [-w, w] per measured quantity (acceleration, position, velocity, attitude; dx and
-// z share the position noise), measurement only: it never enters the dynamics.
-// Action: 3 numbers in [-1, 1] -> roll, pitch bounded by max_tilt_command (per axis, or the
-// pair to a disc: env.tilt_limit), thrust in [0, max_thrust_command]; yaw rate is held at 0.
-// Out-of-range actions are clamped.
+// Observation and command: skyforge/flight/flight_command.h, the one code the simulator and the
+// exported controllers share. observe() measures the state (noise, observation latency) and
+// builds the raw observation from it; step() turns the action into the flight command for that
+// observation (clamp, tilt disc, thrust map, speed governor, rate limit), keeps it in the
+// observed command history, delays it by the plant's command latency and flies it. Noise is
+// uniform in [-w, w] per measured quantity (acceleration, position, velocity, attitude; d and z
+// share the position noise), measurement only: it never enters the dynamics.
 //
 // A waypoint is reached when the drone has held within task.success_tolerance and below
 // task.success_speed for task.dwell_time without a break (0: at the first step inside). The
 // settled error of that waypoint is the mean distance over the hold; the crossing error is the
-// distance at the hold's first step.
+// distance at the hold's first step. With task.settle_time the episode goes on that long after
+// the last waypoint, and its settled error is the mean distance over that time instead.
 //
 // Split as the style guide asks: EnvModel is immutable (built once from the config, shareable),
 // EnvState is the mutable episode, and every random draw comes from the Rng passed in.
@@ -31,22 +29,23 @@
 
 #include "skyforge/common/rng.h"
 #include "skyforge/config/config.pb.h"
-#include "skyforge/sim/speed_governor.h"
+#include "skyforge/flight/flight_command.h"
 #include "skyforge/sim/vehicle.h"
 
 namespace skyforge::sim {
 
 inline constexpr int kActionDim = 3;
-inline constexpr int kMaxObsDim = 19;
+inline constexpr int kMaxObsDim = SKYFORGE_FC_NUM_SLOTS;
+inline constexpr int kMaxCommandDelay = 4;  // = kMaxCommandLatency (common/config.h)
 
-// Index of each observation variable in the full (19) layout. Without accelerations the
-// observation starts at kObsDx (indices shift down by 3); the optional parts follow z.
+// Each observation slot (flight_command.h); EnvModel::observation_layout() lists the present
+// ones in order, EnvModel::obs_index() finds one.
 enum ObsIndex : int {
-  kObsAx = 0, kObsAy, kObsAz, kObsDx, kObsDy, kObsDz, kObsVx, kObsVy, kObsVz,
+  kObsAx = SKYFORGE_FC_AX, kObsAy, kObsAz, kObsDx, kObsDy, kObsDz, kObsVx, kObsVy, kObsVz,
   kObsRoll, kObsPitch, kObsYaw, kObsZ, kObsLastRoll, kObsLastPitch, kObsLastThrust,
-  kObsFineDx, kObsFineDy, kObsFineDz
+  kObsFineDx, kObsFineDy, kObsFineDz, kObsLast2Roll, kObsLast2Pitch, kObsLast2Thrust,
+  kObsLast3Roll, kObsLast3Pitch, kObsLast3Thrust, kObsDistX, kObsDistY, kObsDistZ
 };
-
 
 // Why an episode ended (kNone while running).
 enum class EpisodeEnd : int { kNone = 0, kSuccess, kCrash, kOutOfRange, kTimeLimit };
@@ -74,17 +73,23 @@ struct ResetOptions {
 struct EnvState {
   VehicleState vehicle;
   EpisodeConditions cond;
+  PlantInstance plant;                // how this episode's vehicle differs from the model
   int stage = 0;
   std::size_t waypoint_index = 0;
   Vec3 segment_start = Vec3::Zero();  // previous waypoint (or start): for cross-track deviation
   double time = 0.0;
   double time_limit = 0.0;
   double payload = 0.0;               // kg left
-  double mass = 0.0;                  // current total mass (dry + payload), kg
+  double mass = 0.0;                  // the model's total mass (dry + payload), kg: what controllers know
   bool extruding = false;             // extrusion active during the last step
   Vec3 gust = Vec3::Zero();           // Gauss-Markov gust velocity, m/s
   Vec3 last_force = Vec3::Zero();     // deposition reaction force applied in the last step
-  std::array<double, kActionDim> last_action{};  // clamped, normalised
+  std::array<double, kActionDim> last_action{};  // the policy's last action, clamped, normalised
+  skyforge_fc_state flight{};         // the controller's memory: heading held, flown commands
+  std::array<float, kMaxObsDim> obs{};  // the last raw observation (what the next command uses)
+  // Flown commands not yet acted on (command latency): [0] the newest.
+  std::array<AttitudeCommand, kMaxCommandDelay + 1> pending{};
+  VehicleState measured;              // the state observation_latency old (the last step's probe)
   // The current hold inside the arrival criterion (dwell): steps so far, the sum of their
   // distances and the distance at the first one.
   int hold_steps = 0;
@@ -93,6 +98,10 @@ struct EnvState {
   bool test_mode = false;     // reset with ResetOptions::test_mode (the test protocol)
   bool succeeded = false;     // the last waypoint was reached (task.hold_after_success goes on)
   double settled_error = 0.0; // of the last waypoint, when succeeded
+  double crossing_error = 0.0;  // of the last waypoint, when succeeded
+  // The settle window after the last waypoint (task.settle_time): steps so far, distance sum.
+  int settle_steps = 0;
+  double settle_sum = 0.0;
   double episode_return = 0.0;
   int steps = 0;
   EpisodeEnd end = EpisodeEnd::kNone;
@@ -118,8 +127,7 @@ class EnvModel {
   explicit EnvModel(const config::Experiment& cfg);
 
   int obs_dim() const { return obs_dim_; }
-  bool observes_acceleration() const { return observe_accel_; }
-  bool observes_last_action() const { return observe_last_action_; }
+  bool observes_acceleration() const { return flight_.observe_acceleration != 0; }
   int num_stages() const { return cfg_.curriculum().stage_size(); }
   const config::Stage& stage(int i) const;
   const config::Experiment& config() const { return cfg_; }
@@ -132,39 +140,46 @@ class EnvModel {
   // Observation normaliser (obs_dim entries): from the config, or the built-in defaults.
   std::span<const double> norm_mean() const { return {norm_mean_.data(), static_cast<std::size_t>(obs_dim())}; }
   std::span<const double> norm_std() const { return {norm_std_.data(), static_cast<std::size_t>(obs_dim())}; }
-  // Physical command for a normalised action (clamped to [-1, 1]; with env.tilt_limit DISC the
-  // (roll, pitch) square is then mapped onto the unit disc along rays, one to one).
-  AttitudeCommand scale_action(std::span<const float> action) const;
+  // The flight command's constants (flight/flight_params.h) this model flies with.
+  const skyforge_fc_params& flight() const { return flight_; }
+  // Physical command for a normalised action before the governor and the rate limit (clamp,
+  // tilt disc, scaling; the thrust map at `mass`, the model's dry mass by default).
+  AttitudeCommand scale_action(std::span<const float> action, double mass = 0.0) const;
   // The normalised action the env applies (roll and pitch as fractions of max_tilt_command,
   // inside the disc for DISC), as scale_action computes it.
   std::array<double, kActionDim> clamp_action(std::span<const float> action) const;
   // Inverse of the roll/pitch part for a wanted (roll, pitch) / max_tilt_command (clamped).
   std::array<double, 2> tilt_to_square(double roll_fraction, double pitch_fraction) const;
-  // Thrust (N) for a normalised thrust output (env.thrust_map), and its inverse (clamped).
-  double thrust_of(double a) const;
-  double thrust_action(double thrust) const;
+  // Thrust (N) for a normalised thrust output (env.thrust_map) at `mass` (0: the dry mass),
+  // and its inverse (clamped).
+  double thrust_of(double a, double mass = 0.0) const;
+  double thrust_action(double thrust, double mass = 0.0) const;
   // Steps needed to hold a waypoint (task.dwell_time), at least 1.
   int dwell_steps() const { return dwell_steps_; }
+  // Steps the episode goes on after the last waypoint to measure the settled error.
+  int settle_steps() const { return settle_steps_; }
   // Normalised action for a physical command (inverse of scale_action, clamped).
-  std::array<float, kActionDim> unscale_action(const AttitudeCommand& cmd) const;
-  // The speed governor every command passes through in step() (speed_governor.h): active when
-  // env.cruise_speed and env.speed_governor_rate are both > 0.
-  const SpeedGovernor& speed_governor() const { return governor_; }
-  // The command step() flies for `action` in state `s`: scale_action, then the speed governor.
+  std::array<float, kActionDim> unscale_action(const AttitudeCommand& cmd, double mass = 0.0) const;
+  // The command step() flies for `action` in state `s` (from its last observation): the full
+  // flight command of flight_command.h, at the heading s holds.
   AttitudeCommand command(std::span<const float> action, const EnvState& s) const;
 
-  // Samples the episode's conditions for `stage` (respecting overrides) and resets `s`.
+  // Samples the episode's conditions and plant for `stage` (respecting overrides) and resets `s`.
   void reset(int stage, const ResetOptions& opt, EnvState& s, Rng& rng) const;
   // One sample time: applies the action, steps the physics, computes reward and termination.
   StepResult step(std::span<const float> action, EnvState& s, Rng& rng) const;
   // Raw (un-normalised) observation with measurement noise drawn from rng; out has obs_dim().
-  void observe(const EnvState& s, Rng& rng, std::span<float> out) const;
-  // The same without noise (ground truth), for controllers and tests.
+  // Keeps it in s.obs (the next command is computed from it); the first one after a reset takes
+  // the heading.
+  void observe(EnvState& s, Rng& rng, std::span<float> out) const;
+  // The same without noise and latency (ground truth), for controllers and tests; s is unchanged.
   void observe_true(const EnvState& s, std::span<float> out) const;
   // z-score normalisation in place with this model's normaliser.
   void normalize(std::span<float> obs) const;
-  // The full-layout index (ObsIndex) of each observation entry, in order.
+  // The slot (ObsIndex) of each observation entry, in order.
   std::vector<int> observation_layout() const;
+  // The index of slot `slot` in the observation, or -1 when it is not observed.
+  int obs_index(int slot) const { return index_[static_cast<std::size_t>(slot)]; }
 
   // Reward for moving from `p_prev` to `p` with target `target` on a segment starting at
   // `segment_start`, for stage `stage`, without the event terms (bonuses and penalties).
@@ -173,8 +188,8 @@ class EnvModel {
 
  private:
   EpisodeConditions sample_conditions(const config::Stage& st, const ResetOptions& opt, Rng& rng) const;
+  PlantInstance sample_plant(Rng& rng) const;
   Vec3 sample_in_box(const config::Box& b, Rng& rng) const;
-  void select(const std::array<double, kMaxObsDim>& full, std::span<float> out) const;
 
   // The parts of step() (env.cpp says what each does).
   struct StepLoad {
@@ -187,16 +202,18 @@ class EnvModel {
   void track_arrival(const config::Reward& rw, const Vec3& target, double d, double speed, StepResult& res,
                      EnvState& s) const;
   void check_failure_or_time_limit(const config::Reward& rw, const EnvState& s, StepResult& res) const;
+  // Builds the raw observation of a measured state (flight_command.h) into out.
+  void observation_of(const Vec3& acc, const Vec3& pos, const Vec3& vel, const Vec3& euler, const Vec3& target,
+                      double mass, skyforge_fc_state& flight, std::span<float> out) const;
 
   config::Experiment cfg_;
   std::unique_ptr<VehicleModel> vehicle_;
-  bool observe_accel_;
-  bool observe_last_action_;
+  skyforge_fc_params flight_;
+  std::array<int, kMaxObsDim> index_{};
   int obs_dim_;
   std::vector<int> layout_;  // observation_layout()
   int dwell_steps_;
-  double hover_thrust_;  // dry airframe, N
-  SpeedGovernor governor_;
+  int settle_steps_;  // task.settle_time in steps (0: none)
   double mass_flow_;
   double deposition_force_;
   std::array<double, kMaxObsDim> norm_mean_{}, norm_std_{};

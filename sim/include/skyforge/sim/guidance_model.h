@@ -21,9 +21,13 @@ class GuidanceModel final : public VehicleModel {
  public:
   explicit GuidanceModel(const config::Sim& cfg);
   void reset(const Vec3& position, double yaw, double mass, VehicleState& s) const override;
-  void step(const AttitudeCommand& cmd, const StepInputs& in, VehicleState& s) const override;
+  // Of a StepInputs::plant it takes the thrust scale (the thrust the loop reaches is that times
+  // the command) and the mass (in StepInputs::mass); the rest is the rotor model's.
+  void step(const AttitudeCommand& cmd, const StepInputs& in, VehicleState& s,
+            const StepProbe& probe = {}) const override;
   std::string_view name() const override { return "guidance"; }
   double dt() const override { return dt_; }
+  int substeps() const override { return substeps_; }
   double max_thrust() const override { return max_thrust_; }
 
  private:

@@ -13,7 +13,8 @@
 // bounded to [nominal, nominal + max_extra_mass]. The envelope is the environment's: tilt at
 // most min(max_tilt, env.max_tilt_command), speed at most env.cruise_speed when that is set
 // (95 % of it under the speed governor, speed_setpoint_limit), thrust at most
-// env.max_thrust_command (the horizontal part is cut first).
+// env.max_thrust_command (the horizontal part is cut first). Its command goes through the same
+// flight command as a policy's (governor, rate limit).
 #pragma once
 
 #include <array>
@@ -36,7 +37,8 @@ class PidController {
  public:
   PidController(const config::Pid& cfg, const EnvModel& model);
   void reset();
-  // raw_obs: the environment's un-normalised observation (10 or 13 variables).
+  // raw_obs: the environment's un-normalised observation (any layout of flight_command.h; in
+  // the HEADING frame everything is in the held heading's frame and the yaw is 0 there).
   std::array<float, kActionDim> act(std::span<const float> raw_obs);
   double nominal_mass() const { return mass_; }
   // The mass the feed-forward uses now (the estimate, or the nominal mass).
@@ -48,7 +50,7 @@ class PidController {
   double mass_;
   double g_;
   double dt_;
-  int offset_;  // 0 with accelerations observed, 3 without
+  int ax_, dx_, vx_, yaw_;  // where the acceleration, position error, velocity and yaw are (-1: absent)
   double max_tilt_, max_speed_, max_thrust_;
   bool estimate_;
   Vec3 integral_ = Vec3::Zero();

@@ -35,14 +35,33 @@ struct VehicleState {
   double thrust = 0.0;               // current collective thrust, N
   std::array<double, 4> motor_omega{};  // rotor model: rotor speeds, rad/s
   std::array<double, 4> motor_pwm{};    // rotor model: last normalised commands in [0, 1]
+  // Rotor model's rate controller: the integral term (rad/s^2 per axis) and the body rates it
+  // saw last (for its derivative term).
+  Vec3 rate_integral = Vec3::Zero();
+  Vec3 rate_prev = Vec3::Zero();
 };
 
-// What the policy commands, in physical units (the environment scales the [-1, 1] actions).
+// What the vehicle's flight stack is commanded, in physical units (the environment turns the
+// policy's [-1, 1] actions into it, sim/flight_command.h).
 struct AttitudeCommand {
-  double roll = 0.0;      // rad
+  double roll = 0.0;      // rad (ZYX Euler angle at heading `yaw`)
   double pitch = 0.0;     // rad
-  double yaw_rate = 0.0;  // rad/s (the paper holds yaw: 0)
+  double yaw_rate = 0.0;  // rad/s: the guidance model's yaw input (the paper holds yaw: 0)
   double thrust = 0.0;    // collective, N
+  double yaw = 0.0;       // rad: the rotor model's yaw setpoint (the heading it holds)
+};
+
+// How one flown vehicle differs from the airframe's model, drawn per episode from config::Plant
+// (the defaults: no difference). The flight stack's controller keeps flying the model.
+struct PlantInstance {
+  double attitude_p = 0.0;           // 1/s, the attitude loop's gain (0: the airframe's att_p)
+  double motor_time_constant = 0.0;  // s (0: the airframe's)
+  int command_latency = 0;           // whole control periods
+  int observation_latency = 0;       // integration substeps
+  double thrust_scale = 1.0, torque_scale = 1.0, inertia_scale = 1.0, mass_scale = 1.0;
+  double com_x = 0.0, com_y = 0.0;   // m, centre of mass in body x, y
+  double yaw_torque = 0.0;           // N m about body z
+  double initial_yaw = 0.0;          // rad
 };
 
 // Inputs held constant over one step.
@@ -51,6 +70,14 @@ struct StepInputs {
   double payload = 0.0;              // of which payload, kg (the rotor model adds its inertia)
   Vec3 wind = Vec3::Zero();          // air velocity in the world, m/s
   Vec3 external_force = Vec3::Zero();  // world force, N (e.g. the deposition reaction)
+  const PlantInstance* plant = nullptr;  // null: the model itself
+};
+
+// A copy of the state taken `substeps_before_end` integration substeps before the end of a step
+// (what a measurement of that age sees), when `out` is set and that is > 0.
+struct StepProbe {
+  int substeps_before_end = 0;
+  VehicleState* out = nullptr;
 };
 
 class VehicleModel {
@@ -60,9 +87,11 @@ class VehicleModel {
   // for `mass`, so that a hover command holds it still.
   virtual void reset(const Vec3& position, double yaw, double mass, VehicleState& s) const = 0;
   // Advances one sample time dt (the config's sim.dt) using sim.substeps integration substeps.
-  virtual void step(const AttitudeCommand& cmd, const StepInputs& in, VehicleState& s) const = 0;
+  virtual void step(const AttitudeCommand& cmd, const StepInputs& in, VehicleState& s,
+                    const StepProbe& probe = {}) const = 0;
   virtual std::string_view name() const = 0;
   virtual double dt() const = 0;
+  virtual int substeps() const = 0;
   // Largest collective thrust the airframe can produce, N.
   virtual double max_thrust() const = 0;
 };
