@@ -494,6 +494,10 @@ def cmd_sweep_summary(a):
     e = dict(success_rate=min(r["success_rate"] for r in nominal), mean_error=max(r["mean_error"] for r in nominal),
              peak_tilt_deg=max(r["peak_tilt_deg"] for r in rows), crashes=sum(r["crashes"] for r in rows),
              extreme_success=ext, points=len(rows), behind_pid=["%s=%g" % (r["axis"], r["value"]) for r in behind])
+    # The hover test's tilt swing on the nominal plants in calm air without noise (wind and noise
+    # swing a hovering vehicle by design: those points are gust and noise response, not oscillation).
+    calm = [r for r in nominal if not (r["axis"] in ("wind", "noise") and r["value"] > 0)]
+    e["hover_swing_deg"] = max((r.get("hover_tilt_p2p_deg") or 0.0 for r in calm), default=0.0)
     e["meets"] = e["success_rate"] >= ts and e["mean_error"] <= te and ext >= tx and not behind
     with open(a["out"], "w") as f: json.dump(e, f, indent=1)
     return 0
@@ -502,6 +506,7 @@ def cmd_brief(path):
     e = json.load(open(path))
     print("success %.0f %%, settled error %.4f m, peak tilt %.1f deg, %d crashes"
           % (100 * e["success_rate"], e["mean_error"], e["peak_tilt_deg"], e["crashes"]) +
+          ("" if "hover_swing_deg" not in e else "; calm hover swing %.2f deg" % e["hover_swing_deg"]) +
           ("" if "extreme_success" not in e else "; extremes %.0f %%%s%s" % (
               100 * e["extreme_success"], "; behind the PID at %d points (%s%s)" % (
                   len(e["behind_pid"]), ", ".join(e["behind_pid"][:3]), ", ..." if len(e["behind_pid"]) > 3 else "")

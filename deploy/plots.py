@@ -12,6 +12,8 @@ Reads the files the C++ tools write and renders PNGs (matplotlib, Agg backend, d
   traj3d   3-D trajectories through their waypoints, coloured by mass, or   EVAL/trajectory_<k>.csv
            one colour per labelled trajectory (--label, e.g. TD3 vs PID)
   surface  reward surface over x-y around the target                        skyforge_eval --reward-surface
+  sweep    robustness sweep: success and settled error along each plant or   EVAL/sweep.csv
+           condition axis, one line per controller, the trained range shaded (skyforge_eval --sweep)
   all      several of the above from a JSON spec (see `plots.py all --help`)
 
 Columns are found by header name; extra columns are ignored. Bad input (missing file or column,
@@ -28,6 +30,7 @@ Examples:
   deploy/plots.py traj3d -o out/vs.png out/eval_c/trajectory_0.csv out/eval_pid/trajectory_0.csv \
       --label TD3 --label PID
   deploy/plots.py surface -o out/surface.png out/surface.csv
+  deploy/plots.py sweep -o out/sweep.png out/sweep_s1 out/sweep_s2 --label seed1 --label seed2
 """
 
 import argparse
@@ -566,6 +569,76 @@ def plot_surface(out, path, title=None):
     save(fig, out)
 
 
+SWEEP_COLUMNS = ["axis", "value", "unit", "nominal", "controller", "success_rate", "mean_error"]
+
+
+def read_sweep(path):
+    """Rows of one sweep.csv (or a directory holding it) as dicts with numbers parsed."""
+    check_exists(path, "sweep directory or file")
+    d = read_csv(resolve(path, "sweep.csv"), SWEEP_COLUMNS, "sweep file")
+    value, nominal = numbers(d, "value"), numbers(d, "nominal")
+    success, error = numbers(d, "success_rate"), numbers(d, "mean_error")
+    rows = [dict(axis=d["axis"][k], unit=d["unit"][k], controller=d["controller"][k], value=value[k],
+                 nominal=nominal[k] > 0.5, success=success[k], error=error[k]) for k in range(len(value))]
+    if not rows:
+        raise PlotError(f"{d['__path__']}: no rows")
+    return rows
+
+
+def plot_sweep(out, files, labels=None, title=None):
+    """Per axis two panels: success rate (%) and settled error (mm) against the axis value, a line
+    per controller (and per file when several are given), the points inside the trained ranges on
+    a shaded band."""
+    if labels and len(labels) != len(files):
+        raise PlotError(f"{len(labels)} --label for {len(files)} files: give one per file or none")
+    rows = []
+    for n, f in enumerate(files):
+        tag = labels[n] if labels else (os.path.basename(os.path.dirname(os.path.abspath(resolve(f, "sweep.csv"))))
+                                        if len(files) > 1 else "")
+        for r in read_sweep(f):
+            r["series"] = f"{r['controller']} ({tag})" if tag else r["controller"]
+            rows.append(r)
+    axes = list(dict.fromkeys(r["axis"] for r in rows))
+    series = list(dict.fromkeys(r["series"] for r in rows))
+    ncol = min(4, len(axes))
+    nblock = (len(axes) + ncol - 1) // ncol
+    fig, grid = plt.subplots(2 * nblock, ncol, figsize=(3.6 * ncol, 5.2 * nblock), squeeze=False)
+    palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, axis in enumerate(axes):
+        top, bottom = grid[2 * (i // ncol)][i % ncol], grid[2 * (i // ncol) + 1][i % ncol]
+        mine = [r for r in rows if r["axis"] == axis]
+        inside = [r["value"] for r in mine if r["nominal"]]
+        for ax in (top, bottom):
+            if inside:
+                lo, hi = min(inside), max(inside)
+                ax.axvspan(lo, hi if hi > lo else lo + 1e-9, color="0.9", zorder=0)
+            ax.grid(alpha=0.3)
+        for k, name in enumerate(series):
+            pts = sorted((r["value"], r["success"], r["error"]) for r in mine if r["series"] == name)
+            if not pts:
+                continue
+            x, ok, err = (np.array(v) for v in zip(*pts))
+            style = dict(color=palette[k % len(palette)], marker="o", ms=3, lw=1.2, label=name)
+            top.plot(x, 100.0 * ok, **style)
+            bottom.plot(x, 1000.0 * err, **style)
+        unit = mine[0]["unit"]
+        top.set_title(axis, fontsize=10)
+        top.set_ylim(-3, 103)
+        bottom.set_xlabel(f"{axis} ({unit})" if unit else axis, fontsize=8)
+        if i % ncol == 0:
+            top.set_ylabel("success (%)")
+            bottom.set_ylabel("settled error (mm)")
+        bottom.set_ylim(bottom=0)
+    for j in range(len(axes), nblock * ncol):
+        grid[2 * (j // ncol)][j % ncol].axis("off")
+        grid[2 * (j // ncol) + 1][j % ncol].axis("off")
+    handles, names = grid[0][0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=min(4, len(names)), fontsize=8, frameon=False)
+    fig.suptitle(title or "Robustness sweep (shaded: inside the trained ranges)")
+    fig.tight_layout(rect=(0, 0.03 + 0.02 * ((len(names) - 1) // 4), 1, 0.97))
+    save(fig, out)
+
+
 # ----------------------------------------------------------------------------- all
 
 SPEC_HELP = """\
@@ -584,6 +657,7 @@ relative to the directory of SPEC.json. Keys per kind:
            one colour and legend entry per trajectory) and "color_by" (mass|trajectory; default
            trajectory with labels, else mass)
   surface: "file"   (reward surface CSV)
+  sweep  : "files"  (list of sweep directories or sweep.csv files), optional "labels" (one per file)
 Every kind also takes an optional "title". Example:
   [{"kind": "curves", "out": "curves.png", "groups": {"TD3": ["../runs/td3_s1"]}, "smooth": 50},
    {"kind": "peaks", "out": "peaks.png", "groups": {"TD3": ["eval_td3"], "PID": ["eval_pid"]},
@@ -676,8 +750,10 @@ def run_spec(spec_path, outdir):
                             entry.get("color_by"))
             elif kind == "surface":
                 plot_surface(out, p(need(entry, "file")), title)
+            elif kind == "sweep":
+                plot_sweep(out, plist(need(entry, "files"), "files"), entry.get("labels"), title)
             else:
-                raise PlotError(f"unknown kind {kind!r} (curves, kde, hist, peaks, traj3d, surface)")
+                raise PlotError(f"unknown kind {kind!r} (curves, kde, hist, peaks, traj3d, surface, sweep)")
         except PlotError as e:
             raise PlotError(f"{spec_path}: plot {n} ({kind or '?'}): {e}")
 
@@ -779,6 +855,13 @@ def main(argv=None):
             "Filled contours of a reward surface CSV (x,y,reward on a regular grid, target at the origin).")
     s.add_argument("file", metavar="SURFACE.csv")
 
+    w = add("sweep", "robustness sweep (sweep.csv): success and settled error along each axis",
+            "Per axis of a robustness sweep (skyforge_eval --sweep) the success rate and the settled error\n"
+            "against the axis value, a line per controller; the values inside the trained ranges shaded.\n"
+            "Several sweeps (e.g. one per training seed) are drawn together, named by --label or their directory.")
+    w.add_argument("files", nargs="+", metavar="SWEEP", help="sweep directories or sweep.csv files")
+    w.add_argument("--label", action="append", metavar="LABEL", help="name of the next file's lines (repeatable)")
+
     a = sub.add_parser("all", help="several plots from a JSON spec", description=SPEC_HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     a.add_argument("--spec", required=True, metavar="SPEC.json")
@@ -803,6 +886,8 @@ def main(argv=None):
             plot_traj3d(args.out, args.files, args.title, args.label, args.color_by)
         elif args.cmd == "surface":
             plot_surface(args.out, args.file, args.title)
+        elif args.cmd == "sweep":
+            plot_sweep(args.out, args.files, args.label, args.title)
         elif args.cmd == "all":
             run_spec(args.spec, args.out)
     except PlotError as e:

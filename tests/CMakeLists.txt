@@ -153,6 +153,9 @@ target_compile_definitions(export_onnx PRIVATE SKYFORGE_CC="${SKYFORGE_TEST_CC}"
 # deploy/plots.py on a small generated fixture (needs python3-matplotlib, see deploy/install_deps.sh).
 add_test(NAME eval_plots COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval/plots_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(eval_plots PROPERTIES TIMEOUT 120)
+# deploy/robustness.sh --pid: the robustness sweep and its plot on the payload-tuned PID.
+add_test(NAME eval_sweep_pid COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval/sweep_pid_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(eval_sweep_pid PROPERTIES TIMEOUT 180)
 # deploy/experiment.sh exp1 --arm paper and deploy/results_plots.sh --arm paper on a tiny budget.
 add_test(NAME eval_experiment COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval/experiment_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(eval_experiment PROPERTIES TIMEOUT 300)

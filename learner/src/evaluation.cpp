@@ -119,8 +119,7 @@ EvalSummary summarize(std::span<const TrialResult> trials) {
   EvalSummary s;
   s.trials = static_cast<int>(trials.size());
   if (trials.empty()) return s;
-  std::vector<double> returns, errors, crossings, times, efforts, wp_times, first_times, wp_errors, tilts, speeds,
-      hover;
+  std::vector<double> returns, errors, crossings, times, efforts, wp_times, first_times, wp_errors, tilts, speeds;
   std::size_t reached = 0, total = 0;
   long steps = 0, sat = 0;
   for (const auto& t : trials) {
@@ -139,7 +138,6 @@ EvalSummary summarize(std::span<const TrialResult> trials) {
     sat += t.saturated_steps;
     tilts.push_back(t.peak_tilt * kRadToDeg);
     speeds.push_back(t.peak_speed);
-    if (t.hover_tilt_p2p >= 0) hover.push_back(t.hover_tilt_p2p * kRadToDeg);
     wp_errors.insert(wp_errors.end(), t.settled_errors.begin(), t.settled_errors.end());
     double prev = 0.0;
     for (std::size_t i = 0; i < t.waypoint_times.size(); ++i) {
@@ -165,10 +163,6 @@ EvalSummary summarize(std::span<const TrialResult> trials) {
   s.peak_speed_mps = *std::max_element(speeds.begin(), speeds.end());
   s.median_peak_speed_mps = stats::median(speeds);
   s.saturated_fraction = steps > 0 ? static_cast<double>(sat) / static_cast<double>(steps) : 0.0;
-  if (!hover.empty()) {
-    s.hover_tilt_p2p_deg = *std::max_element(hover.begin(), hover.end());
-    s.median_hover_tilt_p2p_deg = stats::median(hover);
-  }
   return s;
 }
 
@@ -216,7 +210,6 @@ struct TrialRollout {
     const double cos_tilt = std::clamp(1.0 - 2.0 * (q.x() * q.x() + q.y() * q.y()), -1.0, 1.0);
     t.peak_tilt = std::max(t.peak_tilt, std::acos(cos_tilt));
     t.peak_speed = std::max(t.peak_speed, s.vehicle.velocity.norm());
-    if (s.succeeded && s.settle_steps > 0) track_hover(t, q);
     if (res.waypoint_reached) {
       t.waypoint_times.push_back(s.time);
       t.settled_errors.push_back(res.settled_error);
@@ -224,18 +217,6 @@ struct TrialRollout {
     if (i < keep) report.trajectories[i].push_back(point(s, a, res.reward));
     if (res.done()) finish(t, s, res);
     return res.done();
-  }
-
-  // The thrust axis's tilt (x and y components of body z, as angles) into the trial's hover swing.
-  static void track_hover(TrialResult& t, const sim::Quat& q) {
-    const sim::Vec3 z = q * sim::Vec3::UnitZ();
-    const double tilt[2] = {std::asin(std::clamp(z.x(), -1.0, 1.0)), std::asin(std::clamp(z.y(), -1.0, 1.0))};
-    const bool first = t.hover_tilt_p2p < 0;
-    for (int i = 0; i < 2; ++i) {
-      t.hover_tilt_lo[i] = first ? tilt[i] : std::min(t.hover_tilt_lo[i], tilt[i]);
-      t.hover_tilt_hi[i] = first ? tilt[i] : std::max(t.hover_tilt_hi[i], tilt[i]);
-    }
-    t.hover_tilt_p2p = std::max(t.hover_tilt_hi[0] - t.hover_tilt_lo[0], t.hover_tilt_hi[1] - t.hover_tilt_lo[1]);
   }
 
   static sim::Vec3 target(const sim::EnvState& s) {
@@ -380,8 +361,8 @@ namespace {
 constexpr const char* kMarkdownHeader =
     "| controller | condition | trials | avg return | std return | avg error (m) | precision (m) | success | "
     "crashes | crossing error (m) | peak tilt (deg) | peak speed (m/s) | saturated | first waypoint (s) | "
-    "per waypoint (s) | effort | hover tilt p2p (deg) |\n"
-    "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    "per waypoint (s) | effort |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 
 // A JSON number, or null when v is not finite (JSON has neither NaN nor infinities).
 google::protobuf::Value json_number(double v) {
@@ -432,8 +413,6 @@ config::EvalSummaryJson summary_message(const EvalReport& r) {
   *j.mutable_mean_waypoint_time_s() = json_number(s.mean_waypoint_time);
   *j.mutable_waypoint_completion() = json_number(s.waypoint_completion);
   *j.mutable_mean_effort() = json_number(s.mean_effort);
-  *j.mutable_hover_tilt_p2p_deg() = json_number(s.hover_tilt_p2p_deg);
-  *j.mutable_median_hover_tilt_p2p_deg() = json_number(s.median_hover_tilt_p2p_deg);
   return j;
 }
 
@@ -450,7 +429,7 @@ void write_trials_csv(const EvalReport& r, const std::filesystem::path& path) {
               {"trial", "end", "success", "return", "final_error", "crossing_error", "final_x", "final_y", "final_z",
                "target_x", "target_y", "target_z", "waypoints_reached", "waypoints", "time_s", "effort", "mass_start",
                "mass_end", "first_waypoint_time_s", "mean_waypoint_time_s", "mean_waypoint_error", "peak_tilt_deg",
-               "peak_speed_mps", "saturated_fraction", "hover_tilt_p2p_deg"});
+               "peak_speed_mps", "saturated_fraction"});
   for (const auto& x : r.trials) {
     const bool none = x.waypoint_times.empty();
     const double first = none ? std::nan("") : x.waypoint_times.front();
@@ -460,8 +439,7 @@ void write_trials_csv(const EvalReport& r, const std::filesystem::path& path) {
           x.crossing_error, x.final_position.x(), x.final_position.y(), x.final_position.z(), x.target.x(),
           x.target.y(), x.target.z(), x.waypoints_reached, x.waypoints, x.time, x.effort, x.mass_start, x.mass_end,
           first, per, wp_err, x.peak_tilt * kRadToDeg, x.peak_speed,
-          x.steps > 0 ? static_cast<double>(x.saturated_steps) / x.steps : 0.0,
-          x.hover_tilt_p2p >= 0 ? x.hover_tilt_p2p * kRadToDeg : std::nan(""));
+          x.steps > 0 ? static_cast<double>(x.saturated_steps) / x.steps : 0.0);
   }
   t.close();
 }
@@ -484,11 +462,10 @@ std::string format_summary_markdown(const EvalReport& r) {
   const auto& s = r.summary;
   char buf[768];
   std::snprintf(buf, sizeof buf,
-                "| %s | %s | %d | %.1f | %.1f | %.4f | %.4f | %.0f %% | %d | %.4f | %.1f | %.2f | %.1f %% | %.2f | %.2f | %.2f | %.2f |",
+                "| %s | %s | %d | %.1f | %.1f | %.4f | %.4f | %.0f %% | %d | %.4f | %.1f | %.2f | %.1f %% | %.2f | %.2f | %.2f |",
                 r.controller.c_str(), r.stage_name.c_str(), s.trials, s.mean_return, s.std_return, s.mean_error,
                 s.precision, 100 * s.success_rate, s.crashes, s.crossing_error, s.peak_tilt_deg, s.peak_speed_mps,
-                100 * s.saturated_fraction, s.mean_first_waypoint_time, s.mean_waypoint_time, s.mean_effort,
-                s.hover_tilt_p2p_deg);
+                100 * s.saturated_fraction, s.mean_first_waypoint_time, s.mean_waypoint_time, s.mean_effort);
   return buf;
 }
 

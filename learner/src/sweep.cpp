@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "skyforge/common/csv.h"
+#include "skyforge/common/rng.h"
 
 namespace skyforge::learner {
 namespace {
@@ -76,7 +77,7 @@ std::vector<Axis> axes_for(const config::Experiment& cfg) {
   const double pi = std::numbers::pi;
   std::vector<Axis> out;
   if (cfg.sim().model() == config::Sim::ROTOR) {
-    out.push_back({"attitude_response", "s", with_base({0.03, 0.05, 0.1, 0.2, 0.25, 0.3}, base.attitude_response)});
+    out.push_back({"attitude_response", "s", with_base({0.03, 0.05, 0.07, 0.1, 0.2, 0.25, 0.3}, base.attitude_response)});
     out.push_back({"motor_time_constant", "s", with_base({0.01, 0.015, 0.045, 0.06, 0.08}, base.motor_time_constant)});
   }
   out.push_back({"command_latency", "periods", {0, 1, 2}});
@@ -169,8 +170,62 @@ config::Experiment sweep_config(const config::Experiment& cfg, const SweepPoint&
   return out;
 }
 
+HoverSwing hover_swing(const config::Experiment& point_cfg, int stage, Controller& controller, int trials,
+                       std::uint64_t seed) {
+  HoverSwing out;
+  if (trials <= 0) return out;
+  config::Experiment hc = point_cfg;
+  config::Task* task = hc.mutable_env()->mutable_task();
+  task->set_time_limit_per_waypoint(kHoverTime);
+  task->set_dwell_time(2.0 * kHoverTime);  // never arrives: the whole episode is the hold
+  const sim::EnvModel model(hc);
+  const auto& f = task->fixed_start();
+  const sim::Vec3 start(f.x(), f.y(), f.z());
+  std::vector<float> obs(static_cast<std::size_t>(model.obs_dim()));
+  std::vector<float> action(sim::kActionDim);
+  const std::size_t slot[1] = {0};
+  std::vector<double> swings;
+  for (int k = 0; k < trials; ++k) {
+    // Streams of their own: the hover trials are not the reaching trials' first steps.
+    Rng rng(derive_seed(seed ^ 0x686f766572ULL, static_cast<std::uint64_t>(k)));
+    sim::ResetOptions opt;
+    opt.test_mode = true;
+    opt.start = start;
+    opt.waypoints = {start};
+    sim::EnvState s;
+    model.reset(stage, opt, s, rng);
+    controller.reset(0);
+    double lo[2] = {0, 0}, hi[2] = {0, 0};
+    bool seen = false;
+    while (s.end == sim::EpisodeEnd::kNone) {
+      model.observe(s, rng, obs);
+      controller.act(obs, 1, slot, action);
+      model.step(action, s, rng);
+      if (s.end != sim::EpisodeEnd::kNone && s.end != sim::EpisodeEnd::kTimeLimit) break;
+      if (s.time < kHoverTime - kHoverWindow - 1e-9) continue;
+      const sim::Vec3 z = s.vehicle.attitude * sim::Vec3::UnitZ();
+      const double tilt[2] = {std::asin(std::clamp(z.x(), -1.0, 1.0)), std::asin(std::clamp(z.y(), -1.0, 1.0))};
+      for (int i = 0; i < 2; ++i) {
+        lo[i] = seen ? std::min(lo[i], tilt[i]) : tilt[i];
+        hi[i] = seen ? std::max(hi[i], tilt[i]) : tilt[i];
+      }
+      seen = true;
+    }
+    // A hover that crashed or left the range has no swing to speak of: count it as the whole
+    // envelope, so that it cannot look calm.
+    const bool held = seen && (s.end == sim::EpisodeEnd::kNone || s.end == sim::EpisodeEnd::kTimeLimit);
+    swings.push_back(held ? std::max(hi[0] - lo[0], hi[1] - lo[1]) * 180.0 / std::numbers::pi : 180.0);
+  }
+  out.max_deg = *std::max_element(swings.begin(), swings.end());
+  std::sort(swings.begin(), swings.end());
+  const std::size_t n = swings.size();
+  out.median_deg = n % 2 ? swings[n / 2] : 0.5 * (swings[n / 2 - 1] + swings[n / 2]);
+  return out;
+}
+
 std::vector<SweepRow> run_sweep(const config::Experiment& cfg, const std::vector<SweepPoint>& points,
-                                const std::vector<ControllerFactory>& controllers, int trials, std::uint64_t seed) {
+                                const std::vector<ControllerFactory>& controllers, int trials, std::uint64_t seed,
+                                int hover_trials) {
   std::vector<SweepRow> rows;
   for (const SweepPoint& p : points) {
     int stage = 0;
@@ -183,7 +238,7 @@ std::vector<SweepRow> run_sweep(const config::Experiment& cfg, const std::vector
     for (const auto& make : controllers) {
       const std::unique_ptr<Controller> c = make(pc);
       const EvalReport r = run_evaluation(pc, *c, spec);
-      rows.push_back({p, c->name(), r.summary});
+      rows.push_back({p, c->name(), r.summary, hover_swing(pc, stage, *c, hover_trials, seed)});
     }
   }
   return rows;
@@ -228,7 +283,8 @@ std::string sweep_markdown(const std::vector<SweepRow>& rows) {
     if (p.axis != axis) {
       axis = p.axis;
       o << "\n**" << axis << "** (" << p.unit << ")\n\n| value | range |";
-      for (const auto& c : controllers) o << " " << c << ": success, settled error (mm), peak speed (m/s) |";
+      for (const auto& c : controllers)
+        o << " " << c << ": success, settled error (mm), peak speed (m/s), hover swing (deg) |";
       o << "\n|---|---|";
       for (std::size_t k = 0; k < controllers.size(); ++k) o << "---|";
       o << "\n";
@@ -239,7 +295,7 @@ std::string sweep_markdown(const std::vector<SweepRow>& rows) {
       if (j < rows.size() && rows[j].point.axis == p.axis && rows[j].point.value == p.value && rows[j].controller == c) {
         const EvalSummary& s = rows[j].summary;
         o << " " << fmt("%.0f %%", 100 * s.success_rate) << ", " << fmt("%.1f", 1000 * s.mean_error) << ", "
-          << fmt("%.2f", s.peak_speed_mps) << " |";
+          << fmt("%.2f", s.peak_speed_mps) << ", " << fmt("%.2f", rows[j].hover.max_deg) << " |";
         ++j;
       } else {
         o << " - |";
@@ -250,7 +306,7 @@ std::string sweep_markdown(const std::vector<SweepRow>& rows) {
   }
   // Per controller: the worst point of each kind.
   o << "\n| controller | nominal: lowest success | nominal: largest settled error (mm) | extremes: lowest success | "
-       "largest peak speed (m/s) | largest hover tilt p2p (deg) |\n|---|---|---|---|---|---|\n";
+       "largest peak speed (m/s) | largest hover tilt swing (deg, nominal) |\n|---|---|---|---|---|---|\n";
   for (const auto& c : controllers) {
     double nom_s = 1, nom_e = 0, ext_s = 1, speed = 0, hover = 0;
     for (const auto& r : rows) {
@@ -262,7 +318,7 @@ std::string sweep_markdown(const std::vector<SweepRow>& rows) {
         ext_s = std::min(ext_s, r.summary.success_rate);
       }
       speed = std::max(speed, r.summary.peak_speed_mps);
-      hover = std::max(hover, r.summary.hover_tilt_p2p_deg);
+      if (r.point.nominal) hover = std::max(hover, r.hover.max_deg);
     }
     o << "| " << c << " | " << fmt("%.0f %%", 100 * nom_s) << " | " << fmt("%.1f", 1000 * nom_e) << " | "
       << fmt("%.0f %%", 100 * ext_s) << " | " << fmt("%.2f", speed) << " | " << fmt("%.2f", hover) << " |\n";
@@ -282,13 +338,13 @@ void write_sweep(const std::vector<SweepRow>& rows, const std::string& dir, int 
   {
     CsvWriter f((fs::path(dir) / "sweep.csv").string(),
                 {"axis", "value", "unit", "nominal", "controller", "trials", "success_rate", "mean_error", "precision",
-                 "crashes", "peak_speed_mps", "peak_tilt_deg", "saturated_fraction", "hover_tilt_p2p_deg",
-                 "median_hover_tilt_p2p_deg", "mean_waypoint_time_s"});
+                 "crashes", "peak_speed_mps", "peak_tilt_deg", "saturated_fraction", "mean_waypoint_time_s",
+                 "hover_tilt_p2p_deg", "median_hover_tilt_p2p_deg"});
     for (const auto& r : rows) {
       const EvalSummary& s = r.summary;
       f.row(r.point.axis.c_str(), r.point.value, r.point.unit.c_str(), r.point.nominal ? 1 : 0, r.controller.c_str(), s.trials, s.success_rate,
             s.mean_error, s.precision, s.crashes, s.peak_speed_mps, s.peak_tilt_deg, s.saturated_fraction,
-            s.hover_tilt_p2p_deg, s.median_hover_tilt_p2p_deg, s.mean_waypoint_time);
+            s.mean_waypoint_time, r.hover.max_deg, r.hover.median_deg);
     }
     f.close();
   }
@@ -313,7 +369,8 @@ void write_sweep(const std::vector<SweepRow>& rows, const std::string& dir, int 
       << ", \"mean_error\": " << json_num(s.mean_error) << ", \"crashes\": " << s.crashes
       << ", \"peak_speed_mps\": " << json_num(s.peak_speed_mps) << ", \"peak_tilt_deg\": " << json_num(s.peak_tilt_deg)
       << ", \"saturated_fraction\": " << json_num(s.saturated_fraction)
-      << ", \"hover_tilt_p2p_deg\": " << json_num(s.hover_tilt_p2p_deg) << "}";
+      << ", \"hover_tilt_p2p_deg\": " << json_num(r.hover.max_deg)
+      << ", \"median_hover_tilt_p2p_deg\": " << json_num(r.hover.median_deg) << "}";
   }
   j << "\n]}\n";
   write("sweep.json", j.str());

@@ -343,8 +343,7 @@ EnvModel::StepLoad EnvModel::step_load(const config::Stage& st, double dt, EnvSt
 
 // The step's reward before its events (the waypoint and success bonuses, the crash penalty):
 // the shaping terms, then the costs on overspeed, on the action's rate of change, on speed near
-// the target (what makes a policy settle instead of orbit), on tilt and on the roll and pitch
-// rates, each when weighted.
+// the target (what makes a policy settle instead of orbit) and on tilt, each when weighted.
 double EnvModel::step_reward(const config::Reward& rw, const EnvState& s, const Vec3& p_prev, const Vec3& target,
                              double d, double speed, std::span<const float> action,
                              double action_rate2) const {
@@ -359,10 +358,6 @@ double EnvModel::step_reward(const config::Reward& rw, const EnvState& s, const 
   if (rw.w_tilt() > 0) {
     const auto c = clamp_action(action);
     reward -= rw.w_tilt() * (c[0] * c[0] + c[1] * c[1]);
-  }
-  if (rw.w_body_rate() > 0) {
-    const Vec3& w = s.vehicle.rates;
-    reward -= rw.w_body_rate() * (w.x() * w.x() + w.y() * w.y());
   }
   return reward;
 }

@@ -31,6 +31,7 @@ root = sys.argv[1]
 rng = np.random.default_rng(7)
 
 def write_csv(path, header, rows):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
     with open(path, "w") as f:
         f.write(",".join(header) + "\n")
         for r in rows:
@@ -122,7 +123,23 @@ order = rng.permutation(len(pts))
 write_csv(os.path.join(root, "surface.csv"), ["x", "y", "reward"],
           [tuple(round(float(v), 6) for v in pts[i]) for i in order])
 
+# Robustness sweeps (skyforge_eval --sweep's columns): two axes, two controllers, two seeds.
+for sd in (1, 2):
+    rows = []
+    for axis, unit, values, inside in (("attitude_response", "s", (0.03, 0.15, 0.3), (0.03, 0.15)),
+                                       ("wind", "m/s", (0, 1, 2, 3), (0, 1, 2))):
+        for ctrl in ("TD3 fixture", "PID payload-tuned"):
+            for v in values:
+                ok = 1.0 if v in inside else 0.9 - 0.05 * sd
+                rows.append([axis, v, unit, int(v in inside), ctrl, 100, ok, 0.004 + 0.003 * v + 0.001 * sd,
+                             0.001, 0, 1.8, 20.0, 0.01, 0.5, 0.3, 3.5])
+    write_csv(os.path.join(root, f"sweep_s{sd}", "sweep.csv"),
+              "axis,value,unit,nominal,controller,trials,success_rate,mean_error,precision,crashes,peak_speed_mps,"
+              "peak_tilt_deg,saturated_fraction,hover_tilt_p2p_deg,median_hover_tilt_p2p_deg,mean_waypoint_time_s"
+              .split(","), rows)
+
 json.dump([
+    {"kind": "sweep", "out": "all_sweep.png", "files": ["sweep_s1", "sweep_s2/sweep.csv"], "labels": ["s1", "s2"]},
     {"kind": "curves", "out": "all_curves.png", "groups": {"TD3": ["runs/td3_s1", "runs/td3_s2"],
                                                            "DDPG": ["runs/ddpg_s1", "runs/ddpg_s2"]},
      "metric": "success", "smooth": 50, "band": "std"},
@@ -158,7 +175,7 @@ check_png() {  # check_png <file>
 
 # ---------------------------------------------------------------- help
 "$py" "$plots" --help >"$tmp/help" || fail "--help failed"
-for cmd in curves kde hist peaks traj3d surface all; do
+for cmd in curves kde hist peaks traj3d surface sweep all; do
   grep -q "$cmd" "$tmp/help" || fail "--help lacks $cmd"
   "$py" "$plots" "$cmd" --help >"$tmp/help_$cmd" 2>&1 || fail "$cmd --help failed"
 done
@@ -190,9 +207,11 @@ run peaks -o "$out/peaks.png" --group "TD3=$fx/eval_curriculum,$fx/eval_none" --
 run peaks -o "$out/peaks_two.png" --group "curriculum=$fx/eval_curriculum" --group "none=$fx/eval_none" \
   --metrics peak_tilt_deg,peak_speed_mps --limit peak_speed_mps=2.5
 run surface -o "$out/surface.png" "$fx/surface.csv"
+run sweep -o "$out/sweep.png" "$fx/sweep_s1"
+run sweep -o "$out/sweep_two.png" "$fx/sweep_s1" "$fx/sweep_s2/sweep.csv" --label s1 --label s2
 run all --spec "$fx/spec.json" -o "$out/all"
-for f in curves curves_error kde hist traj3d traj3d_two traj3d_vs traj3d_vs_mass peaks peaks_two surface \
-         all/all_curves all/all_kde all/all_hist all/sub/all_traj all/all_traj_vs all/all_peaks all/all_surface; do
+for f in curves curves_error kde hist traj3d traj3d_two traj3d_vs traj3d_vs_mass peaks peaks_two surface sweep sweep_two \
+         all/all_sweep all/all_curves all/all_kde all/all_hist all/sub/all_traj all/all_traj_vs all/all_peaks all/all_surface; do
   check_png "$out/$f.png"
 done
 
@@ -257,6 +276,10 @@ printf '[{"kind": "traj3d", "out": "t.png", "files": ["eval_pid/trajectory_0.csv
   >"$fx/bad_labels_spec.json"
 expect_error "plot 1 (traj3d): 2 label(s) for 1 trajectory file(s)" all --spec "$fx/bad_labels_spec.json" \
   -o "$out/x"; expect_one_line
+# sweep: the evaluator's columns, one label per file.
+expect_error "missing column(s) axis, value" sweep -o "$out/x.png" "$fx/eval_pid/trials.csv"; expect_one_line
+expect_error "no such sweep directory or file" sweep -o "$out/x.png" "$fx/nowhere"; expect_one_line
+expect_error "1 --label for 2 files" sweep -o "$out/x.png" "$fx/sweep_s1" "$fx/sweep_s2" --label s1; expect_one_line
 [ ! -e "$out/x.png" ] || fail "an output was written despite bad input"
 [ ! -e "$out/x" ] || fail "an output directory was written despite bad input"
 

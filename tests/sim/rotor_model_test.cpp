@@ -393,6 +393,34 @@ TEST_P(RotorPreset, AttitudeStepResponseAndRateLimit) {
   EXPECT_GT(big.peak_rate, 0.9 * g.max_rate_rp());
 }
 
+// The Skyforge arm trains on flight stacks that are tuned: at the fastest attitude loop of its
+// plant family a 5 degree step overshoots at most 10 % on the nominal motors and 25 % on the
+// slowest; at 0.03 s (a sweep extreme) the same cascade on the same motors overshoots > 30 %
+// (the attitude loop is then as fast as the motors and the rate loop; docs/SIMULATOR.md).
+TEST(RotorModelArm, TrainingFamilyAttitudeLoopsAreDamped) {
+  const auto cfg = load_experiment("", {"arm: SKYFORGE"});
+  const RotorModel model(cfg.sim());
+  const config::Plant& family = cfg.sim().plant();
+  const double step = 5.0 * std::numbers::pi / 180.0, m = cfg.sim().airframe().mass();
+  auto overshoot = [&](double response, double motor) {
+    PlantInstance p;
+    p.attitude_p = 1.0 / response;
+    p.motor_time_constant = motor;
+    return roll_step(model, m, &p, step).overshoot;
+  };
+  const double fastest = family.attitude_response().lo(), nominal_motor = cfg.sim().airframe().rotor().motor_time_constant();
+  const double slowest_motor = family.motor_time_constant().hi();
+  const double o_nom = overshoot(fastest, nominal_motor), o_slow = overshoot(fastest, slowest_motor);
+  const double o_003 = overshoot(0.03, nominal_motor), o_005 = overshoot(0.05, nominal_motor);
+  std::printf("5 deg roll step overshoot: %.3f s loop %.1f %% (motors %.3f s), %.1f %% (motors %.3f s); 0.05 s loop "
+              "%.1f %%, 0.03 s loop %.1f %%\n",
+              fastest, 100 * o_nom, nominal_motor, 100 * o_slow, slowest_motor, 100 * o_005, 100 * o_003);
+  EXPECT_LT(o_nom, 0.10);
+  EXPECT_LT(o_slow, 0.25);
+  EXPECT_GT(o_005, o_nom);
+  EXPECT_GT(o_003, 0.30);
+}
+
 // Motor lag: rotors commanded from hover to a new PWM follow w(t) = w_c + (w_0 - w_c) e^{-t/tau}
 // with the plant's time constant (here the airframe's, then a plant instance's).
 TEST_P(RotorPreset, MotorLagIsFirstOrder) {

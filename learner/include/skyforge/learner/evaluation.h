@@ -105,11 +105,6 @@ struct TrialResult {
   double peak_tilt = 0.0;              // rad, thrust axis from vertical
   double peak_speed = 0.0;             // m/s
   int steps = 0, saturated_steps = 0;  // steps with any action component at its bound
-  // Over the settle window after the last waypoint (task.settle_time), how far the thrust axis's
-  // tilt swung: the larger peak-to-peak of its x and y components, as angles (rad); -1 when the
-  // trial never settled there.
-  double hover_tilt_p2p = -1.0;
-  double hover_tilt_lo[2] = {0.0, 0.0}, hover_tilt_hi[2] = {0.0, 0.0};  // running extremes
 };
 
 struct TrajectoryPoint {
@@ -132,9 +127,6 @@ struct EvalSummary {
   double peak_tilt_deg = 0.0, median_peak_tilt_deg = 0.0;  // max and median over trials
   double peak_speed_mps = 0.0, median_peak_speed_mps = 0.0;
   double saturated_fraction = 0.0;           // of all steps
-  // Tilt swing while holding the last waypoint (TrialResult::hover_tilt_p2p), over the trials
-  // that held it: the largest and the median, deg (0 when none did).
-  double hover_tilt_p2p_deg = 0.0, median_hover_tilt_p2p_deg = 0.0;
   double success_rate = 0.0;
   int successes = 0, crashes = 0, out_of_range = 0, time_limits = 0;
   double mean_time = 0.0;                 // s per trial
