@@ -206,8 +206,13 @@ void ActorNode::wait_for_flow(bool need_learner) {
   }
 }
 
+// A writer blocked by a slow reader keeps the weights and the stats flowing: an actor that waits
+// stays visible on the monitor instead of going silent.
 void ActorNode::write(const msg::TransitionBatch& b) {
-  while (!stop_requested() && tx_.write(b) == dds::WriteResult::kTimeout) poll_weights();
+  while (!stop_requested() && tx_.write(b) == dds::WriteResult::kTimeout) {
+    poll_weights();
+    maybe_stats();
+  }
 }
 
 // ---- stats ----
@@ -314,8 +319,7 @@ void ActorNode::publish(std::uint32_t ended) {
     actor::fill_episodes(finished, episodes_msg_);
     episodes_msg_.seq(ep_seq_++);
     episodes_msg_.env_steps(env_steps_);
-    while (!stop_requested() && ep_writer_.write(episodes_msg_) == dds::WriteResult::kTimeout) {
-    }
+    while (!stop_requested() && ep_writer_.write(episodes_msg_) == dds::WriteResult::kTimeout) maybe_stats();
   }
 }
 

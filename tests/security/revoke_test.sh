@@ -103,15 +103,15 @@ accepted() {  # the leaked copy got weights, the learner hears it, the replay st
     above "$run/monitor/learner.csv" actors_alive 2 && above "$run/monitor/replay.csv" actors 2
 }
 t_accept=""
-for (( i = 0; i < 240; i++ )); do
+for (( i = 0; i < 480; i++ )); do  # 120 s: a loaded 2-core machine runs 6 processes here
   [[ -z "$t_accept" ]] && accepted && t_accept=$(( SECONDS - rogue_t0 ))
   [[ -n "$t_accept" ]] && flying 0 && flying 1 && above "$run/monitor/learner.csv" updates 200 && break
   kill -0 "$launcher_pid" 2>/dev/null || fail "launcher exited early: $(cat "$tmp/launch1.log")"
   kill -0 "$rogue_pid" 2>/dev/null || fail "the leaked copy exited: $(tail -n 5 "$tmp/rogue_7.log")"
   sleep 0.25
 done
-[[ -n "$t_accept" ]] || fail "within 60 s the leaked copy (id 7) was not accepted before any revocation: $(versions)"
-flying 0 && flying 1 || fail "within 60 s actors 0 and 1 did not both fly new weights: $(versions)"
+[[ -n "$t_accept" ]] || fail "within 120 s the leaked copy (id 7) was not accepted before any revocation: versions $(versions | tr '\n' ';') learner actors_alive $(max_of "$run/monitor/learner.csv" actors_alive) replay actors $(max_of "$run/monitor/replay.csv" actors); its log: $(tail -n 8 "$tmp/rogue_7.log")"
+flying 0 && flying 1 || fail "within 120 s actors 0 and 1 did not both fly new weights: $(versions)"
 for a in 0 1; do
   grep -q "secure mode: identity $sec/actor_$a" "$run/logs/actor_$a.log" || fail "actor $a does not run on actor_$a/"
 done
