@@ -42,7 +42,7 @@ struct VehicleState {
 };
 
 // What the vehicle's flight stack is commanded, in physical units (the environment turns the
-// policy's [-1, 1] actions into it, sim/flight_command.h).
+// policy's [-1, 1] actions into it, skyforge/flight/flight_command.h).
 struct AttitudeCommand {
   double roll = 0.0;      // rad (ZYX Euler angle at heading `yaw`)
   double pitch = 0.0;     // rad
