@@ -860,7 +860,7 @@ def main(argv=None):
             "against the axis value, a line per controller; the values inside the trained ranges shaded.\n"
             "Several sweeps (e.g. one per training seed) are drawn together, named by --label or their directory.")
     w.add_argument("files", nargs="+", metavar="SWEEP", help="sweep directories or sweep.csv files")
-    w.add_argument("--label", action="append", metavar="LABEL", help="name of the next file's lines (repeatable)")
+    w.add_argument("--label", action="append", metavar="LABEL", help="the lines of the SWEEPs in order: the i-th --label names the i-th SWEEP (repeatable, after the SWEEPs)")
 
     a = sub.add_parser("all", help="several plots from a JSON spec", description=SPEC_HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
