@@ -2,7 +2,8 @@
 # Installs the Debian 12 packages Skyforge builds and runs with, only those that are missing.
 # Run as root (or with sudo available). Safe to run repeatedly.
 # With --test-tools (deploy/test.sh) also what only tests use: Chromium and curl (the dashboard's
-# browser test, dds_dashboard, skipped without them), Node.js and npm when missing, and ONNX Runtime for Node.js
+# browser test, dds_dashboard, skipped without them), slic3r and prusa-slicer (sim_toolpath_slicer
+# slices generated parts with them, skipped without both), Node.js and npm when missing, and ONNX Runtime for Node.js
 # (deploy/install_onnxruntime_node.sh, about 300 MB from the npm registry into ~/.cache/skyforge
 # of the user running this) for the export_onnx test's runtime check; best effort: without it
 # that check is skipped. SKYFORGE_ONNXRUNTIME_NODE=0 leaves it out.
@@ -18,7 +19,7 @@ PACKAGES=(
   libonnx-dev python3-onnx
   libcpp-httplib-dev  # skyforge_monitor --http (the dashboard)
 )
-TEST_PACKAGES=(chromium curl)
+TEST_PACKAGES=(chromium curl slic3r prusa-slicer)
 
 install_packages() {
   local missing=() p

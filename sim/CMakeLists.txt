@@ -1,5 +1,6 @@
 # sim: pure, deterministic quadrotor simulation (vehicle models, the paper's MDP, curriculum
-# stages, batched stepping, PID baseline). No DDS, no threads, no wall clock.
+# stages, batched stepping, PID baseline, toolpaths from slicers' G-code). No DDS, no threads, no
+# wall clock.
 skyforge_library(sim
   SOURCES
     src/vehicle.cpp
@@ -9,6 +10,8 @@ skyforge_library(sim
     src/batch_env.cpp
     src/env_state.cpp
     src/pid.cpp
+    src/toolpath.cpp
   DEPS skyforge::common Eigen3::Eigen)
 
 skyforge_executable(skyforge_sim SOURCES tools/sim_main.cpp DEPS skyforge::sim CLI11::CLI11)
+skyforge_executable(skyforge_toolpath SOURCES tools/toolpath_main.cpp DEPS skyforge::sim CLI11::CLI11)

@@ -18,6 +18,11 @@ skyforge_test(sim_flight_command SOURCES sim/flight_command_test.cpp DEPS skyfor
 skyforge_test(sim_arm_env SOURCES sim/arm_env_test.cpp DEPS skyforge::sim)
 add_test(NAME sim_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim/cli_test.sh $<TARGET_FILE:skyforge_sim>)
 set_tests_properties(sim_cli PROPERTIES TIMEOUT 60)
+skyforge_test(sim_toolpath SOURCES sim/toolpath_test.cpp DEPS skyforge::sim)
+# skyforge_toolpath on G-code sliced at test time by slic3r and prusa-slicer from generated STLs;
+# skipped (exit 77) when neither slicer works here (deploy/install_deps.sh --test-tools installs both).
+add_test(NAME sim_toolpath_slicer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim/toolpath_slicer_test.sh $<TARGET_FILE:skyforge_toolpath>)
+set_tests_properties(sim_toolpath_slicer PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 
 skyforge_test(nn_mlp SOURCES nn/mlp_test.cpp DEPS skyforge::common)
 skyforge_test(nn_optim SOURCES nn/optim_test.cpp DEPS skyforge::common)
@@ -75,7 +80,7 @@ set_tests_properties(dds_topic_tools PROPERTIES TIMEOUT 180 RESOURCE_LOCK dds_sh
 # the JSON is checked with protobuf's parser).
 skyforge_test(dds_monitor_history SOURCES dds/monitor_history_test.cpp ${PROJECT_SOURCE_DIR}/learner/tools/monitor_history.cpp
               ${PROJECT_SOURCE_DIR}/learner/tools/monitor_state.cpp DEPS skyforge_idl_types protobuf::libprotobuf)
-target_include_directories(dds_monitor_history PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools)
+target_include_directories(dds_monitor_history PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools ${PROJECT_SOURCE_DIR}/common/include)
 skyforge_test(dds_monitor SOURCES dds/monitor_test.cpp DEPS skyforge::dds TIMEOUT 60)
 add_dependencies(dds_monitor skyforge_monitor)
 target_compile_definitions(dds_monitor PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
@@ -161,21 +166,23 @@ add_test(NAME eval_experiment COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval/experimen
 set_tests_properties(eval_experiment PROPERTIES TIMEOUT 300)
 
 # Fuzz targets over everything that parses outside bytes (tests/fuzz/fuzz.h): config text,
-# policy snapshots, CDR samples, trainer state checkpoints. With
+# policy snapshots, CDR samples, trainer state checkpoints, toolpaths (G-code, CSV). With
 # -DSKYFORGE_FUZZ=ON (clang) they are libFuzzer binaries and the tests run 20k libFuzzer
 # iterations; otherwise a deterministic driver runs the seeds and thousands of mutations of each.
 set(SKYFORGE_FUZZ_DEPS_config skyforge::common)
 set(SKYFORGE_FUZZ_DEPS_snapshot skyforge::actor_core)
 set(SKYFORGE_FUZZ_DEPS_samples skyforge::actor_wire skyforge::replay_wire skyforge::dds)
 set(SKYFORGE_FUZZ_DEPS_checkpoint skyforge::learner_core)
+set(SKYFORGE_FUZZ_DEPS_toolpath skyforge::sim)
 set(SKYFORGE_FUZZ_MUTATIONS_config 3000)
 set(SKYFORGE_FUZZ_MUTATIONS_snapshot 50000)
 set(SKYFORGE_FUZZ_MUTATIONS_samples 50000)
 set(SKYFORGE_FUZZ_MUTATIONS_checkpoint 3000)
+set(SKYFORGE_FUZZ_MUTATIONS_toolpath 20000)
 # Extra seed files for the driver (libFuzzer would write into a corpus directory: not the sources).
 set(SKYFORGE_FUZZ_CORPUS_config ${PROJECT_SOURCE_DIR}/deploy/configs ${PROJECT_SOURCE_DIR}/deploy/experiments
     ${PROJECT_SOURCE_DIR}/common/config)
-foreach(t config snapshot samples checkpoint)
+foreach(t config snapshot samples checkpoint toolpath)
   if(SKYFORGE_FUZZ)
     skyforge_executable(fuzz_${t} SOURCES fuzz/fuzz_${t}.cpp DEPS ${SKYFORGE_FUZZ_DEPS_${t}})
     target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)

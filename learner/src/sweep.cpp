@@ -1,5 +1,7 @@
 #include "skyforge/learner/sweep.h"
 
+#include "skyforge/common/json_text.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -247,13 +249,9 @@ std::vector<SweepRow> run_sweep(const config::Experiment& cfg, const std::vector
 namespace {
 
 std::string json_string(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) continue;
-    o += c;
-  }
-  return o + "\"";
+  std::string o;
+  append_json_string(o, s);
+  return o;
 }
 
 std::string json_num(double v) {

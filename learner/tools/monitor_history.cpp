@@ -1,6 +1,6 @@
 #include "monitor_history.h"
 
-#include "json_text.h"
+#include "skyforge/common/json_text.h"
 
 #include <algorithm>
 #include <charconv>

@@ -20,7 +20,7 @@
 
 #include <spdlog/fmt/fmt.h>
 
-#include "json_text.h"
+#include "skyforge/common/json_text.h"
 #include "monitor_state.h"
 #include "skyforge/idl/skyforge.h"
 

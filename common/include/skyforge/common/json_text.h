@@ -1,12 +1,13 @@
-// One JSON string literal, appended: the escaping every JSON the monitor writes shares (the
-// dashboard's history and state, the topic tools' lines).
+// One JSON string literal, appended: the escaping every JSON Skyforge writes by hand shares (the
+// monitor's dashboard history and state and topic lines, the sweep's sweep.json, the toolpath
+// tool's summary).
 #pragma once
 
 #include <cstdio>
 #include <string>
 #include <string_view>
 
-namespace skyforge::monitor {
+namespace skyforge {
 
 inline void append_json_string(std::string& out, std::string_view s) {
   out += '"';
@@ -31,4 +32,4 @@ inline void append_json_string(std::string& out, std::string_view s) {
   out += '"';
 }
 
-}  // namespace skyforge::monitor
+}  // namespace skyforge
