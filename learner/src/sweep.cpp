@@ -14,6 +14,7 @@
 
 #include "skyforge/common/csv.h"
 #include "skyforge/common/rng.h"
+#include "skyforge/common/stats.h"
 
 namespace skyforge::learner {
 namespace {
@@ -219,9 +220,7 @@ HoverSwing hover_swing(const config::Experiment& point_cfg, int stage, Controlle
     swings.push_back(held ? std::max(hi[0] - lo[0], hi[1] - lo[1]) * 180.0 / std::numbers::pi : 180.0);
   }
   out.max_deg = *std::max_element(swings.begin(), swings.end());
-  std::sort(swings.begin(), swings.end());
-  const std::size_t n = swings.size();
-  out.median_deg = n % 2 ? swings[n / 2] : 0.5 * (swings[n / 2 - 1] + swings[n / 2]);
+  out.median_deg = stats::median(swings);
   return out;
 }
 

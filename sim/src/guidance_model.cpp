@@ -104,6 +104,16 @@ void GuidanceModel::step(const AttitudeCommand& cmd, const StepInputs& in, Vehic
   if (probe.out && probe.substeps_before_end >= substeps_) *probe.out = s;  // a whole period old
   Inner x{s.euler[0], s.rates[0], s.euler[1], s.rates[1], s.euler[2], s.rates[2], s.thrust};
   Vec3 p = s.position, v = s.velocity;
+  // The integrated state into a vehicle state (the end of the step, or the probe's substep).
+  auto store = [&](VehicleState& o) {
+    o.position = p;
+    o.velocity = v;
+    o.euler = Vec3(x.roll, x.pitch, x.yaw);
+    o.rates = Vec3(x.roll_dot, x.pitch_dot, x.yaw_dot);
+    o.thrust = x.thrust;
+    o.attitude = quat_from_euler(x.roll, x.pitch, x.yaw);
+    o.acceleration = accel(x, x.thrust, v);
+  };
   for (int k = 0; k < substeps_; ++k) {
     const Inner xm = propagate(half_, x);
     const Inner x1 = propagate(full_, x);
@@ -120,24 +130,11 @@ void GuidanceModel::step(const AttitudeCommand& cmd, const StepInputs& in, Vehic
     v += (h_ / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v) + dv_gain * transient;
     x = x1;
     if (probe.out && probe.substeps_before_end > 0 && k + 1 == substeps_ - probe.substeps_before_end) {
-      VehicleState& o = *probe.out;
-      o = s;
-      o.position = p;
-      o.velocity = v;
-      o.euler = Vec3(x.roll, x.pitch, x.yaw);
-      o.rates = Vec3(x.roll_dot, x.pitch_dot, x.yaw_dot);
-      o.thrust = x.thrust;
-      o.attitude = quat_from_euler(x.roll, x.pitch, x.yaw);
-      o.acceleration = accel(x, x.thrust, v);
+      *probe.out = s;
+      store(*probe.out);
     }
   }
-  s.position = p;
-  s.velocity = v;
-  s.euler = Vec3(x.roll, x.pitch, x.yaw);
-  s.rates = Vec3(x.roll_dot, x.pitch_dot, x.yaw_dot);
-  s.thrust = x.thrust;
-  s.attitude = quat_from_euler(x.roll, x.pitch, x.yaw);
-  s.acceleration = accel(x, x.thrust, v);
+  store(s);
 }
 
 }  // namespace skyforge::sim

@@ -12,15 +12,7 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 
 [ -f "$plots" ] || fail "$plots not found"
 
-# The Debian packages (deploy/install_deps.sh) go to /usr/bin/python3; a python3 earlier on PATH
-# (pyenv, venv) may not see them. SKYFORGE_PYTHON overrides.
-py=""
-for cand in ${SKYFORGE_PYTHON:-} /usr/bin/python3 python3; do
-  if command -v "$cand" >/dev/null 2>&1 && "$cand" -c 'import matplotlib, numpy, scipy' >/dev/null 2>&1; then
-    py="$cand"; break
-  fi
-done
-[ -n "$py" ] || fail "python3 with matplotlib, numpy and scipy not found (python3-matplotlib python3-numpy python3-scipy): run deploy/install_deps.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/plot_python.sh"
 
 # ---------------------------------------------------------------- fixture
 "$py" - "$tmp/fx" <<'EOF'

@@ -11,13 +11,7 @@ bin="${2:?usage: sweep_pid_test.sh <source dir> <build dir>}"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
-py=""
-for cand in ${SKYFORGE_PYTHON:-} /usr/bin/python3 python3; do
-  if command -v "$cand" >/dev/null 2>&1 && "$cand" -c 'import matplotlib, numpy, scipy' >/dev/null 2>&1; then
-    py="$cand"; break
-  fi
-done
-[ -n "$py" ] || fail "python3 with matplotlib, numpy and scipy not found: run deploy/install_deps.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/plot_python.sh"
 export SKYFORGE_BIN="$bin" SKYFORGE_PYTHON="$py"
 rb="$src/deploy/robustness.sh"
 cfg="$src/deploy/configs/td3_small.pbtxt"

@@ -143,6 +143,11 @@ static inline double skyforge_fc_clamp_(double x, double lo, double hi) {
   return x < lo ? lo : (x > hi ? hi : x);
 }
 
+/* The first slot (the roll) of history entry h (0: the last flown command). */
+static inline int skyforge_fc_history_slot_(int h) {
+  return h == 0 ? SKYFORGE_FC_H1_ROLL : (h == 1 ? SKYFORGE_FC_H2_ROLL : SKYFORGE_FC_H3_ROLL);
+}
+
 /* The index of each slot in the observation (-1: not in it); returns the observation's size. */
 static inline int skyforge_fc_layout(const skyforge_fc_params* p, int index[SKYFORGE_FC_NUM_SLOTS]) {
   int n = 0, k, h;
@@ -152,10 +157,8 @@ static inline int skyforge_fc_layout(const skyforge_fc_params* p, int index[SKYF
   for (k = SKYFORGE_FC_DX; k <= SKYFORGE_FC_PITCH; ++k) index[k] = n++;
   if (p->frame == SKYFORGE_FC_WORLD) index[SKYFORGE_FC_YAW] = n++;
   index[SKYFORGE_FC_Z] = n++;
-  for (h = 0; h < p->history && h < SKYFORGE_FC_MAX_HISTORY; ++h) {
-    const int first = h == 0 ? SKYFORGE_FC_H1_ROLL : (h == 1 ? SKYFORGE_FC_H2_ROLL : SKYFORGE_FC_H3_ROLL);
-    for (k = 0; k < 3; ++k) index[first + k] = n++;
-  }
+  for (h = 0; h < p->history && h < SKYFORGE_FC_MAX_HISTORY; ++h)
+    for (k = 0; k < 3; ++k) index[skyforge_fc_history_slot_(h) + k] = n++;
   if (p->observe_fine_error)
     for (k = SKYFORGE_FC_FINE_DX; k <= SKYFORGE_FC_FINE_DZ; ++k) index[k] = n++;
   if (p->observe_disturbance && p->observe_acceleration)
@@ -295,10 +298,8 @@ static inline void skyforge_fc_observe(const skyforge_fc_params* p, skyforge_fc_
   obs[index[SKYFORGE_FC_PITCH]] = SKYFORGE_FC_F32(pitch);
   if (index[SKYFORGE_FC_YAW] >= 0) obs[index[SKYFORGE_FC_YAW]] = SKYFORGE_FC_F32(rpy[2]);
   obs[index[SKYFORGE_FC_Z]] = SKYFORGE_FC_F32(pos[2]);
-  for (h = 0; h < p->history && h < SKYFORGE_FC_MAX_HISTORY; ++h) {
-    const int first = h == 0 ? SKYFORGE_FC_H1_ROLL : (h == 1 ? SKYFORGE_FC_H2_ROLL : SKYFORGE_FC_H3_ROLL);
-    for (k = 0; k < 3; ++k) obs[index[first + k]] = SKYFORGE_FC_F32(s->history[h][k]);
-  }
+  for (h = 0; h < p->history && h < SKYFORGE_FC_MAX_HISTORY; ++h)
+    for (k = 0; k < 3; ++k) obs[index[skyforge_fc_history_slot_(h) + k]] = SKYFORGE_FC_F32(s->history[h][k]);
 }
 
 /* The clamped normalised action: each component in [-1, 1] (NaN -> 0), the tilt pair mapped
@@ -469,9 +470,9 @@ static inline void skyforge_fc_command(const skyforge_fc_params* p, const float*
     const double t0 = skyforge_fc_thrust_of(p, SKYFORGE_FC_F64(obs[index[SKYFORGE_FC_H1_THRUST]]), mass);
     t_lo = fmax(t_lo, t0 - p->max_thrust_rate * p->dt);
     t_hi = fmin(t_hi, t0 + p->max_thrust_rate * p->dt);
+    thrust = skyforge_fc_clamp_(thrust, t_lo, t_hi);
   }
   skyforge_fc_limit_tilt_(p, obs, index, &roll, &pitch);
-  if (index[SKYFORGE_FC_H1_THRUST] >= 0 && p->max_thrust_rate > 0.0) thrust = skyforge_fc_clamp_(thrust, t_lo, t_hi);
   skyforge_fc_govern_(p, obs, index, yaw, mass, t_lo, t_hi, &roll, &pitch, &thrust);
   command[0] = roll;
   command[1] = pitch;
