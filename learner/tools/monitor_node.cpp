@@ -59,10 +59,15 @@ std::vector<std::string> evaluation_columns() {
   return cols;
 }
 
-// Takes every waiting sample of one reader (the first wait up to `timeout`, at most 1024).
+// Takes every waiting sample of one reader (the first wait up to `timeout`, at most 1024); each
+// sample's writer participant is heard.
 template <class Reader, class Sample, class Handle>
-void drain(Reader& reader, Sample& sample, std::chrono::milliseconds timeout, Handle&& handle) {
-  for (int n = 0; n < 1024 && reader.take(sample, n == 0 ? timeout : 0ms); ++n) handle(Clock::now());
+void drain(Reader& reader, Sample& sample, std::chrono::milliseconds timeout, MonitorState& state, Handle&& handle) {
+  PeerId from{};
+  for (int n = 0; n < 1024 && reader.take(sample, n == 0 ? timeout : 0ms, &from); ++n) {
+    state.heard_from(to_string(from));
+    handle(Clock::now());
+  }
 }
 
 }  // namespace
@@ -80,6 +85,11 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--http", o.http,
                  "Serve the live dashboard (a web page, /api/state, /api/history) at [HOST:]PORT; "
                  "HOST defaults to 127.0.0.1, PORT 0 takes a free one (default: off)");
+  app.add_option("--rejoin-after", o.rejoin_after_s,
+                 "Leave and rejoin the domain when a run member discovered this many seconds ago has sent no "
+                 "stats (a Fast DDS 2.9 secure-discovery race; at most " + std::to_string(kMaxRejoins) +
+                     " times; 0 = never)")
+      ->check(CLI::Range(0.0, 1e6));
   app.add_option("--security", o.security_dir,
                  "Secure mode: DDS Security files made by deploy/security.sh, used with the monitor role "
                  "(default: $SKYFORGE_SECURITY_DIR; empty = off)");
@@ -116,18 +126,20 @@ MonitorCsv::MonitorCsv(const std::filesystem::path& path, std::vector<std::strin
   throw UsageError(e.what());
 }
 
-MonitorNode::MonitorNode(const Options& o)
-    : opt_(o),
-      participant_(domain_options(o, listener_)),
-      actor_reader_(participant_),
-      replay_reader_(participant_),
-      learner_reader_(participant_),
-      next_view_(t0_) {
+MonitorNode::Domain::Domain(const Options& o, DiscoveryListener& listener)
+    : participant(domain_options(o, listener)),
+      actor_reader(participant),
+      replay_reader(participant),
+      learner_reader(participant) {
   try {
-    eval_reader_ = std::make_unique<dds::TopicReader<msg::Evaluation>>(participant_);
+    eval_reader = std::make_unique<dds::TopicReader<msg::Evaluation>>(participant);
   } catch (const dds::DdsError& e) {
     spdlog::warn("monitor: evaluations are not read ({}); in secure mode, rerun deploy/security.sh", e.what());
   }
+}
+
+MonitorNode::MonitorNode(const Options& o)
+    : opt_(o), dds_(std::make_unique<Domain>(o, listener_)), next_rejoin_check_(t0_), next_view_(t0_) {
   if (!opt_.csv_dir.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(opt_.csv_dir, ec);
@@ -153,6 +165,7 @@ int MonitorNode::run() {
     take_discovery();
     take_stats();
     take_evaluations();
+    maybe_rejoin(Clock::now());
     show_view(Clock::now());
   }
   take_discovery();
@@ -170,6 +183,24 @@ void MonitorNode::take_discovery() {
   }
 }
 
+void MonitorNode::maybe_rejoin(Clock::time_point now) {
+  if (opt_.rejoin_after_s <= 0 || rejoins_ >= kMaxRejoins || now < next_rejoin_check_) return;
+  next_rejoin_check_ = now + 1s;
+  const auto unheard = state_.unheard_members(now, opt_.rejoin_after_s);
+  if (unheard.empty()) return;
+  std::string names;
+  for (const auto& n : unheard) names += (names.empty() ? "" : ", ") + n;
+  ++rejoins_;
+  spdlog::warn("monitor: no stats from {} in the {:.0f} s since discovery: leaving and rejoining the domain ({} of "
+               "{}){}",
+               names, opt_.rejoin_after_s, rejoins_, kMaxRejoins,
+               opt_.security_dir.empty() ? " (a secure run is only read with --security)" : "");
+  dds_.reset();  // the old participant leaves first
+  take_discovery();
+  dds_ = std::make_unique<Domain>(opt_, listener_);
+  next_rejoin_check_ = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt_.rejoin_after_s));
+}
+
 void MonitorNode::reject_logged(const char* what, std::uint32_t version) {
   rejects_.reject(std::string(what) + " with schema_version " + std::to_string(version) + " (expected " +
                   std::to_string(msg::TYPES_VERSION) + ")");
@@ -179,21 +210,21 @@ void MonitorNode::take_stats() {
   auto warn = [](const std::optional<std::string>& w) {
     if (w) spdlog::warn("{}", *w);
   };
-  drain(actor_reader_, actor_sample_, 20ms, [&](Clock::time_point t) {
+  drain(dds_->actor_reader, actor_sample_, 20ms, state_, [&](Clock::time_point t) {
     const auto& a = actor_sample_;
     if (observer_) observer_->on_actor(a, t);
     if (!state_.on_actor(a, t)) return reject_logged("ActorStats", a.schema_version());
     write_sample(actors_csv_.get(), since_start(t), a);
     warn(state_.foreign_warning("actor " + std::to_string(a.actor_id()), a.foreign_writers(), a.foreign_messages()));
   });
-  drain(replay_reader_, replay_sample_, 20ms, [&](Clock::time_point t) {
+  drain(dds_->replay_reader, replay_sample_, 20ms, state_, [&](Clock::time_point t) {
     const auto& r = replay_sample_;
     if (observer_) observer_->on_replay(r, t);
     if (!state_.on_replay(r, t)) return reject_logged("ReplayStats", r.schema_version());
     write_sample(replay_csv_.get(), since_start(t), r);
     warn(state_.foreign_warning("replay", r.foreign_writers(), r.foreign_messages()));
   });
-  drain(learner_reader_, learner_sample_, 20ms, [&](Clock::time_point t) {
+  drain(dds_->learner_reader, learner_sample_, 20ms, state_, [&](Clock::time_point t) {
     if (observer_) observer_->on_learner(learner_sample_, t);
     if (!state_.on_learner(learner_sample_, t)) return reject_logged("LearnerStats", learner_sample_.schema_version());
     write_sample(learner_csv_.get(), since_start(t), learner_sample_);
@@ -201,8 +232,8 @@ void MonitorNode::take_stats() {
 }
 
 void MonitorNode::take_evaluations() {
-  if (!eval_reader_) return;
-  drain(*eval_reader_, eval_sample_, 0ms, [&](Clock::time_point t) {
+  if (!dds_->eval_reader) return;
+  drain(*dds_->eval_reader, eval_sample_, 0ms, state_, [&](Clock::time_point t) {
     if (auto why = dds::validate(eval_sample_)) {
       rejects_.reject("Evaluation: " + *why);
       return;

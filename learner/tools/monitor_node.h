@@ -7,6 +7,10 @@
 // monitor started, then every field). In secure mode (--security DIR, role monitor: it may only
 // subscribe to the stats topics) a participant that fails authentication is logged and recorded
 // with status "unauthorized". What it knows and shows is the pure MonitorState.
+// A run member (actor, replay, learner) discovered --rejoin-after seconds ago whose stats never
+// came makes the monitor leave the domain and join it again, at most kMaxRejoins times: Fast DDS
+// 2.9 can discover a secure participant and yet never match its writers when several start at
+// once (a race in its secure discovery, fixed upstream after 2.9; docs/DDS.md "Known problems").
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -24,6 +28,7 @@
 #include "monitor_observer.h"
 #include "monitor_state.h"
 #include "skyforge/common/csv.h"
+#include "skyforge/common/peer_binding.h"
 #include "skyforge/dds/process.h"
 #include "skyforge/dds/topics.h"
 
@@ -46,7 +51,11 @@ struct Options {
   double duration_s = 0.0;  // 0: until SIGINT/SIGTERM
   bool quiet = false;
   std::string http;  // --http [HOST:]PORT: the dashboard (learner/tools/dashboard.h); empty = off
+  // A run member discovered this long ago whose stats never came: leave and rejoin the domain
+  // (at most kMaxRejoins times). 0: never.
+  double rejoin_after_s = 20.0;
 };
+inline constexpr int kMaxRejoins = 3;
 void add_options(CLI::App& app, Options& o);
 
 // Participant discovery and authentication events, queued from Fast DDS threads.
@@ -61,9 +70,8 @@ class DiscoveryListener : public eprosima::fastdds::dds::DomainParticipantListen
       case eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DROPPED_PARTICIPANT: status = "dropped"; break;
       default: return;  // CHANGED_QOS_PARTICIPANT: nothing the monitor shows
     }
-    std::ostringstream guid;
-    guid << info.info.m_guid.guidPrefix;
-    ParticipantEvent e{Clock::now(), guid.str(), info.info.m_participantName.to_string(), status};
+    ParticipantEvent e{Clock::now(), guid_text(info.info.m_guid.guidPrefix), info.info.m_participantName.to_string(),
+                       status};
     std::lock_guard<std::mutex> lock(mu_);
     pending_.push_back(std::move(e));
   }
@@ -74,9 +82,7 @@ class DiscoveryListener : public eprosima::fastdds::dds::DomainParticipantListen
   // the GUID is known. Authorized ones are reported again by on_participant_discovery.
   void onParticipantAuthentication(eprosima::fastdds::dds::DomainParticipant*, eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) override {
     if (info.status != eprosima::fastrtps::rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT) return;
-    std::ostringstream guid;
-    guid << info.guid.guidPrefix;
-    ParticipantEvent e{Clock::now(), guid.str(), "", "unauthorized"};
+    ParticipantEvent e{Clock::now(), guid_text(info.guid.guidPrefix), "", "unauthorized"};
     std::lock_guard<std::mutex> lock(mu_);
     pending_.push_back(std::move(e));
   }
@@ -91,6 +97,12 @@ class DiscoveryListener : public eprosima::fastdds::dds::DomainParticipantListen
   }
 
  private:
+  // The same text as a sample writer's participant (skyforge::to_string of its PeerId).
+  static std::string guid_text(const eprosima::fastrtps::rtps::GuidPrefix_t& g) {
+    PeerId id{};
+    for (std::size_t i = 0; i < id.size(); ++i) id[i] = g.value[i];
+    return to_string(id);
+  }
   std::mutex mu_;
   std::vector<ParticipantEvent> pending_;
 };
@@ -141,20 +153,28 @@ class MonitorNode {
   void show_view(Clock::time_point now);
   double since_start(Clock::time_point t) const { return std::chrono::duration<double>(t - t0_).count(); }
 
+  // The monitor's membership of the domain: its participant and readers, made again on a rejoin.
+  struct Domain {
+    Domain(const Options& o, DiscoveryListener& listener);
+    dds::Participant participant;
+    dds::TopicReader<msg::ActorStats> actor_reader;
+    dds::TopicReader<msg::ReplayStats> replay_reader;
+    dds::TopicReader<msg::LearnerStats> learner_reader;
+    // Null when it cannot be created (secure mode with permissions from before the topic).
+    std::unique_ptr<dds::TopicReader<msg::Evaluation>> eval_reader;
+  };
+  void maybe_rejoin(Clock::time_point now);
+
   Options opt_;
   Clock::time_point t0_ = Clock::now();
   MonitorState state_;
   dds::RejectLog rejects_{"stats samples"};
   std::unique_ptr<MonitorCsv> actors_csv_, replay_csv_, learner_csv_, participants_csv_;
-  // Declared before the participant, so it outlives it (callbacks until deletion); the readers
-  // after it, so they are deleted first.
+  // Declared before the domain, so it outlives the participant (callbacks until deletion).
   DiscoveryListener listener_;
-  dds::Participant participant_;
-  dds::TopicReader<msg::ActorStats> actor_reader_;
-  dds::TopicReader<msg::ReplayStats> replay_reader_;
-  dds::TopicReader<msg::LearnerStats> learner_reader_;
-  // Null when it cannot be created (secure mode with permissions from before the topic).
-  std::unique_ptr<dds::TopicReader<msg::Evaluation>> eval_reader_;
+  std::unique_ptr<Domain> dds_;
+  int rejoins_ = 0;
+  Clock::time_point next_rejoin_check_;
   msg::Evaluation eval_sample_;
   std::unique_ptr<MonitorCsv> evaluations_csv_;
   msg::ActorStats actor_sample_;

@@ -1,5 +1,6 @@
 #include "monitor_state.h"
 
+#include <algorithm>
 #include <cstdio>
 
 namespace skyforge::monitor {
@@ -23,8 +24,21 @@ bool MonitorState::on_learner(const msg::LearnerStats& s, Clock::time_point t) {
 }
 
 void MonitorState::on_participant(const ParticipantEvent& e) {
-  participants_[e.guid] = {e.name, e.status};
+  participants_[e.guid] = {e.name, e.status, e.when};
   if (!e.name.empty()) names_.insert(e.name);
+}
+
+std::vector<std::string> MonitorState::unheard_members(Clock::time_point now, double after_s) const {
+  auto publishes_stats = [](const std::string& n) {
+    return n == "skyforge_replay" || n == "skyforge_learner" || n.rfind("skyforge_actor_", 0) == 0;
+  };
+  std::vector<std::string> out;
+  for (const auto& [guid, p] : participants_)
+    if (p.status == "discovered" && publishes_stats(p.name) && !heard_.count(guid) &&
+        std::chrono::duration<double>(now - p.since).count() >= after_s)
+      out.push_back(p.name);
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 // Plain mode lets anyone on the domain write; each rise is warned about once.

@@ -133,6 +133,13 @@ class MonitorState {
   bool on_replay(const msg::ReplayStats& s, Clock::time_point t);
   bool on_learner(const msg::LearnerStats& s, Clock::time_point t);
   void on_participant(const ParticipantEvent& e);
+  // A stats sample written by participant `guid` (its GUID prefix, as in ParticipantEvent) arrived.
+  void heard_from(const std::string& guid) { heard_.insert(guid); }
+  // The run's members that publish stats (skyforge_actor_N, skyforge_replay, skyforge_learner),
+  // discovered at least `after_s` before `now`, from which no stats sample has ever come: what a
+  // participant looks like whose writers this one failed to match (the monitor rejoins then,
+  // learner/tools/monitor_node.h). Names, sorted.
+  std::vector<std::string> unheard_members(Clock::time_point now, double after_s) const;
 
   // A warning when a process's count of messages from participants other than its bound learner
   // has risen since the last warning about it; nullopt otherwise.
@@ -150,6 +157,7 @@ class MonitorState {
   struct Participant {
     std::string name;
     std::string status;
+    Clock::time_point since{};  // of the latest event
   };
   // What the views are made of (the dashboard's JSON, learner/tools/monitor_history.h).
   const std::map<std::uint32_t, Latest<msg::ActorStats>>& actors() const { return actors_; }
@@ -163,6 +171,7 @@ class MonitorState {
   std::optional<Latest<msg::LearnerStats>> learner_;
   std::map<std::string, Participant> participants_;  // by GUID prefix
   std::set<std::string> names_;                      // every participant name ever seen
+  std::set<std::string> heard_;                      // GUID prefixes stats samples came from
   std::map<std::string, std::uint64_t> foreign_seen_;
   std::uint64_t rejected_ = 0;
 };

@@ -76,6 +76,33 @@ TEST(MonitorState, ParticipantsCountDistinctNames) {
   EXPECT_NE(view.find("(unnamed) (unauthorized)"), std::string::npos) << view;
 }
 
+// The rejoin rule: a run member discovered long enough ago that never sent stats; not one that
+// did, not one just discovered, not one that left, not a participant outside the run.
+TEST(MonitorState, UnheardMembersAreTheSilentDiscoveredOnes) {
+  MonitorState st;
+  const Clock::time_point t0{};
+  const auto at = [&](double s) { return t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s)); };
+  st.on_participant({t0, "01", "skyforge_learner", "discovered"});
+  st.on_participant({t0, "02", "skyforge_actor_0", "discovered"});
+  st.on_participant({t0, "03", "skyforge_actor_1", "discovered"});
+  st.on_participant({t0, "04", "skyforge_replay", "discovered"});
+  st.on_participant({t0, "05", "skyforge_monitor", "discovered"});  // publishes no stats
+  st.on_participant({t0, "06", "skyforge_actor_2", "discovered"});
+  st.on_participant({at(5), "06", "skyforge_actor_2", "removed"});
+  st.on_participant({at(15), "07", "skyforge_actor_3", "discovered"});  // too recent
+  st.heard_from("01");
+  st.heard_from("04");
+  EXPECT_TRUE(st.unheard_members(at(19.9), 20.0).empty());
+  EXPECT_EQ(st.unheard_members(at(20.0), 20.0), (std::vector<std::string>{"skyforge_actor_0", "skyforge_actor_1"}));
+  st.heard_from("02");
+  st.heard_from("03");
+  EXPECT_TRUE(st.unheard_members(at(30.0), 20.0).empty());
+  EXPECT_EQ(st.unheard_members(at(35.0), 20.0), (std::vector<std::string>{"skyforge_actor_3"}));
+  // Rediscovered (after the monitor rejoined): the wait starts again from the new event.
+  st.on_participant({at(35.0), "07", "skyforge_actor_3", "discovered"});
+  EXPECT_TRUE(st.unheard_members(at(50.0), 20.0).empty());
+}
+
 TEST(MonitorState, OneColumnPerField) {
   const auto cols = columns_of<msg::ReplayStats>();
   ASSERT_FALSE(cols.empty());

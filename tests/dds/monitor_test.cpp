@@ -2,7 +2,8 @@
 // participant, records ActorStats (latest per actor), ReplayStats and LearnerStats in its CSV
 // files, rejects a sample of another schema version, and after --duration exits 0 with the
 // one-line summary and no shared-memory files left behind; a second monitor on the same CSV
-// directory appends to those files instead of wiping them.
+// directory appends to those files instead of wiping them. A run member that is discovered but
+// sends no stats makes the monitor rejoin the domain once, and the monitor then reads it.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -265,6 +266,60 @@ TEST(Monitor, RecordsStatsRejectsBadVersionExitsCleanly) {
   // Clean shutdown leaves no shared-memory files behind.
   for (const auto& f : ours) EXPECT_FALSE(fs::exists("/dev/shm/" + f)) << "left behind: /dev/shm/" << f;
   for (const auto& f : domain_port_files(domain)) ADD_FAILURE() << "left behind: /dev/shm/" << f;
+  fs::remove_all(dir);
+}
+
+// What a participant whose writers the monitor never matched looks like from the monitor: a
+// skyforge_actor_N discovered and silent. The monitor leaves and rejoins the domain (once: after
+// the rejoin the actor's stats arrive) and keeps reading, and its other reader's stats too.
+TEST(Monitor, RejoinsOnceWhenAMemberSendsNoStats) {
+  const int domain = 20 + static_cast<int>((::getpid() + 137) % 200);
+  const std::string domain_arg = std::to_string(domain);
+  const fs::path dir = fs::temp_directory_path() / ("skyforge_monitor_rejoin_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string csv_dir = (dir / "csv").string(), out_path = (dir / "out.txt").string();
+  const char* argv[] = {SKYFORGE_MONITOR_BIN, "--quiet", "--csv-dir", csv_dir.c_str(), "--domain", domain_arg.c_str(),
+                        "--qos", SKYFORGE_QOS_FILE, "--duration", "9", "--rejoin-after", "2", nullptr};
+  posix_spawn_file_actions_t actions;
+  ASSERT_EQ(0, posix_spawn_file_actions_init(&actions));
+  ASSERT_EQ(0, posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_path.c_str(),
+                                                O_WRONLY | O_CREAT | O_TRUNC, 0644));
+  ASSERT_EQ(0, posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO));
+  pid_t pid = 0;
+  const int spawned = posix_spawn(&pid, SKYFORGE_MONITOR_BIN, &actions, nullptr, const_cast<char**>(argv), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  ASSERT_EQ(0, spawned);
+  testing::ChildReaper reaper{pid};
+  {
+    DomainOptions o;
+    o.domain_id = domain;
+    o.profiles_file = SKYFORGE_QOS_FILE;
+    o.name = "skyforge_actor_5";
+    Participant p(o);
+    Writer<msg::ActorStats, msg::ActorStatsPubSubType> actors(p, kActorStatsTopic, "stats_writer");
+    ASSERT_TRUE(actors.wait_for_readers(1, 4s)) << "the monitor did not come up";
+    // Silent for 3.5 s: the monitor gives up on this membership after 2 s and rejoins.
+    std::this_thread::sleep_for(3500ms);
+    for (int k = 0; k < 30; ++k) {
+      ASSERT_EQ(actors.write(actor_stats(5, k)), WriteResult::kOk);
+      std::this_thread::sleep_for(100ms);
+    }
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  reaper.pid = 0;
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  const std::string out = read_all(out_path);
+  const std::string warning = "monitor: no stats from skyforge_actor_5 in the 2 s since discovery: leaving and "
+                              "rejoining the domain (1 of 3)";
+  EXPECT_NE(out.find(warning), std::string::npos) << out;
+  EXPECT_EQ(out.find("(2 of 3)"), std::string::npos) << "rejoined again after the actor was heard: " << out;
+  EXPECT_NE(out.find("monitor: participants=1 actors=1"), std::string::npos) << out;
+  std::set<std::string> versions;
+  for (const auto& row : read_csv(fs::path(csv_dir) / "actors.csv")) versions.insert(row.at("policy_version"));
+  EXPECT_GE(versions.size(), 10u) << "the rejoined monitor missed the actor's stats";
   fs::remove_all(dir);
 }
 

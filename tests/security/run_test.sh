@@ -29,23 +29,27 @@ SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/de
   --domain "$domain" --run-dir "$run" --secure "$sec" --profile skyforge_local_shm "${sets[@]}" > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
 
-ready() {  # both actors with policy versions that moved, replay storing, learner updating
-  local a="$run/monitor/actors.csv" l="$run/monitor/learner.csv" r="$run/monitor/replay.csv"
-  [[ -s "$a" && -s "$l" && -s "$r" ]] || return 1
+ready() {  # both actors with policy versions that moved, replay storing, learner updating ($why: what is missing)
+  local a="$run/monitor/actors.csv" l="$run/monitor/learner.csv" r="$run/monitor/replay.csv" f
+  for f in "$a" "$l" "$r"; do [[ -s "$f" ]] || { why="no rows in ${f##*/}"; return 1; }; done
   local ci cv
   ci=$(col "$a" actor_id); cv=$(col "$a" policy_version)
-  [[ -n "$ci" && -n "$cv" ]] || return 1
+  [[ -n "$ci" && -n "$cv" ]] || { why="actors.csv has no actor_id/policy_version column"; return 1; }
+  why="actors seen by the monitor (id: first..last policy version): $(awk -F, -v ci="$ci" -v cv="$cv" 'NR > 1 {
+      id = $ci; if (!(id in lo) || $cv < lo[id]) lo[id] = $cv; if ($cv > hi[id]) hi[id] = $cv }
+    END { for (id in lo) printf "%s: %d..%d; ", id, lo[id], hi[id] }' "$a")learner updates $(max_of "$l" updates), replay inserted $(max_of "$r" inserted)"
   awk -F, -v ci="$ci" -v cv="$cv" 'NR > 1 {
       id = $ci; if (!(id in lo) || $cv < lo[id]) lo[id] = $cv; if ($cv > hi[id]) hi[id] = $cv }
     END { ok = 0; for (id in lo) if (hi[id] > lo[id]) ok++; exit !(ok >= 2) }' "$a" || return 1
   [[ $(max_of "$l" updates) -gt 500 && $(max_of "$r" inserted) -gt 1000 ]]
 }
+why=""
 for (( i = 0; i < 240; i++ )); do
   ready && break
   kill -0 "$launcher_pid" 2>/dev/null || fail "launcher exited early: $(cat "$tmp/launch.log")"
   sleep 0.5
 done
-ready || fail "within 120 s: the actors did not both see new weights, or the replay/learner did not move"
+ready || fail "within 120 s: the actors did not both see new weights, or the replay/learner did not move ($why); the monitor's participants: $(cat "$run/monitor/participants.csv" 2>/dev/null)"
 echo "secure run ready after $(( SECONDS - t0 )) s"
 # Every Skyforge process of this domain runs with the security files.
 n_secure=0 n_all=0
@@ -108,4 +112,5 @@ new=$(comm -13 <(sort "$tmp/shm_before") <(sort "$tmp/shm_after") | grep -E 'fas
     { port = -1; if (match($0, /fastrtps_port[0-9]+/)) port = substr($0, RSTART + 13, RLENGTH - 13) + 0 }
     ($0 in ours) || (port >= lo && port <= hi)' "$tmp/shm_ours" - || true)
 [[ -z "$new" ]] || fail "shared-memory files left behind: $new"
-echo "PASS: secure run: $ins transitions stored, $upd updates, ${versions}clean shutdown, none of its $(wc -l < "$tmp/shm_ours") shm files left"
+rejoins=$(grep -c "leaving and rejoining" "$run/logs/monitor.log" || true)
+echo "PASS: secure run (the monitor rejoined the domain $rejoins times): $ins transitions stored, $upd updates, ${versions}clean shutdown, none of its $(wc -l < "$tmp/shm_ours") shm files left"
