@@ -19,6 +19,8 @@ skyforge_test(sim_arm_env SOURCES sim/arm_env_test.cpp DEPS skyforge::sim)
 add_test(NAME sim_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim/cli_test.sh $<TARGET_FILE:skyforge_sim>)
 set_tests_properties(sim_cli PROPERTIES TIMEOUT 60)
 skyforge_test(sim_toolpath SOURCES sim/toolpath_test.cpp DEPS skyforge::sim)
+skyforge_test(sim_reference SOURCES sim/reference_test.cpp DEPS skyforge::sim)
+skyforge_test(sim_print SOURCES sim/print_test.cpp DEPS skyforge::sim)
 # skyforge_toolpath on G-code sliced at test time by slic3r and prusa-slicer from generated STLs;
 # skipped (exit 77) when neither slicer works here (deploy/install_deps.sh --test-tools installs both).
 add_test(NAME sim_toolpath_slicer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim/toolpath_slicer_test.sh $<TARGET_FILE:skyforge_toolpath>)

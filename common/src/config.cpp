@@ -283,6 +283,27 @@ void validate_plant(const config::Experiment& e, std::vector<std::string>& error
 
 }  // namespace
 
+config::Plant nominal_plant(const config::Experiment& e) {
+  const auto& r = e.sim().airframe().rotor();
+  config::Plant p;
+  auto fix = [](config::Range* range, double v) {
+    range->set_lo(v);
+    range->set_hi(v);
+  };
+  fix(p.mutable_attitude_response(), 1.0 / r.att_p());
+  fix(p.mutable_motor_time_constant(), r.motor_time_constant());
+  fix(p.mutable_command_latency(), 0.0);
+  fix(p.mutable_observation_latency(), std::min(0.01, e.sim().dt()));
+  fix(p.mutable_thrust_coeff_scale(), 1.0);
+  fix(p.mutable_torque_coeff_scale(), 1.0);
+  fix(p.mutable_inertia_scale(), 1.0);
+  fix(p.mutable_mass_scale(), 1.0);
+  fix(p.mutable_com_offset(), 0.0);
+  fix(p.mutable_yaw_torque(), 0.0);
+  fix(p.mutable_initial_yaw(), 0.0);
+  return p;
+}
+
 std::vector<std::string> validate_experiment(const config::Experiment& e) {
   std::vector<std::string> errors;
   validate_fields(e, "", errors);
@@ -335,6 +356,14 @@ std::vector<std::string> validate_experiment(const config::Experiment& e) {
   if (e.env().observe_disturbance() && !e.env().observe_acceleration())
     errors.push_back("env.observe_disturbance: needs env.observe_acceleration (the estimate is made from it)");
   validate_plant(e, errors);
+  const auto& pr = e.print();
+  if (pr.min_print_speed() > pr.max_print_speed())
+    errors.push_back("print.min_print_speed: must be <= print.max_print_speed");
+  if (!pr.stage().empty()) {
+    bool found = false;
+    for (const auto& s : cur.stage()) found = found || s.name() == pr.stage();
+    if (!found) errors.push_back("print.stage: no curriculum stage is named '" + pr.stage() + "'");
+  }
   const auto& task = e.env().task();
   if (task.crash_height() >= task.fixed_start().z())
     errors.push_back("env.task.fixed_start.z: must be above env.task.crash_height");

@@ -1,5 +1,6 @@
 #include "skyforge/learner/sweep.h"
 
+#include "skyforge/common/config.h"
 #include "skyforge/common/json_text.h"
 
 #include <algorithm>
@@ -18,22 +19,6 @@
 
 namespace skyforge::learner {
 namespace {
-
-// What a point fixes: each plant field at a single value.
-struct FixedPlant {
-  double attitude_response, motor_time_constant, command_latency = 0, observation_latency = 0.01;
-  double thrust_coeff_scale = 1, torque_coeff_scale = 1, inertia_scale = 1, mass_scale = 1;
-  double com_offset = 0, yaw_torque = 0, initial_yaw = 0;
-};
-
-FixedPlant nominal_plant(const config::Experiment& cfg) {
-  const auto& r = cfg.sim().airframe().rotor();
-  FixedPlant p;
-  p.attitude_response = 1.0 / r.att_p();
-  p.motor_time_constant = r.motor_time_constant();
-  p.observation_latency = std::min(0.01, cfg.sim().dt());
-  return p;
-}
 
 void fix(config::Range* r, double v) {
   r->set_lo(v);
@@ -70,7 +55,7 @@ struct Axis {
 };
 
 std::vector<Axis> axes_for(const config::Experiment& cfg) {
-  const FixedPlant base = nominal_plant(cfg);
+  const config::Plant base = nominal_plant(cfg);
   auto with_base = [](std::vector<double> v, double b) {
     v.push_back(b);
     std::sort(v.begin(), v.end());
@@ -80,8 +65,8 @@ std::vector<Axis> axes_for(const config::Experiment& cfg) {
   const double pi = std::numbers::pi;
   std::vector<Axis> out;
   if (cfg.sim().model() == config::Sim::ROTOR) {
-    out.push_back({"attitude_response", "s", with_base({0.03, 0.05, 0.07, 0.1, 0.2, 0.25, 0.3}, base.attitude_response)});
-    out.push_back({"motor_time_constant", "s", with_base({0.01, 0.015, 0.045, 0.06, 0.08}, base.motor_time_constant)});
+    out.push_back({"attitude_response", "s", with_base({0.03, 0.05, 0.07, 0.1, 0.2, 0.25, 0.3}, base.attitude_response().lo())});
+    out.push_back({"motor_time_constant", "s", with_base({0.01, 0.015, 0.045, 0.06, 0.08}, base.motor_time_constant().lo())});
   }
   out.push_back({"command_latency", "periods", {0, 1, 2}});
   out.push_back({"mass", "x dry", {0.8, 0.85, 1.0, 1.15, 1.3, 1.45, 1.6}});
@@ -94,11 +79,11 @@ std::vector<Axis> axes_for(const config::Experiment& cfg) {
 
 bool point_is_nominal(const config::Experiment& cfg, const std::string& axis, double v) {
   const config::Plant& pl = cfg.sim().plant();
-  const FixedPlant base = nominal_plant(cfg);
+  const config::Plant base = nominal_plant(cfg);
   auto plant_axis = [&](bool has, const config::Range& r, double b) { return has ? within(r, v) : std::abs(v - b) < 1e-9; };
-  if (axis == "attitude_response") return plant_axis(pl.has_attitude_response(), pl.attitude_response(), base.attitude_response);
+  if (axis == "attitude_response") return plant_axis(pl.has_attitude_response(), pl.attitude_response(), base.attitude_response().lo());
   if (axis == "motor_time_constant")
-    return plant_axis(pl.has_motor_time_constant(), pl.motor_time_constant(), base.motor_time_constant);
+    return plant_axis(pl.has_motor_time_constant(), pl.motor_time_constant(), base.motor_time_constant().lo());
   if (axis == "command_latency") return plant_axis(pl.has_command_latency(), pl.command_latency(), 0.0);
   if (axis == "mass") return plant_axis(pl.has_mass_scale(), pl.mass_scale(), 1.0);
   if (axis == "thrust_coeff") return plant_axis(pl.has_thrust_coeff_scale(), pl.thrust_coeff_scale(), 1.0);
@@ -134,26 +119,15 @@ config::Experiment sweep_config(const config::Experiment& cfg, const SweepPoint&
   EvalSpec spec;
   spec.waypoints = 1;
   config::Experiment out = evaluation_config(cfg, spec, stage);
-  FixedPlant f = nominal_plant(cfg);
+  config::Plant pl = nominal_plant(cfg);
   const std::string& a = p.axis;
-  if (a == "attitude_response") f.attitude_response = p.value;
-  else if (a == "motor_time_constant") f.motor_time_constant = p.value;
-  else if (a == "command_latency") f.command_latency = p.value;
-  else if (a == "mass") f.mass_scale = p.value;
-  else if (a == "thrust_coeff") f.thrust_coeff_scale = p.value;
-  else if (a == "initial_yaw") f.initial_yaw = p.value;
-  config::Plant* pl = out.mutable_sim()->mutable_plant();
-  fix(pl->mutable_attitude_response(), f.attitude_response);
-  fix(pl->mutable_motor_time_constant(), f.motor_time_constant);
-  fix(pl->mutable_command_latency(), f.command_latency);
-  fix(pl->mutable_observation_latency(), f.observation_latency);
-  fix(pl->mutable_thrust_coeff_scale(), f.thrust_coeff_scale);
-  fix(pl->mutable_torque_coeff_scale(), f.torque_coeff_scale);
-  fix(pl->mutable_inertia_scale(), f.inertia_scale);
-  fix(pl->mutable_mass_scale(), f.mass_scale);
-  fix(pl->mutable_com_offset(), f.com_offset);
-  fix(pl->mutable_yaw_torque(), f.yaw_torque);
-  fix(pl->mutable_initial_yaw(), f.initial_yaw);
+  if (a == "attitude_response") fix(pl.mutable_attitude_response(), p.value);
+  else if (a == "motor_time_constant") fix(pl.mutable_motor_time_constant(), p.value);
+  else if (a == "command_latency") fix(pl.mutable_command_latency(), p.value);
+  else if (a == "mass") fix(pl.mutable_mass_scale(), p.value);
+  else if (a == "thrust_coeff") fix(pl.mutable_thrust_coeff_scale(), p.value);
+  else if (a == "initial_yaw") fix(pl.mutable_initial_yaw(), p.value);
+  *out.mutable_sim()->mutable_plant() = pl;
   config::Stage* st = out.mutable_curriculum()->mutable_stage(stage);
   st->set_name("SWEEP_" + a);
   if (a == "wind" && p.value > 0) {

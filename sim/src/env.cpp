@@ -319,16 +319,23 @@ void mark_terminal_or_truncated(const config::Task& task, bool test_mode, StepRe
 
 }  // namespace
 
+// What the vehicle model integrates over a step before any deposition: the flown mass (the
+// plant's dry mass and the payload), the payload, the plant, the wind with this step's gusts.
+StepInputs EnvModel::flight_inputs(const EnvState& s) const {
+  StepInputs in;
+  in.payload = s.payload;
+  in.mass = dry_mass() * s.plant.mass_scale + s.payload;
+  in.plant = &s.plant;
+  in.wind = s.cond.steady_wind + s.gust;
+  return in;
+}
+
 // Deposition: while extruding, mass flows out and the reaction force pushes in -z. The last
 // step may use up less than mdot dt: force and mass loss are scaled to what remains (the mass
 // is taken off after the step, so the vehicle model sees the mass at its start).
 EnvModel::StepLoad EnvModel::step_load(const config::Stage& st, double dt, EnvState& s) const {
   StepLoad load;
-  StepInputs& in = load.inputs;
-  in.payload = s.payload;
-  in.mass = dry_mass() * s.plant.mass_scale + s.payload;
-  in.plant = &s.plant;
-  in.wind = s.cond.steady_wind + s.gust;
+  StepInputs& in = load.inputs = flight_inputs(s);
   const bool started = st.extrude_from_first_waypoint()
                            ? (s.cond.waypoints.size() == 1 || s.waypoint_index >= 1)
                            : s.time >= s.cond.extrude_start_time;
@@ -337,6 +344,19 @@ EnvModel::StepLoad EnvModel::step_load(const config::Stage& st, double dt, EnvSt
     load.extruded = std::min(s.payload, mass_flow_ * dt);
     in.external_force = Vec3(0.0, 0.0, -deposition_force_ * load.extruded / (mass_flow_ * dt));
   }
+  s.last_force = in.external_force;
+  return load;
+}
+
+// A deposition the caller sets (the printing task's extruder): `kg` of payload (at most what is
+// left) leaves during the step, with the reaction force of that flow, F = (kg / dt) exit_speed.
+EnvModel::StepLoad EnvModel::given_load(double kg, double dt, EnvState& s) const {
+  StepLoad load;
+  StepInputs& in = load.inputs = flight_inputs(s);
+  load.extruded = std::clamp(kg, 0.0, s.payload);
+  s.extruding = load.extruded > 0.0;
+  const double exit_speed = mass_flow_ > 0 ? deposition_force_ / mass_flow_ : 0.0;
+  in.external_force = Vec3(0.0, 0.0, -exit_speed * load.extruded / dt);
   s.last_force = in.external_force;
   return load;
 }
@@ -426,8 +446,7 @@ void EnvModel::check_failure_or_time_limit(const config::Reward& rw, const EnvSt
   }
 }
 
-StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) const {
-  if (s.end != EpisodeEnd::kNone) throw std::logic_error("EnvModel::step on an ended episode: reset first");
+double EnvModel::fly(std::span<const float> action, EnvState& s, Rng& rng, std::optional<double> extrude_kg) const {
   const config::Stage& st = stage(s.stage);
   const double dt = vehicle_->dt();
 
@@ -442,17 +461,24 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
   const AttitudeCommand& applied = s.pending[static_cast<std::size_t>(std::min(s.plant.command_latency, kMaxCommandDelay))];
 
   // What the vehicle model integrates over dt: the wind with this step's gusts, the mass and
-  // the deposition's reaction force.
+  // the deposition's reaction force (the stage's extrusion, or the caller's).
   advance_gusts(st.wind(), dt, s.gust, rng);
-  const StepLoad load = step_load(st, dt, s);
+  const StepLoad load = extrude_kg ? given_load(*extrude_kg, dt, s) : step_load(st, dt, s);
 
-  const Vec3 p_prev = s.vehicle.position;
   vehicle_->step(applied, load.inputs, s.vehicle, StepProbe{s.plant.observation_latency, &s.measured});
   if (s.plant.observation_latency <= 0) s.measured = s.vehicle;
   s.payload -= load.extruded;
   s.mass = dry_mass() + s.payload;
   s.time += dt;
   ++s.steps;
+  return action_rate2;
+}
+
+StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) const {
+  if (s.end != EpisodeEnd::kNone) throw std::logic_error("EnvModel::step on an ended episode: reset first");
+  const config::Stage& st = stage(s.stage);
+  const Vec3 p_prev = s.vehicle.position;
+  const double action_rate2 = fly(action, s, rng);
 
   // Reward and termination against the waypoint tracked during this step.
   StepResult res;

@@ -37,7 +37,7 @@ void PidController::reset() {
   last_vertical_thrust_ = 0.0;
 }
 
-std::array<float, kActionDim> PidController::act(std::span<const float> obs) {
+std::array<float, kActionDim> PidController::act(std::span<const float> obs, const Feedforward* ff) {
   auto vec = [&](int at) { return Vec3(obs[static_cast<std::size_t>(at)], obs[static_cast<std::size_t>(at) + 1],
                                        obs[static_cast<std::size_t>(at) + 2]); };
   const Vec3 e = vec(dx_);
@@ -54,6 +54,7 @@ std::array<float, kActionDim> PidController::act(std::span<const float> obs) {
   }
 
   Vec3 v_des = cfg_.pos_kp() * e;
+  if (ff) v_des += ff->velocity;
   if (v_des.norm() > max_speed_) v_des *= max_speed_ / v_des.norm();
   const Vec3 ev = v_des - v;
 
@@ -68,6 +69,7 @@ std::array<float, kActionDim> PidController::act(std::span<const float> obs) {
   first_ = false;
 
   Vec3 a = cfg_.vel_kp() * ev + cfg_.vel_ki() * integral_ + cfg_.vel_kd() * dev;
+  if (ff) a += ff->acceleration;
   const double a_xy = std::hypot(a.x(), a.y());
   if (a_xy > cfg_.max_accel()) {
     a.x() *= cfg_.max_accel() / a_xy;

@@ -60,6 +60,12 @@ inline constexpr int kMaxCommandLatency = 4;
 // Observation size an env config gives (the layout: flight/flight_command.h).
 int observation_dim(const config::Env& env);
 
+// The model's own vehicle as a plant (every sim.plant range at one value): the attitude loop's
+// response 1 / att_p and the motors of the airframe, no command latency, an observation latency
+// of min(10 ms, sim.dt), every scale 1, no centre-of-mass offset or yaw torque, heading 0. The
+// robustness sweep's nominal point; skyforge_print --plant nominal.
+config::Plant nominal_plant(const config::Experiment& e);
+
 // Text-format dump (for run directories and --print-config).
 std::string to_text(const google::protobuf::Message& m);
 

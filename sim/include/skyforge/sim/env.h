@@ -168,6 +168,11 @@ class EnvModel {
   void reset(int stage, const ResetOptions& opt, EnvState& s, Rng& rng) const;
   // One sample time: applies the action, steps the physics, computes reward and termination.
   StepResult step(std::span<const float> action, EnvState& s, Rng& rng) const;
+  // The flight part of step() alone: the command, its latency, the gusts, the deposition and the
+  // physics; no reward, no arrival, no termination (the printing task, sim/print.h, judges its
+  // own). With extrude_kg, that much payload leaves during the step (with its reaction force)
+  // instead of the stage's extrusion. Returns the action's squared change, |a - a_prev|^2.
+  double fly(std::span<const float> action, EnvState& s, Rng& rng, std::optional<double> extrude_kg = {}) const;
   // Raw (un-normalised) observation with measurement noise drawn from rng; out has obs_dim().
   // Keeps it in s.obs (the next command is computed from it); the first one after a reset takes
   // the heading.
@@ -197,6 +202,8 @@ class EnvModel {
     double extruded = 0.0;   // payload extruded during the step, kg (taken off after it)
   };
   StepLoad step_load(const config::Stage& st, double dt, EnvState& s) const;
+  StepLoad given_load(double kg, double dt, EnvState& s) const;
+  StepInputs flight_inputs(const EnvState& s) const;
   double step_reward(const config::Reward& rw, const EnvState& s, const Vec3& p_prev, const Vec3& target, double d,
                      double speed, std::span<const float> action, double action_rate2) const;
   void track_arrival(const config::Reward& rw, const Vec3& target, double d, double speed, StepResult& res,

@@ -33,13 +33,22 @@ inline constexpr double kGovernorHeadroom = 0.95;
 // the governor).
 double speed_setpoint_limit(const config::Pid& cfg, const EnvModel& model);
 
+// What a tracking controller adds to the error feedback (the printing task: the reference's
+// velocity and acceleration, in the observation's frame).
+struct Feedforward {
+  Vec3 velocity = Vec3::Zero();      // m/s, added to the velocity setpoint
+  Vec3 acceleration = Vec3::Zero();  // m/s^2, added to the acceleration the velocity loop asks for
+};
+
 class PidController {
  public:
   PidController(const config::Pid& cfg, const EnvModel& model);
   void reset();
   // raw_obs: the environment's un-normalised observation (any layout of flight_command.h; in
   // the HEADING frame everything is in the held heading's frame and the yaw is 0 there).
-  std::array<float, kActionDim> act(std::span<const float> raw_obs);
+  // With ff: v_des = pos_kp e + ff.velocity (bounded as above), a_des = the velocity loop's +
+  // ff.acceleration (bounded as above).
+  std::array<float, kActionDim> act(std::span<const float> raw_obs, const Feedforward* ff = nullptr);
   double nominal_mass() const { return mass_; }
   // The mass the feed-forward uses now (the estimate, or the nominal mass).
   double feedforward_mass() const { return m_hat_; }

@@ -1,0 +1,186 @@
+// Printing a part (sim/print.h): the nozzle tip against hand values, the deposition metric on
+// synthetic beads with known offsets, and whole prints of a two-layer square with the PID on the
+// model's own plant: the part completes, the material is conserved, the bead is near the design,
+// the same seed gives the same bits, and the wind makes it worse.
+#include "skyforge/sim/print.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "skyforge/common/config.h"
+
+namespace skyforge::sim {
+namespace {
+
+using Eigen::Vector3d;
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+Toolpath square(int layers = 2, double side = 0.4) {
+  std::string g = "G21\nG90\nM82\n";
+  double e = 0.0;
+  for (int l = 0; l < layers; ++l) {
+    const double z = 0.003 * (l + 1);
+    g += "G1 Z" + std::to_string(z) + " F600\nG1 X0 Y0 F6000\n";
+    const double pts[4][2] = {{side, 0}, {side, side}, {0, side}, {0, 0}};
+    for (const auto& p : pts) {
+      e += side * 2.0;
+      g += "G1 X" + std::to_string(p[0]) + " Y" + std::to_string(p[1]) + " E" + std::to_string(e) + " F12\n";
+    }
+  }
+  ToolpathOptions o;
+  o.scale = 1000.0;  // the numbers are metres, F metres per minute (F12: 0.2 m/s)
+  return parse_gcode_text(g, o, "square.gcode");
+}
+
+TEST(NozzleTip, MovesWithTheAttitude) {
+  const Vector3d p(1, 2, 3), down(0, 0, -0.15);
+  // Level: straight below.
+  EXPECT_TRUE(nozzle_tip(p, Quat::Identity(), down).isApprox(Vector3d(1, 2, 2.85), 1e-12));
+  // Pitched 10 degrees (thrust towards +x): the tip swings to -x by 0.15 sin 10 = 26.0 mm.
+  const Vector3d t = nozzle_tip(p, quat_from_euler(0, 10 * kDeg, 0), down);
+  EXPECT_NEAR(t.x(), 1 - 0.15 * std::sin(10 * kDeg), 1e-12);
+  EXPECT_NEAR(t.y(), 2, 1e-12);
+  EXPECT_NEAR(t.z(), 3 - 0.15 * std::cos(10 * kDeg), 1e-12);
+  // Rolled 5 degrees (thrust towards -y): the tip to +y by 0.15 sin 5 = 13.1 mm.
+  EXPECT_NEAR(nozzle_tip(p, quat_from_euler(5 * kDeg, 0, 0), down).y(), 2 + 0.15 * std::sin(5 * kDeg), 1e-12);
+  // An offset forward of the body turns with the yaw: 90 degrees take +x to +y.
+  EXPECT_TRUE(nozzle_tip(p, quat_from_euler(0, 0, 90 * kDeg), Vector3d(0.1, 0, -0.15))
+                  .isApprox(Vector3d(1, 2.1, 2.85), 1e-12));
+}
+
+// A bead laid exactly along the design, step by step (segments of `step` metres), moved by `shift`.
+std::vector<BeadSegment> bead_along(const Toolpath& p, const Vector3d& shift, double step, double kg_per_m) {
+  std::vector<BeadSegment> out;
+  for (const auto& s : p.segments) {
+    if (!s.extruding) continue;
+    const int n = std::max(1, static_cast<int>(std::ceil(s.length() / step)));
+    for (int j = 0; j < n; ++j) {
+      BeadSegment b;
+      b.a = s.start + (s.end - s.start) * (static_cast<double>(j) / n) + shift;
+      b.b = s.start + (s.end - s.start) * (static_cast<double>(j + 1) / n) + shift;
+      b.layer = s.layer;
+      b.design_kg_per_m = kg_per_m;
+      b.mass = kg_per_m * (b.b - b.a).norm();
+      out.push_back(b);
+    }
+  }
+  return out;
+}
+
+TEST(Deposition, ZeroOnTheDesignExactlyTheOffsetBesideIt) {
+  const Toolpath p = square();
+  const auto perfect = evaluate_deposition(p, bead_along(p, Vector3d::Zero(), 0.008, 0.0025));
+  EXPECT_NEAR(perfect.mean_error, 0.0, 1e-12);
+  EXPECT_NEAR(perfect.max_error, 0.0, 1e-12);
+  EXPECT_NEAR(perfect.coverage, 1.0, 1e-12);
+  EXPECT_NEAR(perfect.linear_density_error, 0.0, 1e-12);
+  EXPECT_NEAR(perfect.design_length, 3.2, 1e-9);
+  EXPECT_NEAR(perfect.bead_length, 3.2, 1e-9);
+  EXPECT_GE(perfect.samples, 3200);  // every millimetre
+  ASSERT_EQ(perfect.layers.size(), 2u);
+  // Above the design by d: every sample exactly d away (mean, p95, max), covered while d is
+  // within the coverage radius.
+  for (double d : {0.002, 0.005, 0.009}) {
+    const auto up = evaluate_deposition(p, bead_along(p, Vector3d(0, 0, d), 0.008, 0.0025));
+    EXPECT_NEAR(up.mean_error, d, 1e-12) << d;
+    EXPECT_NEAR(up.p95_error, d, 1e-12) << d;
+    EXPECT_NEAR(up.max_error, d, 1e-12) << d;
+    EXPECT_NEAR(up.coverage, 1.0, 1e-12) << d;
+  }
+  const auto far = evaluate_deposition(p, bead_along(p, Vector3d(0, 0, 0.02), 0.008, 0.0025));
+  EXPECT_NEAR(far.mean_error, 0.02, 1e-12);
+  EXPECT_NEAR(far.coverage, 0.0, 1e-12);
+  // Sideways by 5 mm: the two sides across the shift are 5 mm off, the two along it stay on their
+  // lines (their ends run 5 mm past the corner, still within 5 mm): the mean is half the shift.
+  const auto side = evaluate_deposition(p, bead_along(p, Vector3d(0, -0.005, 0), 0.008, 0.0025));
+  EXPECT_NEAR(side.max_error, 0.005, 1e-12);
+  EXPECT_NEAR(side.mean_error, 0.0025, 1e-4);
+  // Half the bead missing: half the design covered.
+  auto half = bead_along(p, Vector3d::Zero(), 0.008, 0.0025);
+  half.resize(half.size() / 2);
+  EXPECT_NEAR(evaluate_deposition(p, half).coverage, 0.5, 0.01);
+  // Twice the material on every millimetre: 100 % over-extrusion; the bias says which way.
+  auto thick = bead_along(p, Vector3d::Zero(), 0.008, 0.0025);
+  for (auto& b : thick) b.mass *= 2;
+  const auto t = evaluate_deposition(p, thick);
+  EXPECT_NEAR(t.linear_density_error, 1.0, 1e-12);
+  EXPECT_NEAR(t.linear_density_bias, 1.0, 1e-12);
+  auto thin = bead_along(p, Vector3d::Zero(), 0.008, 0.0025);
+  for (auto& b : thin) b.mass *= 0.75;
+  EXPECT_NEAR(evaluate_deposition(p, thin).linear_density_bias, -0.25, 1e-12);
+}
+
+// The Skyforge arm's plant at its model (no family), the print stage of deploy/configs/print.pbtxt.
+config::Experiment print_config(bool wind) {
+  std::vector<std::string> sets = {
+      "curriculum { enabled: false stage { name: \"P\" random_start: false min_waypoints: 1 max_waypoints: 1 "
+      "noise_accel: 0.2 noise_position: 0.01 noise_velocity: 0.02 noise_attitude: 0.005 " +
+          std::string(wind ? "wind { steady_speed { lo: 3 hi: 3 } gust_std: 1 gust_time_constant: 1 gust_vertical_fraction: 0.3 } " : "") +
+          "} }",
+      "print { stage: \"P\" material: 0.02 }"};
+  config::Experiment cfg = load_experiment("", sets);
+  *cfg.mutable_sim()->mutable_plant() = nominal_plant(cfg);
+  return cfg;
+}
+
+PrintResult print_with_pid(const config::Experiment& cfg, const Toolpath& path, std::uint64_t seed) {
+  const EnvModel model(cfg);
+  const PrintJob job(model, path);
+  PidPrintController pid(cfg.pid_payload(), model);
+  pid.reset();
+  return job.fly([&](std::span<const float> obs, const PrintTracking& t) { return pid.act(obs, t); }, seed);
+}
+
+TEST(PrintJob, PidPrintsTheSquareAndConservesMaterial) {
+  const Toolpath path = square();
+  const config::Experiment cfg = print_config(false);
+  const PrintResult r = print_with_pid(cfg, path, 11);
+  ASSERT_EQ(r.end, PrintEnd::kDone);
+  EXPECT_EQ(r.layers, 2);
+  EXPECT_EQ(r.layers_completed, 2);
+  // The reservoir held the part's material: all of it fed, laid or lost, none left.
+  EXPECT_NEAR(r.fed_kg, 0.02, 1e-9);
+  EXPECT_NEAR(r.laid_kg + r.lost_kg, r.fed_kg, 1e-12);
+  EXPECT_NEAR(r.payload_left_kg, 0.0, 1e-9);
+  EXPECT_NEAR(r.deposition.laid_kg, r.laid_kg, 1e-12);
+  // The PID's bead on its own plant in calm air with noise: measured 8-12 mm mean here; a broken
+  // offset, feed-forward or frame lands several centimetres off.
+  EXPECT_LT(r.deposition.mean_error, 0.02);
+  EXPECT_GT(r.deposition.coverage, 0.5);
+  EXPECT_GT(r.deposition.samples, 2500);
+  // The print took the reference's time; the design is on the plate.
+  const EnvModel model(cfg);
+  const PrintJob job(model, path);
+  EXPECT_NEAR(r.print_time_s, std::ceil(job.reference().duration() / model.dt() - 1e-9) * model.dt(), 1e-9);
+  EXPECT_NEAR(job.path().layers[0].z, cfg.print().plate_height() + 0.003, 1e-12);
+
+  // Deterministic: the same seed, the same bits.
+  const PrintResult again = print_with_pid(cfg, path, 11);
+  ASSERT_EQ(again.steps.size(), r.steps.size());
+  EXPECT_EQ(again.deposition.mean_error, r.deposition.mean_error);
+  EXPECT_EQ(again.steps.back().tip, r.steps.back().tip);
+  // Another seed, other noise: another bead.
+  EXPECT_NE(print_with_pid(cfg, path, 12).deposition.mean_error, r.deposition.mean_error);
+}
+
+TEST(PrintJob, WindPushesTheBeadOff) {
+  const Toolpath path = square();
+  const PrintResult calm = print_with_pid(print_config(false), path, 5);
+  const PrintResult windy = print_with_pid(print_config(true), path, 5);
+  ASSERT_EQ(calm.end, PrintEnd::kDone);
+  EXPECT_GT(windy.deposition.mean_error, calm.deposition.mean_error);
+}
+
+TEST(PrintJob, RefusesAPathWithoutExtrusion) {
+  ToolpathOptions o;
+  o.scale = 1000.0;
+  const Toolpath travel = parse_gcode_text("G1 X1 Y0 F600\n", o, "t.gcode");
+  const config::Experiment cfg = print_config(false);
+  const EnvModel model(cfg);
+  EXPECT_THROW(PrintJob(model, travel), ReferenceError);
+}
+
+}  // namespace
+}  // namespace skyforge::sim
