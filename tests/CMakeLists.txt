@@ -25,6 +25,9 @@ skyforge_test(sim_print SOURCES sim/print_test.cpp DEPS skyforge::sim)
 # skipped (exit 77) when neither slicer works here (deploy/install_deps.sh --test-tools installs both).
 add_test(NAME sim_toolpath_slicer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim/toolpath_slicer_test.sh $<TARGET_FILE:skyforge_toolpath>)
 set_tests_properties(sim_toolpath_slicer PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+# skyforge_print on slic3r's (and prusa-slicer's) G-code of the target parts, with the PID.
+add_test(NAME sim_print_slicer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim/print_slicer_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(sim_print_slicer PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 
 skyforge_test(nn_mlp SOURCES nn/mlp_test.cpp DEPS skyforge::common)
 skyforge_test(nn_optim SOURCES nn/optim_test.cpp DEPS skyforge::common)
