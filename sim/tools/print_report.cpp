@@ -182,18 +182,20 @@ std::vector<std::string> write_figures(const PrintResult& r, const Toolpath& des
   }
   // The part in 3-D: an isometric projection, the height exaggerated so that the part stands
   // a third as tall as it is wide (the factor is in the title).
-  const double height = std::max(1e-6, b.size().z() + (design.layers.empty() ? 0.0 : design.layers.front().z));
+  const double spacing = design.layers.size() > 1 ? design.layers[1].z - design.layers[0].z : 0.0;
+  const double height = std::max(1e-6, b.size().z() + spacing);
   const double exaggerate = std::max(1.0, 0.33 * span / height);
   const double c30 = std::cos(M_PI / 6), s30 = std::sin(M_PI / 6);
   auto u = [&](const Vec3& p) { return ((p.x() - cx) - (p.y() - cy)) * c30; };
   auto v = [&](const Vec3& p) { return ((p.x() - cx) + (p.y() - cy)) * s30 + p.z() * exaggerate; };
   double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
+  auto extend = [&](const Vec3& p) {
+    umin = std::min(umin, u(p)), umax = std::max(umax, u(p));
+    vmin = std::min(vmin, v(p)), vmax = std::max(vmax, v(p));
+  };
   for (const auto& s : design.segments)
-    if (s.extruding)
-      for (const Vec3& p : {s.start, s.end}) {
-        umin = std::min(umin, u(p)), umax = std::max(umax, u(p));
-        vmin = std::min(vmin, v(p)), vmax = std::max(vmax, v(p));
-      }
+    if (s.extruding) extend(s.start), extend(s.end);
+  for (const auto& bs : r.bead) extend(bs.a), extend(bs.b);
   const double k3 = (W - 2 * margin) / std::max({umax - umin, vmax - vmin, 1e-3});
   auto qx = [&](const Vec3& p) { return margin + (u(p) - umin) * k3; };
   auto qy = [&](const Vec3& p) { return H - margin - (v(p) - vmin) * k3; };
