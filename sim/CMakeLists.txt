@@ -13,6 +13,7 @@ skyforge_library(sim
     src/toolpath.cpp
     src/reference.cpp
     src/print.cpp
+    src/print_task.cpp
   DEPS skyforge::common Eigen3::Eigen)
 
 skyforge_executable(skyforge_sim SOURCES tools/sim_main.cpp DEPS skyforge::sim CLI11::CLI11)

@@ -443,6 +443,10 @@ std::string export_c_header(const config::PolicySnapshot& s, const std::string& 
   o.reserve(net.params().size() * 18 + 8192);
   const bool commands = net.outputs() == 3 && s.has_max_tilt_command();
   const skyforge_fc_params flight = snapshot_flight(s);
+  if (commands && flight.observe_reference)
+    throw std::invalid_argument(
+        "the snapshot observes a moving reference (env.observe_reference: a printing policy); the exported "
+        "controller has no reference input yet, so it is not exported");
   if (commands && skyforge_fc_obs_dim(&flight) != net.inputs())
     throw std::invalid_argument("the snapshot's flight command observes " + std::to_string(skyforge_fc_obs_dim(&flight)) +
                                 " values but its network takes " + std::to_string(net.inputs()));

@@ -357,6 +357,19 @@ std::vector<std::string> validate_experiment(const config::Experiment& e) {
     errors.push_back("env.observe_disturbance: needs env.observe_acceleration (the estimate is made from it)");
   validate_plant(e, errors);
   const auto& pr = e.print();
+  for (int i = 0; i < cur.stage_size(); ++i) {
+    const auto& st = cur.stage(i);
+    const std::string at = "curriculum.stage[" + std::to_string(i) + "]";
+    if (e.env().observe_reference() && !st.print_task())
+      errors.push_back(at + ".print_task: env.observe_reference makes the target the nozzle tip's moving reference: "
+                            "every stage must be a print_task");
+    if (st.print_task() && (st.reward().w_progress() > 0 || st.reward().w_deviation() > 0 || st.reward().w_velocity() > 0))
+      errors.push_back(at + ".reward: a print_task is rewarded on the tip's error to a moving reference "
+                            "(w_exp, w_fine, w_dist, w_cross_track, w_along_track, w_action_rate, w_tilt); "
+                            "w_progress, w_deviation and w_velocity mean nothing there");
+  }
+  if (pr.train_speed().lo() <= 0 || pr.train_speed().lo() > pr.train_speed().hi())
+    errors.push_back("print.train_speed: needs 0 < lo <= hi");
   if (pr.min_print_speed() > pr.max_print_speed())
     errors.push_back("print.min_print_speed: must be <= print.max_print_speed");
   if (!pr.stage().empty()) {

@@ -18,6 +18,8 @@ skyforge_fc_params layout_params(const config::Env& env) {
   p.fine_error_scale = env.fine_error_scale();
   p.observe_disturbance = env.observe_disturbance() ? 1 : 0;
   p.disturbance_time = env.disturbance_time_constant();
+  p.observe_reference = env.observe_reference() ? 1 : 0;
+  p.reference_lookahead = env.reference_lookahead();
   return p;
 }
 
@@ -79,6 +81,8 @@ std::span<const FlightField> flight_fields() {
       {"governor_lead_z", nullptr, &P::governor_lead_z},
       {"drag_linear", nullptr, &P::drag_linear},
       {"drag_quadratic", nullptr, &P::drag_quadratic},
+      {"observe_reference", &P::observe_reference, nullptr},
+      {"reference_lookahead", nullptr, &P::reference_lookahead},
   };
   return kFields;
 }

@@ -70,6 +70,19 @@ EnvModel::EnvModel(const config::Experiment& cfg)
   full_mean[kObsDistZ] = -cfg_.sim().gravity();  // at hover the estimate is gravity alone
   full_std[kObsDistX] = full_std[kObsDistY] = full_std[kObsDistZ] = 1.0;
   full_std[kObsZ] = std::max(0.1, half_extent / 2);
+  for (int k = 0; k < 3; ++k) {
+    full_std[kObsRefVx + k] = 0.2;  // print speeds
+    full_std[kObsAhead1X + k] = full_std[kObsAhead2X + k] = 0.1;
+  }
+  if (flight_.observe_reference) {
+    // A moving reference (the printing task): the target is the tip's, centimetres away, the
+    // body the nozzle's length above it, over the plate.
+    const auto& pr = cfg_.print();
+    for (int k = 0; k < 3; ++k) full_std[kObsDx + k] = 0.1;
+    full_mean[kObsDz] = pr.nozzle_offset().z();
+    full_mean[kObsZ] = pr.plate_height() - pr.nozzle_offset().z();
+    full_std[kObsZ] = 0.1;
+  }
   layout_.assign(static_cast<std::size_t>(obs_dim_), 0);
   for (int k = 0; k < kMaxObsDim; ++k) {
     const int at = index_[static_cast<std::size_t>(k)];
@@ -237,10 +250,21 @@ void EnvModel::reset(int stage_index, const ResetOptions& opt, EnvState& s, Rng&
   s.test_mode = opt.test_mode;
   s.cond = sample_conditions(st, opt, rng);
   s.plant = sample_plant(rng);
+  if (opt.print || st.print_task()) {
+    // The printing task: the tip at rest on the reference's first point, level; the extruder
+    // (print_step) feeds the material, the stage's extrusion is off.
+    s.print = opt.print ? opt.print : training_episode(cfg_.print(), rng);
+    const Vec3 first = s.print->reference.at(0.0).position;
+    if (!opt.start) s.cond.start = first - s.print->offset;
+    s.cond.start_velocity = Vec3::Zero();
+    s.cond.waypoints = {first};
+    s.cond.extrude = false;
+  }
   s.payload = s.cond.payload;
   s.mass = dry_mass() + s.payload;
   s.segment_start = s.cond.start;
-  s.time_limit = cfg_.env().task().time_limit_per_waypoint() * static_cast<double>(s.cond.waypoints.size());
+  s.time_limit = s.print ? s.print->reference.duration()
+                         : cfg_.env().task().time_limit_per_waypoint() * static_cast<double>(s.cond.waypoints.size());
   // Gusts start from their stationary distribution.
   const double g = st.wind().gust_std();
   for (int i = 0; i < 3; ++i) s.gust[i] = g > 0 ? g * (i == 2 ? st.wind().gust_vertical_fraction() : 1.0) * rng.normal() : 0.0;
@@ -476,6 +500,7 @@ double EnvModel::fly(std::span<const float> action, EnvState& s, Rng& rng, std::
 
 StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) const {
   if (s.end != EpisodeEnd::kNone) throw std::logic_error("EnvModel::step on an ended episode: reset first");
+  if (s.print) return print_step(action, s, rng);
   const config::Stage& st = stage(s.stage);
   const Vec3 p_prev = s.vehicle.position;
   const double action_rate2 = fly(action, s, rng);
@@ -495,6 +520,96 @@ StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) 
   return res;
 }
 
+// The printing task's step (docs/SIMULATOR.md, "Printing a part"): the extruder feeds what the
+// reference passes over the step, the tip's error to the reference where it is at the step's
+// end is rewarded (the exp and fine terms and w_dist on its distance, w_cross_track and
+// w_along_track on its parts across and along the reference's direction, the smoothness and
+// tilt costs), a crash (the body under crash_height, the tip more than the standoff into the
+// plate, a non-finite state) or the tip farther than print.max_tracking_error ends it with the
+// crash penalty, and the reference's end ends it: a success when the tip's mean error over the
+// extruding steps is within task.success_tolerance (the settled error is that mean, the
+// crossing error the largest).
+StepResult EnvModel::print_step(std::span<const float> action, EnvState& s, Rng& rng) const {
+  const config::Stage& st = stage(s.stage);
+  const config::Reward& rw = st.reward();
+  const config::Print& pc = cfg_.print();
+  const PrintEpisode& ep = *s.print;
+  const double dt = vehicle_->dt();
+  const ReferenceSample before = ep.reference.at(s.time);
+  const ReferenceSample after = ep.reference.at(s.time + dt);
+  const double fed = ep.kg_per_e * std::max(0.0, after.extruded_e - before.extruded_e);
+  const double action_rate2 = fly(action, s, rng, fed);
+
+  StepResult res;
+  const Vec3 tip = s.vehicle.position + s.vehicle.attitude * ep.offset;
+  const Vec3 e = tip - after.position;
+  const double d = e.norm();
+  double along = 0.0, cross = d;
+  if (after.speed > 1e-9) {
+    const Vec3 dir = after.velocity / after.speed;
+    along = e.dot(dir);
+    cross = (e - along * dir).norm();
+  }
+  res.distance = d;
+  const double ds = d / rw.exp_scale();
+  double reward = rw.w_exp() * std::exp(-ds * ds) - rw.w_dist() * d - rw.w_cross_track() * cross -
+                  rw.w_along_track() * std::fabs(along);
+  if (rw.w_fine() > 0) {
+    const double df = d / rw.fine_scale();
+    reward += rw.w_fine() * std::exp(-df * df);
+  }
+  if (rw.w_action_rate() > 0) reward -= rw.w_action_rate() * action_rate2;
+  if (rw.w_tilt() > 0) {
+    const auto c = clamp_action(action);
+    reward -= rw.w_tilt() * (c[0] * c[0] + c[1] * c[1]);
+  }
+  if (before.extruding || after.extruding) {
+    s.track_sum += d;
+    s.track_max = std::max(s.track_max, d);
+    ++s.track_steps;
+  }
+  const auto& task = cfg_.env().task();
+  const Vec3& p = s.vehicle.position;
+  if (!p.allFinite() || !std::isfinite(d) || p.z() < task.crash_height() || tip.z() < pc.plate_height() - pc.standoff())
+    res.end = EpisodeEnd::kCrash;
+  else if (d > pc.max_tracking_error())
+    res.end = EpisodeEnd::kOutOfRange;
+  else if (s.time >= s.time_limit - 1e-9) {
+    const double mean = s.track_steps > 0 ? s.track_sum / s.track_steps : 0.0;
+    res.end = mean <= task.success_tolerance() ? EpisodeEnd::kSuccess : EpisodeEnd::kTimeLimit;
+    res.settled_error = mean;
+    res.crossing_error = s.track_max;
+    if (res.end == EpisodeEnd::kSuccess) {
+      s.succeeded = true;
+      s.settled_error = mean;
+      s.crossing_error = s.track_max;
+    }
+  }
+  if (res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange) reward -= rw.crash_penalty();
+  res.reward = reward;
+  mark_terminal_or_truncated(task, s.test_mode, res);
+  s.end = res.end;
+  s.episode_return += res.reward;
+  return res;
+}
+
+Vec3 EnvModel::target(const EnvState& s) const {
+  return s.print ? s.print->reference.at(s.time).position : s.cond.waypoints[s.waypoint_index];
+}
+
+void EnvModel::observe_reference(const EnvState& s, const skyforge_fc_state& flight, std::span<float> out) const {
+  if (!flight_.observe_reference) return;
+  double v[3] = {0, 0, 0}, a1[3] = {0, 0, 0}, a2[3] = {0, 0, 0};  // a waypoint: a reference at rest
+  if (s.print) {
+    const Reference& r = s.print->reference;
+    const ReferenceSample now = r.at(s.time);
+    const double L = flight_.reference_lookahead;
+    const Vec3 d1 = r.at(s.time + L).position - now.position, d2 = r.at(s.time + 2 * L).position - now.position;
+    for (int k = 0; k < 3; ++k) v[k] = now.velocity[k], a1[k] = d1[k], a2[k] = d2[k];
+  }
+  skyforge_fc_observe_reference(&flight_, &flight, v, a1, a2, out.data());
+}
+
 void EnvModel::observation_of(const Vec3& acc, const Vec3& pos, const Vec3& vel, const Vec3& euler, const Vec3& target,
                               double mass, skyforge_fc_state& flight, std::span<float> out) const {
   skyforge_fc_observe(&flight_, &flight, pos.data(), vel.data(), acc.data(), euler.data(), target.data(), mass,
@@ -504,8 +619,8 @@ void EnvModel::observation_of(const Vec3& acc, const Vec3& pos, const Vec3& vel,
 void EnvModel::observe_true(const EnvState& s, std::span<float> out) const {
   const VehicleState& v = s.vehicle;
   skyforge_fc_state flight = s.flight;
-  observation_of(v.acceleration, v.position, v.velocity, v.euler, s.cond.waypoints[s.waypoint_index], s.mass, flight,
-                 out);
+  observation_of(v.acceleration, v.position, v.velocity, v.euler, target(s), s.mass, flight, out);
+  observe_reference(s, flight, out);
 }
 
 void EnvModel::observe(EnvState& s, Rng& rng, std::span<float> out) const {
@@ -523,7 +638,8 @@ void EnvModel::observe(EnvState& s, Rng& rng, std::span<float> out) const {
   const Vec3 pos = noisy(v.position, st.noise_position());
   const Vec3 vel = noisy(v.velocity, st.noise_velocity());
   const Vec3 euler = noisy(v.euler, st.noise_attitude());
-  observation_of(acc, pos, vel, euler, s.cond.waypoints[s.waypoint_index], s.mass, s.flight, out);
+  observation_of(acc, pos, vel, euler, target(s), s.mass, s.flight, out);
+  observe_reference(s, s.flight, out);
   std::copy(out.begin(), out.begin() + obs_dim_, s.obs.begin());
 }
 

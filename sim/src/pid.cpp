@@ -27,7 +27,11 @@ PidController::PidController(const config::Pid& cfg, const EnvModel& model)
       max_speed_(speed_setpoint_limit(cfg, model)),
       max_thrust_(model.config().env().max_thrust_command()),
       estimate_(cfg.mass_estimate_time_constant() > 0 && model.observes_acceleration()),
-      m_hat_(mass_) {}
+      m_hat_(mass_),
+      ref_v_(model.obs_index(kObsRefVx)),
+      ahead1_(model.obs_index(kObsAhead1X)),
+      nozzle_(model.config().print().nozzle_offset().x(), model.config().print().nozzle_offset().y(),
+              model.config().print().nozzle_offset().z()) {}
 
 void PidController::reset() {
   integral_.setZero();
@@ -40,8 +44,28 @@ void PidController::reset() {
 std::array<float, kActionDim> PidController::act(std::span<const float> obs, const Feedforward* ff) {
   auto vec = [&](int at) { return Vec3(obs[static_cast<std::size_t>(at)], obs[static_cast<std::size_t>(at) + 1],
                                        obs[static_cast<std::size_t>(at) + 2]); };
-  const Vec3 e = vec(dx_);
+  Vec3 e = vec(dx_);
   const Vec3 v = vec(vx_);
+  Feedforward from_obs;
+  if (ref_v_ >= 0 && !ff) {
+    // A moving reference for the nozzle tip (the printing task): the reference's velocity, its
+    // acceleration from the look-ahead point (a constant-acceleration fit over L: r_1 = v L +
+    // a L^2 / 2), and the body's target moved back by the nozzle offset at the attitude that
+    // acceleration needs (a feed-forward: the measured tilt does not feed back through the
+    // lever arm).
+    const double L = model_.flight().reference_lookahead;
+    from_obs.velocity = vec(ref_v_);
+    from_obs.acceleration = 2.0 * (vec(ahead1_) - from_obs.velocity * L) / (L * L);
+    const double a_max = cfg_.max_accel();
+    if (from_obs.acceleration.norm() > a_max) from_obs.acceleration *= a_max / from_obs.acceleration.norm();
+    ff = &from_obs;
+  }
+  if (ref_v_ >= 0) {
+    const Vec3 f = ff->acceleration + Vec3(0, 0, g_);
+    double roll = 0.0, pitch = 0.0;
+    skyforge_fc_attitude_for(f.data(), 0.0, &roll, &pitch);
+    e -= quat_from_euler(roll, pitch, 0.0) * nozzle_;
+  }
   const double yaw = yaw_ >= 0 ? static_cast<double>(obs[static_cast<std::size_t>(yaw_)]) : 0.0;
 
   // Mass estimate from the last step's vertical thrust and the measured vertical acceleration.

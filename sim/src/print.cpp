@@ -49,13 +49,6 @@ double percentile95(std::vector<double> v) {
   return v[k];
 }
 
-// A world vector in the observation's frame (the held heading's, or the world's).
-Vec3 to_observation_frame(const EnvModel& model, const EnvState& s, const Vec3& w) {
-  if (model.flight().frame != SKYFORGE_FC_HEADING) return w;
-  const double c = std::cos(s.flight.yaw_setpoint), sn = std::sin(s.flight.yaw_setpoint);
-  return {c * w.x() + sn * w.y(), -sn * w.x() + c * w.y(), w.z()};
-}
-
 int stage_named(const config::Experiment& cfg, const std::string& name) {
   if (name.empty()) return static_cast<int>(cfg.curriculum().start_stage());
   for (int i = 0; i < cfg.curriculum().stage_size(); ++i)
@@ -155,116 +148,48 @@ DepositionReport evaluate_deposition(const Toolpath& design, const std::vector<B
   return r;
 }
 
-ReferenceLimits reference_limits(const config::Print& p) {
-  ReferenceLimits l;
-  l.print_speed = p.print_speed();
-  l.min_print_speed = p.min_print_speed();
-  l.max_print_speed = p.max_print_speed();
-  l.travel_speed = p.travel_speed();
-  l.climb_speed = p.climb_speed();
-  l.max_accel = p.max_accel();
-  l.max_jerk = p.max_jerk();
-  l.junction_deviation = p.junction_deviation();
-  l.approach_height = p.approach_height();
-  l.start_hold = p.start_hold();
-  return l;
-}
-
-PidPrintController::PidPrintController(const config::Pid& gains, const EnvModel& model)
-    : model_(model),
-      pid_(gains, model),
-      dx_(model.obs_index(kObsDx)),
-      obs_(static_cast<std::size_t>(model.obs_dim())) {}
-
-// The body's reference is the tip's moved back by the offset at the attitude the reference's
-// acceleration needs (the thrust axis along a_ref + g, at the observation frame's heading): a
-// feed-forward, so the measured tilt does not feed back through the lever arm.
-std::array<float, kActionDim> PidPrintController::act(std::span<const float> raw_obs, const PrintTracking& tracking) {
-  std::copy(raw_obs.begin(), raw_obs.begin() + model_.obs_dim(), obs_.begin());
-  const Vec3 f = tracking.feedforward.acceleration + Vec3(0, 0, model_.config().sim().gravity());
-  double roll = 0.0, pitch = 0.0;
-  skyforge_fc_attitude_for(f.data(), 0.0, &roll, &pitch);
-  const Vec3 tip_from_body = quat_from_euler(roll, pitch, 0.0) * tracking.nozzle_offset;
-  for (int k = 0; k < 3; ++k)
-    obs_[static_cast<std::size_t>(dx_ + k)] = static_cast<float>(raw_obs[static_cast<std::size_t>(dx_ + k)] - tip_from_body[k]);
-  return pid_.act(obs_, &tracking.feedforward);
-}
-
-Toolpath raised(const Toolpath& path, double dz) {
-  Toolpath out = path;
-  const Vec3 up(0, 0, dz);
-  for (auto& s : out.segments) {
-    s.start += up;
-    s.end += up;
-  }
-  for (auto& l : out.layers) l.z += dz;
-  for (Bounds* b : {&out.bounds, &out.extrude_bounds})
-    if (!b->empty) {
-      b->min += up;
-      b->max += up;
-    }
-  return out;
-}
-
 PrintJob::PrintJob(const EnvModel& model, const Toolpath& path)
     : model_(model),
-      path_(raised(path, model.config().print().plate_height())),
-      reference_(path_, reference_limits(model.config().print())),
-      offset_(model.config().print().nozzle_offset().x(), model.config().print().nozzle_offset().y(),
-              model.config().print().nozzle_offset().z()),
-      kg_per_e_(reference_.extruded_e() > 0 ? model.config().print().material() / reference_.extruded_e() : 0.0),
+      episode_(part_episode(path, model.config().print())),
       stage_(stage_named(model.config(), model.config().print().stage())) {
-  if (!(reference_.extruded_e() > 0))
-    throw ReferenceError("print: the toolpath's extruding moves carry no E (the slicer's extrusion amounts)");
+  if (!model.flight().observe_reference)
+    throw ReferenceError("print: the config does not observe the moving reference (env.observe_reference: true, as "
+                         "deploy/configs/print.pbtxt does)");
 }
 
 PrintResult PrintJob::fly(const PrintPolicy& policy, std::uint64_t seed) const {
-  const config::Experiment& cfg = model_.config();
-  const config::Print& pc = cfg.print();
-  const auto& task = cfg.env().task();
-  const double dt = model_.dt();
+  const config::Print& pc = model_.config().print();
+  const Toolpath& design = episode_->path;
+  const Reference& reference = episode_->reference;
   Rng rng(seed);
   PrintResult out;
-  out.layers = static_cast<int>(path_.layers.size());
+  out.layers = static_cast<int>(design.layers.size());
 
-  ReferenceSample ref = reference_.at(0.0);
   ResetOptions opt;
   opt.test_mode = true;
-  opt.start = ref.position - offset_;  // level, the tip on the reference's first point
-  opt.waypoints = {ref.position};
+  opt.print = episode_;
   opt.payload = pc.material();
   EnvState s;
   model_.reset(stage_, opt, s, rng);
-  s.cond.extrude = false;  // the extruder below feeds the material
   std::vector<float> obs(static_cast<std::size_t>(model_.obs_dim()));
   model_.observe(s, rng, obs);
-  PrintTracking tracking;
-  tracking.nozzle_offset = offset_;
-
-  Vec3 tip_prev = nozzle_tip(s.vehicle.position, s.vehicle.attitude, offset_);
-  const int steps = static_cast<int>(std::ceil(reference_.duration() / dt - 1e-9));
+  Vec3 tip_prev = nozzle_tip(s.vehicle.position, s.vehicle.attitude, episode_->offset);
+  ReferenceSample ref = reference.at(0.0);
   int layer_now = ref.layer;
-  double error_sum = 0.0;
-  int error_steps = 0;
-  for (int k = 0; k < steps; ++k) {
-    const double t = k * dt;
-    tracking.feedforward.velocity = to_observation_frame(model_, s, ref.velocity);
-    tracking.feedforward.acceleration = to_observation_frame(model_, s, ref.acceleration);
-    const auto action = policy(obs, tracking);
-    const ReferenceSample next = reference_.at(t + dt);
-    // E grows only along extruding segments: what the reference passes over the step is fed.
-    const double fed = kg_per_e_ * std::max(0.0, next.extruded_e - ref.extruded_e);
+  for (;;) {
+    const auto action = policy(obs);
     const double payload_before = s.payload;
-    model_.fly(action, s, rng, fed);
-    const double left_kg = payload_before - s.payload;  // what actually left (the reservoir may run dry)
-    const Vec3 tip = nozzle_tip(s.vehicle.position, s.vehicle.attitude, offset_);
+    const StepResult res = model_.step(action, s, rng);
+    const ReferenceSample next = reference.at(s.time);
+    const double left_kg = payload_before - s.payload;  // what the extruder fed (the reservoir may run dry)
+    const Vec3 tip = nozzle_tip(s.vehicle.position, s.vehicle.attitude, episode_->offset);
 
     PrintStep st;
-    st.t = t + dt;
+    st.t = s.time;
     st.body = s.vehicle.position;
     st.tip = tip;
     st.reference = next.position;
-    st.tip_speed = (tip - tip_prev).norm() / dt;
+    st.tip_speed = (tip - tip_prev).norm() / model_.dt();
     st.reference_speed = next.speed;
     st.fed_kg = left_kg;
     st.payload_kg = s.payload;
@@ -272,13 +197,13 @@ PrintResult PrintJob::fly(const PrintPolicy& policy, std::uint64_t seed) const {
     st.extruding = ref.extruding;
     out.fed_kg += left_kg;
     if (left_kg > 0) {
-      const double layer_z = ref.layer >= 0 ? path_.layers[static_cast<std::size_t>(ref.layer)].z : tip.z();
+      const double layer_z = ref.layer >= 0 ? design.layers[static_cast<std::size_t>(ref.layer)].z : tip.z();
       if (std::fabs(tip.z() - layer_z) <= pc.standoff()) {
         BeadSegment b;
         b.a = tip_prev;
         b.b = tip;
         b.mass = left_kg;
-        b.design_kg_per_m = kg_per_e_ * std::max(ref.e_per_m, next.e_per_m);  // a step into a run: its own
+        b.design_kg_per_m = episode_->kg_per_e * std::max(ref.e_per_m, next.e_per_m);  // a step into a run: its own
         b.layer = ref.layer;
         b.t = st.t;
         out.bead.push_back(b);
@@ -288,36 +213,27 @@ PrintResult PrintJob::fly(const PrintPolicy& policy, std::uint64_t seed) const {
         out.lost_kg += left_kg;
       }
     }
-    const double err = (tip - next.position).norm();
-    out.max_tracking_error = std::max(out.max_tracking_error, err);
-    if (ref.extruding) {
-      error_sum += err;
-      ++error_steps;
-    }
+    out.max_tracking_error = std::max(out.max_tracking_error, res.distance);
     out.steps.push_back(st);
     tip_prev = tip;
-    // Layers behind the reference are done.
-    if (next.layer > layer_now) {
+    if (next.layer > layer_now) {  // layers behind the reference are done
       out.layers_completed += next.layer - layer_now;
       layer_now = next.layer;
     }
     ref = next;
-    out.print_time_s = st.t;
-    const bool crashed = !s.vehicle.position.allFinite() || s.vehicle.position.z() < task.crash_height() ||
-                         tip.z() < pc.plate_height() - pc.standoff() || err > task.max_distance();
-    if (crashed) {
-      out.end = PrintEnd::kCrash;
+    out.print_time_s = s.time;
+    if (res.done()) {
+      out.end = res.end == EpisodeEnd::kCrash || res.end == EpisodeEnd::kOutOfRange ? PrintEnd::kCrash : PrintEnd::kDone;
       break;
     }
-    s.cond.waypoints[0] = next.position;  // the tip's reference point for the next observation
     model_.observe(s, rng, obs);
   }
   if (out.end == PrintEnd::kDone) out.layers_completed = out.layers;
   out.payload_left_kg = s.payload;
-  out.mean_tracking_error = error_steps > 0 ? error_sum / error_steps : 0.0;
+  out.mean_tracking_error = s.track_steps > 0 ? s.track_sum / s.track_steps : 0.0;
   DepositionOptions dopt;
   dopt.coverage_radius = pc.coverage_radius();
-  out.deposition = evaluate_deposition(path_, out.bead, dopt);
+  out.deposition = evaluate_deposition(design, out.bead, dopt);
   return out;
 }
 

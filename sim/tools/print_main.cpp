@@ -118,10 +118,9 @@ int run(const Options& o, bool scale_given) {
                source, path.layers.size(), ref.extrude_length(), ref.length(), ref.duration(), ref.clamped_segments(),
                cfg.print().min_print_speed(), cfg.print().max_print_speed(), o.controller, model.vehicle().name(), o.plant,
                model.stage(job->stage()).name(), o.wind ? ", wind" : "", o.noise ? ", noise" : "", o.seed);
-  sim::PidPrintController pid(o.controller == "pid" ? cfg.pid() : cfg.pid_payload(), model);
+  sim::PidController pid(o.controller == "pid" ? cfg.pid() : cfg.pid_payload(), model);
   pid.reset();
-  const sim::PrintResult r = job->fly(
-      [&](std::span<const float> obs, const sim::PrintTracking& t) { return pid.act(obs, t); }, o.seed);
+  const sim::PrintResult r = job->fly([&](std::span<const float> obs) { return pid.act(obs); }, o.seed);
 
   sim::report::PrintInfo info;
   info.source = source;

@@ -2,7 +2,7 @@
 # skyforge_print end to end on real slicer output: deploy/print_parts.sh writes the two target
 # parts (deploy/parts.py), slices them with slic3r, and prints each with the payload-tuned PID on
 # the model's own plant with measurement noise; every layer completes without a crash, the bead
-# stays within 2 cm of the design on average (the PID measures 9-11 mm here) and covers more
+# stays within 2 cm of the design on average (the PID measures 6-7 mm here) and covers more
 # than half of it, and every output is written (print.json with its fields, bead.csv, trace.csv,
 # layers.csv, a top view per layer, the 3-D view). prusa-slicer's G-code of the box prints too.
 # Bad input exits 2 with a message. Exit 77 (skipped) when slic3r is not installed.
@@ -68,7 +68,7 @@ printf 'G1 X10 Y0 F600\nG1 X10 Y10\n' > "$tmp/travel.gcode"
 bad "no extrusion" "no extruding segment" --gcode "$tmp/travel.gcode" -o "$tmp/x"
 printf 'G1 X10 Y0 E1 F600\nG1 Xabc Y2\n' > "$tmp/malformed.gcode"
 bad "malformed line" "malformed.gcode:2" --gcode "$tmp/malformed.gcode" -o "$tmp/x"
-bad "wind without a windy stage" "has no wind" --gcode "$g" --wind --set 'curriculum { stage { name: "P_print" } }' -o "$tmp/x"
+bad "wind without a windy stage" "has no wind" --gcode "$g" --wind --set 'curriculum { stage { name: "P_print" print_task: true } }' -o "$tmp/x"
 bad "scale with a CSV" "G-code only" --csv "$tmp/x.csv" --scale 10 -o "$tmp/x"
 bad "unknown controller" "controller" --gcode "$g" --controller mpc -o "$tmp/x"
 echo "PASS: both parts printed from slic3r's G-code; bad input refused"

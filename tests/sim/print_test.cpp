@@ -115,11 +115,12 @@ TEST(Deposition, ZeroOnTheDesignExactlyTheOffsetBesideIt) {
 // The Skyforge arm's plant at its model (no family), the print stage of deploy/configs/print.pbtxt.
 config::Experiment print_config(bool wind) {
   std::vector<std::string> sets = {
-      "curriculum { enabled: false stage { name: \"P\" random_start: false min_waypoints: 1 max_waypoints: 1 "
+      "curriculum { enabled: false stage { name: \"P\" print_task: true random_start: false min_waypoints: 1 "
+      "max_waypoints: 1 "
       "noise_accel: 0.2 noise_position: 0.01 noise_velocity: 0.02 noise_attitude: 0.005 " +
           std::string(wind ? "wind { steady_speed { lo: 3 hi: 3 } gust_std: 1 gust_time_constant: 1 gust_vertical_fraction: 0.3 } " : "") +
           "} }",
-      "print { stage: \"P\" material: 0.02 }"};
+      "print { stage: \"P\" material: 0.02 }", "env { observe_reference: true }"};
   config::Experiment cfg = load_experiment("", sets);
   *cfg.mutable_sim()->mutable_plant() = nominal_plant(cfg);
   return cfg;
@@ -128,9 +129,9 @@ config::Experiment print_config(bool wind) {
 PrintResult print_with_pid(const config::Experiment& cfg, const Toolpath& path, std::uint64_t seed) {
   const EnvModel model(cfg);
   const PrintJob job(model, path);
-  PidPrintController pid(cfg.pid_payload(), model);
+  PidController pid(cfg.pid_payload(), model);
   pid.reset();
-  return job.fly([&](std::span<const float> obs, const PrintTracking& t) { return pid.act(obs, t); }, seed);
+  return job.fly([&](std::span<const float> obs) { return pid.act(obs); }, seed);
 }
 
 TEST(PrintJob, PidPrintsTheSquareAndConservesMaterial) {
@@ -180,6 +181,11 @@ TEST(PrintJob, RefusesAPathWithoutExtrusion) {
   const config::Experiment cfg = print_config(false);
   const EnvModel model(cfg);
   EXPECT_THROW(PrintJob(model, travel), ReferenceError);
+  // A config whose observation has no reference cannot fly a print.
+  config::Experiment blind = cfg;
+  blind.mutable_env()->set_observe_reference(false);
+  const EnvModel blind_model(blind);
+  EXPECT_THROW(PrintJob(blind_model, square()), ReferenceError);
 }
 
 }  // namespace

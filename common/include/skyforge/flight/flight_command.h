@@ -30,6 +30,9 @@
  *          pitch / max_tilt, and the thrust as the action that gives it     history = N
  *   tanh(d / fine_error_scale)                                     observe_fine_error
  *   e      the disturbance estimate, m/s^2 (skyforge_fc_estimate_)  observe_disturbance
+ *   r_v    a moving reference's velocity, m/s                      observe_reference
+ *   r_1, r_2  where it will be reference_lookahead and twice that later, from where it is now, m
+ *          (skyforge_fc_observe_reference; the printing task, sim/print.h)
  *
  * Action -> command (skyforge_fc_command), in the command frame:
  *  1. each component clamped to [-1, 1] (NaN -> 0); with tilt_disc the (roll, pitch) square is
@@ -94,6 +97,9 @@ enum {
   SKYFORGE_FC_H2_ROLL, SKYFORGE_FC_H2_PITCH, SKYFORGE_FC_H2_THRUST,
   SKYFORGE_FC_H3_ROLL, SKYFORGE_FC_H3_PITCH, SKYFORGE_FC_H3_THRUST,
   SKYFORGE_FC_DIST_X, SKYFORGE_FC_DIST_Y, SKYFORGE_FC_DIST_Z,
+  SKYFORGE_FC_REF_VX, SKYFORGE_FC_REF_VY, SKYFORGE_FC_REF_VZ,
+  SKYFORGE_FC_AHEAD1_X, SKYFORGE_FC_AHEAD1_Y, SKYFORGE_FC_AHEAD1_Z,
+  SKYFORGE_FC_AHEAD2_X, SKYFORGE_FC_AHEAD2_Y, SKYFORGE_FC_AHEAD2_Z,
   SKYFORGE_FC_NUM_SLOTS
 };
 
@@ -127,6 +133,9 @@ typedef struct skyforge_fc_params {
   double governor_lead_z;    /* s, the vertical one (the thrust acts through the motors alone) */
   double drag_linear;        /* N s/m (used when the acceleration is not observed) */
   double drag_quadratic;     /* N s^2/m^2 */
+  /* a moving reference (the printing task) */
+  int observe_reference;     /* 1: the r_v, r_1, r_2 slots */
+  double reference_lookahead;  /* s */
 } skyforge_fc_params;
 
 /* What a controller remembers between control periods. */
@@ -163,6 +172,8 @@ static inline int skyforge_fc_layout(const skyforge_fc_params* p, int index[SKYF
     for (k = SKYFORGE_FC_FINE_DX; k <= SKYFORGE_FC_FINE_DZ; ++k) index[k] = n++;
   if (p->observe_disturbance && p->observe_acceleration)
     for (k = SKYFORGE_FC_DIST_X; k <= SKYFORGE_FC_DIST_Z; ++k) index[k] = n++;
+  if (p->observe_reference)
+    for (k = SKYFORGE_FC_REF_VX; k <= SKYFORGE_FC_AHEAD2_Z; ++k) index[k] = n++;
   return n;
 }
 
@@ -300,6 +311,24 @@ static inline void skyforge_fc_observe(const skyforge_fc_params* p, skyforge_fc_
   obs[index[SKYFORGE_FC_Z]] = SKYFORGE_FC_F32(pos[2]);
   for (h = 0; h < p->history && h < SKYFORGE_FC_MAX_HISTORY; ++h)
     for (k = 0; k < 3; ++k) obs[index[skyforge_fc_history_slot_(h) + k]] = SKYFORGE_FC_F32(s->history[h][k]);
+}
+
+/* The reference slots (observe_reference), after skyforge_fc_observe of the same period: the
+ * reference's velocity and the two look-ahead offsets (world), in the observation's frame. */
+static inline void skyforge_fc_observe_reference(const skyforge_fc_params* p, const skyforge_fc_state* s,
+                                                 const double ref_velocity[3], const double ahead1[3],
+                                                 const double ahead2[3], float* obs) {
+  int index[SKYFORGE_FC_NUM_SLOTS], k, j;
+  const double* in[3] = {ref_velocity, ahead1, ahead2};
+  const int first[3] = {SKYFORGE_FC_REF_VX, SKYFORGE_FC_AHEAD1_X, SKYFORGE_FC_AHEAD2_X};
+  const double c = p->frame == SKYFORGE_FC_HEADING ? cos(s->yaw_setpoint) : 1.0;
+  const double sn = p->frame == SKYFORGE_FC_HEADING ? sin(s->yaw_setpoint) : 0.0;
+  if (!p->observe_reference) return;
+  skyforge_fc_layout(p, index);
+  for (j = 0; j < 3; ++j) {
+    const double w[3] = {c * in[j][0] + sn * in[j][1], -sn * in[j][0] + c * in[j][1], in[j][2]};
+    for (k = 0; k < 3; ++k) obs[index[first[j] + k]] = SKYFORGE_FC_F32(w[k]);
+  }
 }
 
 /* The clamped normalised action: each component in [-1, 1] (NaN -> 0), the tilt pair mapped

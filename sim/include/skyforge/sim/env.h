@@ -30,6 +30,7 @@
 #include "skyforge/common/rng.h"
 #include "skyforge/config/config.pb.h"
 #include "skyforge/flight/flight_command.h"
+#include "skyforge/sim/print_task.h"
 #include "skyforge/sim/vehicle.h"
 
 namespace skyforge::sim {
@@ -44,7 +45,8 @@ enum ObsIndex : int {
   kObsAx = SKYFORGE_FC_AX, kObsAy, kObsAz, kObsDx, kObsDy, kObsDz, kObsVx, kObsVy, kObsVz,
   kObsRoll, kObsPitch, kObsYaw, kObsZ, kObsLastRoll, kObsLastPitch, kObsLastThrust,
   kObsFineDx, kObsFineDy, kObsFineDz, kObsLast2Roll, kObsLast2Pitch, kObsLast2Thrust,
-  kObsLast3Roll, kObsLast3Pitch, kObsLast3Thrust, kObsDistX, kObsDistY, kObsDistZ
+  kObsLast3Roll, kObsLast3Pitch, kObsLast3Thrust, kObsDistX, kObsDistY, kObsDistZ,
+  kObsRefVx, kObsRefVy, kObsRefVz, kObsAhead1X, kObsAhead1Y, kObsAhead1Z, kObsAhead2X, kObsAhead2Y, kObsAhead2Z
 };
 
 // Why an episode ended (kNone while running).
@@ -68,6 +70,8 @@ struct ResetOptions {
   std::optional<Vec3> start;                // explicit start position
   std::vector<Vec3> waypoints;              // explicit waypoints (non-empty = use these)
   std::optional<double> payload;            // explicit payload, kg
+  // The printing task with this part (else a stage with print_task draws a training episode).
+  std::shared_ptr<const PrintEpisode> print;
 };
 
 struct EnvState {
@@ -105,6 +109,11 @@ struct EnvState {
   double episode_return = 0.0;
   int steps = 0;
   EpisodeEnd end = EpisodeEnd::kNone;
+  // The printing task (null otherwise): the part and its reference; the tip's error to the
+  // reference summed over the extruding steps, their count and the largest.
+  std::shared_ptr<const PrintEpisode> print;
+  double track_sum = 0.0, track_max = 0.0;
+  int track_steps = 0;
 };
 
 struct StepResult {
@@ -154,6 +163,9 @@ class EnvModel {
   // and its inverse (clamped).
   double thrust_of(double a, double mass = 0.0) const;
   double thrust_action(double thrust, double mass = 0.0) const;
+  // What the observation's target is now: the waypoint tracked, or the printing task's
+  // reference point at the state's time.
+  Vec3 target(const EnvState& s) const;
   // Steps needed to hold a waypoint (task.dwell_time), at least 1.
   int dwell_steps() const { return dwell_steps_; }
   // Steps the episode goes on after the last waypoint to measure the settled error.
@@ -209,6 +221,9 @@ class EnvModel {
   void track_arrival(const config::Reward& rw, const Vec3& target, double d, double speed, StepResult& res,
                      EnvState& s) const;
   void check_failure_or_time_limit(const config::Reward& rw, const EnvState& s, StepResult& res) const;
+  StepResult print_step(std::span<const float> action, EnvState& s, Rng& rng) const;
+  // The reference slots of the observation (observe_reference) for state s.
+  void observe_reference(const EnvState& s, const skyforge_fc_state& flight, std::span<float> out) const;
   // Builds the raw observation of a measured state (flight_command.h) into out.
   void observation_of(const Vec3& acc, const Vec3& pos, const Vec3& vel, const Vec3& euler, const Vec3& target,
                       double mass, skyforge_fc_state& flight, std::span<float> out) const;

@@ -14,7 +14,9 @@
 // most min(max_tilt, env.max_tilt_command), speed at most env.cruise_speed when that is set
 // (95 % of it under the speed governor, speed_setpoint_limit), thrust at most
 // env.max_thrust_command (the horizontal part is cut first). Its command goes through the same
-// flight command as a policy's (governor, rate limit).
+// flight command as a policy's (governor, rate limit). On the printing task (the observation
+// carries the moving reference, env.observe_reference) it tracks the nozzle tip's reference with
+// the reference's velocity and acceleration as feed-forward (act() below).
 #pragma once
 
 #include <array>
@@ -47,7 +49,10 @@ class PidController {
   // raw_obs: the environment's un-normalised observation (any layout of flight_command.h; in
   // the HEADING frame everything is in the held heading's frame and the yaw is 0 there).
   // With ff: v_des = pos_kp e + ff.velocity (bounded as above), a_des = the velocity loop's +
-  // ff.acceleration (bounded as above).
+  // ff.acceleration (bounded as above). When the observation carries a moving reference
+  // (env.observe_reference: the printing task, whose target is the nozzle tip's), the
+  // feed-forward comes from it unless ff is given, and the body tracks the tip's target moved
+  // back by print.nozzle_offset at the attitude the feed-forward acceleration needs.
   std::array<float, kActionDim> act(std::span<const float> raw_obs, const Feedforward* ff = nullptr);
   double nominal_mass() const { return mass_; }
   // The mass the feed-forward uses now (the estimate, or the nominal mass).
@@ -67,6 +72,8 @@ class PidController {
   bool first_ = true;
   double m_hat_ = 0.0;
   double last_vertical_thrust_ = 0.0;  // T cos(tilt) commanded in the previous step, N
+  int ref_v_, ahead1_;  // the moving reference's slots (env.observe_reference), -1: absent
+  Vec3 nozzle_;         // print.nozzle_offset: the target is the tip's when the reference is observed
 };
 
 }  // namespace skyforge::sim

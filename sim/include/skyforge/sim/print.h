@@ -22,10 +22,11 @@
 //
 // A print (PrintJob::fly): the vehicle starts at rest with the tip on the reference's first point
 // and the reservoir full, in the disturbances of print.stage (its wind, gusts and noise), on a
-// plant drawn from sim.plant; each step the controller gets the observation of the tip's
-// reference point (the environment's target: d = reference - body position, the controller puts
-// the nozzle offset back itself) and the reference's velocity and acceleration in the
-// observation's frame; the print runs the reference's duration and ends early on a crash (the
+// plant drawn from sim.plant; it is the environment's printing task (EnvModel::step with the
+// part, a stage's print_task) with the bead recorded. Each step the controller gets the
+// observation: the tip's reference point as the target (d = reference - body position: the
+// controller puts the nozzle offset back itself), the reference's velocity and where it will be
+// (env.observe_reference, required); the print runs the reference's duration and ends early on a crash (the
 // tip driven more than print.standoff into the build plate, the body under task.crash_height, the tip farther than
 // task.max_distance from the reference, or a non-finite state). The part stands on a plate at
 // print.plate_height: the toolpath's z = 0 is there.
@@ -40,6 +41,7 @@
 #include "skyforge/config/config.pb.h"
 #include "skyforge/sim/env.h"
 #include "skyforge/sim/pid.h"
+#include "skyforge/sim/print_task.h"
 #include "skyforge/sim/reference.h"
 #include "skyforge/sim/toolpath.h"
 
@@ -88,38 +90,11 @@ struct DepositionReport {
 DepositionReport evaluate_deposition(const Toolpath& design, const std::vector<BeadSegment>& bead,
                                      const DepositionOptions& options = {});
 
-// The reference limits of config.print.
-ReferenceLimits reference_limits(const config::Print& p);
 
-// What a printing controller gets each step besides the observation.
-struct PrintTracking {
-  Feedforward feedforward;           // the reference's velocity and acceleration, observation frame
-  Vec3 nozzle_offset = Vec3::Zero(); // body frame, m
-};
-
-// The toolpath moved by dz (every segment, layer and bound).
-Toolpath raised(const Toolpath& path, double dz);
-
-// A controller of the printing task: from the raw observation (target: the tip's reference
-// point) and the tracking input to a normalised action.
-using PrintPolicy = std::function<std::array<float, kActionDim>(std::span<const float> raw_obs, const PrintTracking&)>;
-
-// The PID baseline on the printing task: the body tracks the tip's reference moved back by the
-// nozzle offset at the attitude the reference's acceleration needs (a feed-forward: the measured
-// tilt does not feed back through the lever arm), with the reference's velocity and acceleration
-// as feed-forward.
-class PidPrintController {
- public:
-  PidPrintController(const config::Pid& gains, const EnvModel& model);
-  void reset() { pid_.reset(); }
-  std::array<float, kActionDim> act(std::span<const float> raw_obs, const PrintTracking& tracking);
-
- private:
-  const EnvModel& model_;
-  PidController pid_;
-  int dx_;
-  std::vector<float> obs_;
-};
+// A controller of the printing task: the raw observation (env.observe_reference: the target is
+// the tip's reference point, with the reference's velocity and look-ahead) to a normalised
+// action. The PIDs (sim/pid.h) and a trained policy both fly from the observation alone.
+using PrintPolicy = std::function<std::array<float, kActionDim>(std::span<const float> raw_obs)>;
 
 // One control step of a print (trace.csv).
 struct PrintStep {
@@ -148,22 +123,21 @@ struct PrintResult {
 class PrintJob {
  public:
   // `model` must outlive the job; the path is copied onto the build plate (print.plate_height).
-  // Throws ReferenceError for a path with no extrusion.
+  // Throws ReferenceError for a path with no extrusion, or a config that does not observe the
+  // reference (env.observe_reference).
   PrintJob(const EnvModel& model, const Toolpath& path);
-  const Reference& reference() const { return reference_; }
+  const Reference& reference() const { return episode_->reference; }
   // The design in the world: the toolpath raised onto the plate.
-  const Toolpath& path() const { return path_; }
-  double kg_per_e() const { return kg_per_e_; }
+  const Toolpath& path() const { return episode_->path; }
+  double kg_per_e() const { return episode_->kg_per_e; }
   int stage() const { return stage_; }
-  // Flies the whole part with `policy` (reset before each print by the caller).
+  // Flies the whole part with `policy` (reset before each print by the caller): the
+  // environment's printing task (EnvModel::step with this part), with the bead recorded.
   PrintResult fly(const PrintPolicy& policy, std::uint64_t seed) const;
 
  private:
   const EnvModel& model_;
-  Toolpath path_;
-  Reference reference_;
-  Vec3 offset_;
-  double kg_per_e_;
+  std::shared_ptr<const PrintEpisode> episode_;
   int stage_;
 };
 
