@@ -5,7 +5,9 @@
 # summary.md (per part, controller and condition: the mean over seeds and the worst seed).
 #   deploy/print_parts.sh [-o DIR] [--slicer slic3r|prusa-slicer] [--seeds "7777 7778 7779"]
 #                         [--controllers "pid pid_payload"] [--conditions "noise wind,noise"]
-#                         [--plant family|nominal] [--speed 0.2] [-c CONFIG]
+#                         [--plant family|nominal] [--speed 0.2] [-c CONFIG] [--checkpoint FILE]
+# A controller is pid, pid_payload or policy (the printing policy of --checkpoint, flown with
+# -c, the run's config.pbtxt).
 # A condition is a comma list of skyforge_print flags without dashes ("noise", "wind,noise",
 # "calm" for none). Needs the build (deploy/build.sh) and the slicer (deploy/install_deps.sh
 # --test-tools installs both); exits 2 on bad arguments, 1 when a slicer or a print fails.
@@ -13,7 +15,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 out="runs/print" slicer="slic3r" seeds="7777 7778 7779" controllers="pid pid_payload"
-conditions="noise wind,noise" plant="family" speed="0.2" config="$root/deploy/configs/print.pbtxt"
+conditions="noise wind,noise" plant="family" speed="0.2" config="$root/deploy/configs/print.pbtxt" checkpoint=""
 die() { echo "print_parts.sh: $*" >&2; exit 2; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -25,13 +27,18 @@ while [[ $# -gt 0 ]]; do
     --plant) plant="${2:?}"; shift 2 ;;
     --speed) speed="${2:?}"; shift 2 ;;
     -c) config="${2:?}"; shift 2 ;;
+    --checkpoint) checkpoint="${2:?}"; shift 2 ;;
     -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
     *) die "unknown argument '$1' (--help)" ;;
   esac
 done
 [[ "$slicer" == slic3r || "$slicer" == prusa-slicer ]] || die "--slicer: slic3r or prusa-slicer"
 command -v "$slicer" >/dev/null || die "$slicer is not installed (deploy/install_deps.sh --test-tools)"
-[[ -x "$bin/sim/skyforge_print" ]] || die "no $bin/sim/skyforge_print: build first (bash deploy/build.sh)"
+for c in $controllers; do
+  [[ "$c" == pid || "$c" == pid_payload || "$c" == policy ]] || die "--controllers: pid, pid_payload or policy, not '$c'"
+  [[ "$c" != policy || -n "$checkpoint" ]] || die "--controllers policy needs --checkpoint FILE"
+done
+[[ -x "$bin/learner/skyforge_print" ]] || die "no $bin/learner/skyforge_print: build first (bash deploy/build.sh)"
 mkdir -p "$out"
 python3 "$root/deploy/parts.py" "$out" >/dev/null
 for part in box_wall cylinder_wall; do
@@ -47,7 +54,9 @@ for part in box_wall cylinder_wall; do
       [[ "$cond" == calm ]] || for f in ${cond//,/ }; do flags+=("--$f"); done
       for seed in $seeds; do
         dir="$out/$part/$c/${cond//,/_}/seed_$seed"
-        "$bin/sim/skyforge_print" --gcode "$out/$part.gcode" --scale 10 --speed "$speed" --controller "$c" --plant "$plant" \
+        who=(--controller "$c")
+        [[ "$c" == policy ]] && who=(--checkpoint "$checkpoint")
+        "$bin/learner/skyforge_print" --gcode "$out/$part.gcode" --scale 10 --speed "$speed" "${who[@]}" --plant "$plant" \
           -c "$config" --seed "$seed" "${flags[@]}" -o "$dir" --log-level warn | head -1
       done
     done

@@ -18,4 +18,3 @@ skyforge_library(sim
 
 skyforge_executable(skyforge_sim SOURCES tools/sim_main.cpp DEPS skyforge::sim CLI11::CLI11)
 skyforge_executable(skyforge_toolpath SOURCES tools/toolpath_main.cpp DEPS skyforge::sim CLI11::CLI11)
-skyforge_executable(skyforge_print SOURCES tools/print_main.cpp tools/print_report.cpp DEPS skyforge::sim CLI11::CLI11)

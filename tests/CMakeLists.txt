@@ -56,6 +56,9 @@ skyforge_test(fault_outbox SOURCES fault/outbox_test.cpp DEPS skyforge::actor_co
 skyforge_test(learn_c1_td3_small SOURCES learner/learn_c1_test.cpp DEPS skyforge::learner_core TIMEOUT 400)
 target_compile_definitions(learn_c1_td3_small PRIVATE SKYFORGE_TD3_SMALL="${PROJECT_SOURCE_DIR}/deploy/configs/td3_small.pbtxt")
 skyforge_test(learn_trainer SOURCES learner/trainer_test.cpp DEPS skyforge::learner_core TIMEOUT 300)
+skyforge_test(learn_print SOURCES learner/learn_print_test.cpp DEPS skyforge::learner_core TIMEOUT 600)
+target_compile_definitions(learn_print PRIVATE SKYFORGE_PRINT_CONFIG="${PROJECT_SOURCE_DIR}/deploy/configs/print.pbtxt"
+                           SKYFORGE_PRINT_MIN_SUCCESS=0.5 SKYFORGE_PRINT_MAX_FAILURES=3)
 skyforge_test(eval_protocol SOURCES learner/evaluation_test.cpp DEPS skyforge::learner_core TIMEOUT 120)
 add_test(NAME learn_train_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/learner/train_cli_test.sh $<TARGET_FILE:skyforge_train>)
 set_tests_properties(learn_train_cli PROPERTIES TIMEOUT 120)

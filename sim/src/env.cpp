@@ -75,11 +75,10 @@ EnvModel::EnvModel(const config::Experiment& cfg)
     full_std[kObsAhead1X + k] = full_std[kObsAhead2X + k] = 0.1;
   }
   if (flight_.observe_reference) {
-    // A moving reference (the printing task): the target is the tip's, centimetres away, the
-    // body the nozzle's length above it, over the plate.
+    // A moving reference (the printing task): the target centimetres away, the body the
+    // nozzle's length above the plate.
     const auto& pr = cfg_.print();
     for (int k = 0; k < 3; ++k) full_std[kObsDx + k] = 0.1;
-    full_mean[kObsDz] = pr.nozzle_offset().z();
     full_mean[kObsZ] = pr.plate_height() - pr.nozzle_offset().z();
     full_std[kObsZ] = 0.1;
   }
@@ -593,8 +592,11 @@ StepResult EnvModel::print_step(std::span<const float> action, EnvState& s, Rng&
   return res;
 }
 
+// In the printing task the body's target: where the body puts the tip on the reference when it
+// is level (the reference point moved back by the nozzle offset), so that d, and the fine error,
+// are zero on track.
 Vec3 EnvModel::target(const EnvState& s) const {
-  return s.print ? s.print->reference.at(s.time).position : s.cond.waypoints[s.waypoint_index];
+  return s.print ? Vec3(s.print->reference.at(s.time).position - s.print->offset) : s.cond.waypoints[s.waypoint_index];
 }
 
 void EnvModel::observe_reference(const EnvState& s, const skyforge_fc_state& flight, std::span<float> out) const {

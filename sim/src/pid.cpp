@@ -50,9 +50,9 @@ std::array<float, kActionDim> PidController::act(std::span<const float> obs, con
   if (ref_v_ >= 0 && !ff) {
     // A moving reference for the nozzle tip (the printing task): the reference's velocity, its
     // acceleration from the look-ahead point (a constant-acceleration fit over L: r_1 = v L +
-    // a L^2 / 2), and the body's target moved back by the nozzle offset at the attitude that
-    // acceleration needs (a feed-forward: the measured tilt does not feed back through the
-    // lever arm).
+    // a L^2 / 2), and the body's target (the level body's, that puts the tip on the reference)
+    // moved to the attitude that acceleration needs (a feed-forward: the measured tilt does not
+    // feed back through the lever arm).
     const double L = model_.flight().reference_lookahead;
     from_obs.velocity = vec(ref_v_);
     from_obs.acceleration = 2.0 * (vec(ahead1_) - from_obs.velocity * L) / (L * L);
@@ -64,7 +64,7 @@ std::array<float, kActionDim> PidController::act(std::span<const float> obs, con
     const Vec3 f = ff->acceleration + Vec3(0, 0, g_);
     double roll = 0.0, pitch = 0.0;
     skyforge_fc_attitude_for(f.data(), 0.0, &roll, &pitch);
-    e -= quat_from_euler(roll, pitch, 0.0) * nozzle_;
+    e += nozzle_ - quat_from_euler(roll, pitch, 0.0) * nozzle_;  // the target is the level body's
   }
   const double yaw = yaw_ >= 0 ? static_cast<double>(obs[static_cast<std::size_t>(yaw_)]) : 0.0;
 

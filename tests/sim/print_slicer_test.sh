@@ -41,7 +41,7 @@ for part in ("box_wall", "cylinder_wall"):
     print(f"{part}: mean {1000*j['mean_deposition_error_m']:.1f} mm, p95 {1000*j['p95_deposition_error_m']:.1f} mm, "
           f"coverage {100*j['coverage']:.1f} %, {rows} bead rows")
 PY
-p="$bin/sim/skyforge_print"
+p="$bin/learner/skyforge_print"
 if command -v prusa-slicer >/dev/null && timeout 300 prusa-slicer --export-gcode --layer-height 0.3 --first-layer-height 0.3 \
     --skirts 0 --perimeters 1 --fill-density 0% --top-solid-layers 0 --bottom-solid-layers 0 --output "$tmp/ps.gcode" \
     "$tmp/p/box_wall.stl" > "$tmp/ps.log" 2>&1; then

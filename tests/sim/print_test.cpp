@@ -10,6 +10,7 @@
 #include <numbers>
 
 #include "skyforge/common/config.h"
+#include "skyforge/sim/print_task.h"
 
 namespace skyforge::sim {
 namespace {
@@ -186,6 +187,98 @@ TEST(PrintJob, RefusesAPathWithoutExtrusion) {
   blind.mutable_env()->set_observe_reference(false);
   const EnvModel blind_model(blind);
   EXPECT_THROW(PrintJob(blind_model, square()), ReferenceError);
+}
+
+// The training episodes of a printing stage: valid toolpaths of the configured layers, each
+// starting as a print does, at one speed in the range; different seeds, different shapes.
+TEST(PrintTask, TrainingEpisodesAreRandomPartsOnThePlate) {
+  const config::Experiment cfg = print_config(false);
+  const config::Print& pr = cfg.print();
+  double min_duration = 1e9, max_duration = 0;
+  for (std::uint64_t seed = 1; seed <= 30; ++seed) {
+    Rng rng(seed);
+    const auto ep = training_episode(pr, rng);
+    ASSERT_EQ(ep->path.layers.size(), pr.train_layers()) << seed;
+    EXPECT_NEAR(ep->path.layers[0].z, pr.plate_height() + 0.003, 1e-9);
+    EXPECT_NEAR(ep->kg_per_e, pr.train_kg_per_m(), 1e-15);
+    const Reference& r = ep->reference;
+    EXPECT_GT(r.extrude_length(), 0.2) << seed;
+    const ReferenceSample s0 = r.at(0.0);
+    EXPECT_NEAR(s0.position.z(), pr.plate_height() + 0.003 + pr.approach_height(), 1e-9);
+    EXPECT_FALSE(s0.extruding);
+    EXPECT_LE(ep->path.extrude_bounds.size().head<2>().maxCoeff(), 1.2 * pr.train_size()) << seed;  // about that size
+    double top = 0.0;
+    for (double t = 0; t < r.duration(); t += 0.01)
+      if (r.at(t).extruding) top = std::max(top, r.at(t).speed);
+    EXPECT_LE(top, pr.train_speed().hi() + 1e-9);
+    min_duration = std::min(min_duration, r.duration());
+    max_duration = std::max(max_duration, r.duration());
+  }
+  EXPECT_LT(min_duration, max_duration);  // shapes and speeds vary
+}
+
+// The environment's printing task: the observation's target is the tip's reference point and
+// its reference slots carry the reference's velocity and look-ahead (in the heading frame); the
+// extruder drains the payload along the reference; the PID (flying from the observation alone)
+// ends the episode a success; a policy that does nothing crashes the tip into the plate.
+TEST(PrintTask, EnvironmentObservesTheReferenceAndEndsOnIt) {
+  config::Experiment cfg = print_config(false);
+  cfg.mutable_curriculum()->mutable_stage(0)->mutable_payload()->set_lo(0.03);
+  cfg.mutable_curriculum()->mutable_stage(0)->mutable_payload()->set_hi(0.03);
+  cfg.mutable_curriculum()->mutable_stage(0)->set_noise_position(0);
+  cfg.mutable_curriculum()->mutable_stage(0)->set_noise_velocity(0);
+  cfg.mutable_curriculum()->mutable_stage(0)->set_noise_attitude(0);
+  cfg.mutable_curriculum()->mutable_stage(0)->set_noise_accel(0);
+  cfg.mutable_sim()->mutable_plant()->mutable_initial_yaw()->set_lo(0.7);  // a turned heading
+  cfg.mutable_sim()->mutable_plant()->mutable_initial_yaw()->set_hi(0.7);
+  const EnvModel model(cfg);
+  Rng rng(3);
+  EnvState s;
+  model.reset(0, {}, s, rng);
+  ASSERT_TRUE(s.print);
+  std::vector<float> obs(static_cast<std::size_t>(model.obs_dim()));
+  PidController pid(cfg.pid_payload(), model);
+  const double L = cfg.env().reference_lookahead();
+  StepResult res;
+  double payload0 = s.payload;
+  int steps = 0;
+  do {
+    model.observe(s, rng, obs);
+    const Reference& r = s.print->reference;
+    const ReferenceSample now = r.at(s.time);
+    const double c = std::cos(-s.flight.yaw_setpoint), sn = std::sin(-s.flight.yaw_setpoint);
+    auto turned = [&](const Vec3& w) { return Vec3(c * w.x() - sn * w.y(), sn * w.x() + c * w.y(), w.z()); };
+    // The level body's target (the tip on the reference) from the measurement (observation latency).
+    const Vec3 d = turned(now.position - s.print->offset - s.measured.position);
+    const Vec3 v = turned(now.velocity), a1 = turned(r.at(s.time + L).position - now.position);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(obs[static_cast<std::size_t>(model.obs_index(kObsDx + k))], d[k], 1e-5);
+      EXPECT_NEAR(obs[static_cast<std::size_t>(model.obs_index(kObsRefVx + k))], v[k], 1e-5);
+      EXPECT_NEAR(obs[static_cast<std::size_t>(model.obs_index(kObsAhead1X + k))], a1[k], 1e-5);
+    }
+    res = model.step(pid.act(obs), s, rng);
+    ++steps;
+  } while (!res.done());
+  EXPECT_EQ(res.end, EpisodeEnd::kSuccess) << "after " << s.time << " s, tip error " << res.distance;
+  EXPECT_NEAR(s.time, s.print->reference.duration(), model.dt());
+  EXPECT_GT(res.settled_error, 0.0);
+  EXPECT_LT(res.settled_error, 0.02);  // the tip's mean error to the reference (PID: about 5 mm)
+  EXPECT_GE(res.crossing_error, res.settled_error);
+  // The reservoir drained by the reference's bead at 2.5 g/m (or ran dry).
+  EXPECT_NEAR(payload0 - s.payload, std::min(payload0, cfg.print().train_kg_per_m() * s.print->reference.extrude_length()), 1e-9);
+  EXPECT_TRUE(res.truncated);  // the reference's end: the state still has value
+
+  // Doing nothing: the untrained policy's zero action holds against the estimate, and the
+  // reference leaves it behind: out of range (or into the plate), with the crash penalty.
+  EnvState idle;
+  model.reset(0, {}, idle, rng);
+  StepResult r2;
+  std::array<float, kActionDim> zero{};
+  do {
+    model.observe(idle, rng, obs);
+    r2 = model.step(zero, idle, rng);
+  } while (!r2.done());
+  EXPECT_NE(r2.end, EpisodeEnd::kSuccess);
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
-// skyforge_print: flies a whole part, layer by layer, along a slicer's toolpath (sim/print.h) and
+// skyforge_print: flies a whole part, layer by layer, along a slicer's toolpath (sim/print.h), with
+// a PID or a trained printing policy (--checkpoint), and
 // writes what was printed into -o DIR: print.json (the metrics), bead.csv, trace.csv, layers.csv
 // and the figures (layer_<n>.svg top views, part_3d.svg); sim/tools/print_report.h says what
 // each holds. The plant is drawn from the config's sim.plant with the seed; the disturbances are
@@ -15,6 +16,8 @@
 #include <string>
 
 #include "print_report.h"
+#include "skyforge/actor/policy.h"
+#include "skyforge/actor/snapshot.h"
 #include "skyforge/common/config.h"
 #include "skyforge/common/log.h"
 #include "skyforge/common/process.h"
@@ -30,6 +33,7 @@ struct UsageError : std::runtime_error {
 
 struct Options {
   std::string gcode, csv, out, config = "deploy/configs/print.pbtxt", controller = "pid_payload", plant = "family";
+  std::string checkpoint;
   std::vector<std::string> sets;
   double scale = 1.0, speed = 0.0;
   bool wind = false, noise = false, no_figures = false;
@@ -43,8 +47,11 @@ void add_options(CLI::App& app, Options& o) {
   g->excludes(c);
   app.add_option("--scale", o.scale, "Slicer millimetres to metres: m = mm * scale / 1000, > 0 (G-code only)");
   app.add_option("--speed", o.speed, "Print speed, m/s: replaces the feed rate of every extruding move (0: keep)");
-  app.add_option("--controller", o.controller, "pid (nominal mass) or pid_payload (online mass estimate)")
-      ->check(CLI::IsMember({"pid", "pid_payload"}));
+  auto* ctl = app.add_option("--controller", o.controller, "pid (nominal mass) or pid_payload (online mass estimate)")
+                  ->check(CLI::IsMember({"pid", "pid_payload"}));
+  app.add_option("--checkpoint", o.checkpoint,
+                 "Fly this policy checkpoint (PolicySnapshot .pb of a printing run; use its config.pbtxt with -c)")
+      ->excludes(ctl);
   app.add_flag("--wind", o.wind, "Fly in the print stage's wind and gusts (default: calm)");
   app.add_flag("--noise", o.noise, "Measure with the print stage's noise (default: none)");
   app.add_option("--seed", o.seed, "Seed of the plant, the wind and the noise");
@@ -116,15 +123,30 @@ int run(const Options& o, bool scale_given) {
   spdlog::info("{}: {} layers, {:.2f} m of extrusion, {:.2f} m in all, {:.1f} s to print ({} extruding moves' speed "
                "brought into [{}, {}] m/s); {} on the {} model ({} plant), stage {}{}{}, seed {}",
                source, path.layers.size(), ref.extrude_length(), ref.length(), ref.duration(), ref.clamped_segments(),
-               cfg.print().min_print_speed(), cfg.print().max_print_speed(), o.controller, model.vehicle().name(), o.plant,
+               cfg.print().min_print_speed(), cfg.print().max_print_speed(),
+               o.checkpoint.empty() ? o.controller : "policy " + o.checkpoint, model.vehicle().name(), o.plant,
                model.stage(job->stage()).name(), o.wind ? ", wind" : "", o.noise ? ", noise" : "", o.seed);
-  sim::PidController pid(o.controller == "pid" ? cfg.pid() : cfg.pid_payload(), model);
-  pid.reset();
-  const sim::PrintResult r = job->fly([&](std::span<const float> obs) { return pid.act(obs); }, o.seed);
+  sim::PrintResult r;
+  if (!o.checkpoint.empty()) {
+    const auto snap = skyforge::actor::load_snapshot(o.checkpoint);
+    skyforge::actor::check_snapshot_fits(snap, cfg, "checkpoint " + o.checkpoint);
+    skyforge::actor::Policy policy = skyforge::actor::policy_from_snapshot(snap);
+    r = job->fly(
+        [&](std::span<const float> obs) {
+          std::array<float, sim::kActionDim> a{};
+          policy.act(obs, 1, a);
+          return a;
+        },
+        o.seed);
+  } else {
+    sim::PidController pid(o.controller == "pid" ? cfg.pid() : cfg.pid_payload(), model);
+    pid.reset();
+    r = job->fly([&](std::span<const float> obs) { return pid.act(obs); }, o.seed);
+  }
 
   sim::report::PrintInfo info;
   info.source = source;
-  info.controller = o.controller;
+  info.controller = o.checkpoint.empty() ? o.controller : "policy " + o.checkpoint;
   info.plant = o.plant;
   info.config = o.config;
   info.scale = o.gcode.empty() ? 1.0 : o.scale;
