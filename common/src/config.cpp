@@ -368,6 +368,10 @@ std::vector<std::string> validate_experiment(const config::Experiment& e) {
                             "(w_exp, w_fine, w_dist, w_cross_track, w_along_track, w_action_rate, w_tilt); "
                             "w_progress, w_deviation and w_velocity mean nothing there");
   }
+  if (e.agent().mirror_augmentation() && e.env().observe_reference() &&
+      (pr.nozzle_offset().x() != 0 || pr.nozzle_offset().y() != 0))
+    errors.push_back("agent.mirror_augmentation: a nozzle off the body's z axis (print.nozzle_offset x, y) breaks "
+                     "the mirror symmetry");
   if (pr.train_speed().lo() <= 0 || pr.train_speed().lo() > pr.train_speed().hi())
     errors.push_back("print.train_speed: needs 0 < lo <= hi");
   if (pr.min_print_speed() > pr.max_print_speed())

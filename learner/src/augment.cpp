@@ -8,10 +8,12 @@ Mirror::Mirror(const sim::EnvModel& model) {
     switch (layout[static_cast<std::size_t>(i)]) {
       case sim::kObsAx: case sim::kObsDx: case sim::kObsVx: case sim::kObsPitch: case sim::kObsLastPitch:
       case sim::kObsLast2Pitch: case sim::kObsLast3Pitch: case sim::kObsFineDx: case sim::kObsDistX:
+      case sim::kObsRefVx: case sim::kObsAhead1X: case sim::kObsAhead2X:
         x_obs_.push_back(i);
         break;
       case sim::kObsAy: case sim::kObsDy: case sim::kObsVy: case sim::kObsRoll: case sim::kObsLastRoll:
       case sim::kObsLast2Roll: case sim::kObsLast3Roll: case sim::kObsFineDy: case sim::kObsDistY:
+      case sim::kObsRefVy: case sim::kObsAhead1Y: case sim::kObsAhead2Y:
         y_obs_.push_back(i);
         break;
       case sim::kObsYaw:

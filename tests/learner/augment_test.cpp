@@ -90,6 +90,26 @@ TEST(Mirror, NegatesExactlyTheReflectedEntries) {
   EXPECT_EQ(negated(obs19, o), (std::set<int>{sim::kObsAy, sim::kObsDy, sim::kObsVy, sim::kObsRoll, sim::kObsYaw,
                                               sim::kObsLastRoll, sim::kObsFineDy}));
 
+  // The printing task's reference slots (its velocity and look-ahead) reflect with the rest: a
+  // mirrored part is as likely as the part (the reference and the slots of the shipped config).
+  const sim::EnvModel printing(load_experiment(SKYFORGE_SOURCE_DIR "/deploy/configs/print.pbtxt"));
+  const Mirror mp(printing);
+  const auto obs_p = iota_obs(printing.obs_dim());
+  o = obs_p;
+  mp.reflect(o, a, true, false);
+  const auto neg_x = negated(obs_p, o);
+  o = obs_p;
+  mp.reflect(o, a, false, true);
+  const auto neg_y = negated(obs_p, o);
+  for (int slot : {sim::kObsRefVx, sim::kObsAhead1X, sim::kObsAhead2X, sim::kObsDx, sim::kObsVx})
+    EXPECT_TRUE(neg_x.count(printing.obs_index(slot))) << "slot " << slot << " not reflected in x";
+  for (int slot : {sim::kObsRefVy, sim::kObsAhead1Y, sim::kObsAhead2Y, sim::kObsDy, sim::kObsVy})
+    EXPECT_TRUE(neg_y.count(printing.obs_index(slot))) << "slot " << slot << " not reflected in y";
+  for (int slot : {sim::kObsRefVz, sim::kObsAhead1Z, sim::kObsAhead2Z}) {
+    EXPECT_FALSE(neg_x.count(printing.obs_index(slot)));
+    EXPECT_FALSE(neg_y.count(printing.obs_index(slot)));
+  }
+
   // A default Mirror (augmentation off) is disabled and leaves batches alone.
   Mirror off;
   EXPECT_FALSE(off.enabled());

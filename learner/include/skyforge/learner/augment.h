@@ -1,6 +1,8 @@
 // Mirror augmentation of sampled transitions (agent.mirror_augmentation). With yaw held at zero
 // and isotropic drag, the dynamics are unchanged by reflecting the world in x (x -> -x) or in y:
-// a reflection negates the x (or y) parts of accelerations, the position error and velocity,
+// a reflection negates the x (or y) parts of accelerations, the position error and velocity, of
+// a moving reference's velocity and look-ahead (the printing task, whose random toolpaths are
+// as likely mirrored; its nozzle must then sit on the body's axis, as config validation checks),
 // negates pitch (or roll: positive pitch tilts the thrust towards +x, positive roll towards -y)
 // and yaw, and the matching tilt command. Each sampled transition is reflected in x and in y
 // with probability 1/2 each, so every stored transition stands for four. Pure.
