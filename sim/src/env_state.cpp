@@ -19,8 +19,9 @@ void visit_vehicle(VehicleState& v, F& f) {
   f(v.rate_integral), f(v.rate_prev);
 }
 
+// Returns whether the state is (read: was) in a printing episode.
 template <class F>
-void visit(EnvState& s, F&& f) {
+bool visit(EnvState& s, F&& f) {
   visit_vehicle(s.vehicle, f);
   EpisodeConditions& c = s.cond;
   f(c.start), f(c.start_velocity), f(c.payload), f(c.extrude), f(c.extrude_start_time), f(c.steady_wind);
@@ -42,6 +43,13 @@ void visit(EnvState& s, F&& f) {
   f(s.hold_steps), f(s.hold_distance_sum), f(s.hold_entry_distance), f(s.test_mode), f(s.succeeded), f(s.settled_error);
   f(s.crossing_error), f(s.settle_steps), f(s.settle_sum);
   f(s.episode_return), f(s.steps), f(s.end);
+  // The printing task: its part is not stored (a random training part, or one a caller gave);
+  // whether there was one, and its tracking sums. BatchEnv::restore_state starts such an
+  // episode over.
+  bool printing = s.print != nullptr;
+  f(printing);
+  f(s.track_sum), f(s.track_max), f(s.track_steps);
+  return printing;
 }
 
 struct Writer {
@@ -108,10 +116,11 @@ void BatchEnv::restore_state(const config::BatchEnvState& s) {
   (void)model_.stage(s.stage());  // range check
   std::vector<EnvState> states(size());
   std::vector<Rng> rngs;
+  std::vector<std::size_t> printing;
   for (std::size_t i = 0; i < size(); ++i) {
     const config::EnvRecord& r = s.envs(static_cast<int>(i));
     int pos = 0;
-    visit(states[i], Reader{&r, &pos});
+    if (visit(states[i], Reader{&r, &pos})) printing.push_back(i);
     if (pos != r.values_size()) throw CheckpointError("environment state is longer than this build's layout");
     if (r.waypoints_size() % 3 != 0 || r.waypoints_size() == 0)
       throw CheckpointError("environment state has an invalid waypoint list");
@@ -126,6 +135,12 @@ void BatchEnv::restore_state(const config::BatchEnvState& s) {
   rngs_ = std::move(rngs);
   std::copy(s.obs().begin(), s.obs().end(), obs_.begin());
   stage_ = s.stage();
+  // A printing episode in flight: its part was not stored, so it starts over with a new part.
+  const auto dim = static_cast<std::size_t>(model_.obs_dim());
+  for (std::size_t i : printing) {
+    model_.reset(states_[i].stage, reset_opt_, states_[i], rngs_[i]);
+    model_.observe(states_[i], rngs_[i], std::span<float>(obs_.data() + i * dim, dim));
+  }
 }
 
 }  // namespace skyforge::sim

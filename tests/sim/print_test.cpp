@@ -10,6 +10,7 @@
 #include <numbers>
 
 #include "skyforge/common/config.h"
+#include "skyforge/sim/batch_env.h"
 #include "skyforge/sim/print_task.h"
 
 namespace skyforge::sim {
@@ -279,6 +280,32 @@ TEST(PrintTask, EnvironmentObservesTheReferenceAndEndsOnIt) {
     r2 = model.step(zero, idle, rng);
   } while (!r2.done());
   EXPECT_NE(r2.end, EpisodeEnd::kSuccess);
+}
+
+// A checkpoint of a batch mid-print: the parts are not stored, so a restored batch starts each
+// printing episode over with a new part (at its start, observed), and steps on.
+TEST(PrintTask, ARestoredBatchStartsItsPrintsOver) {
+  const config::Experiment cfg = print_config(false);
+  BatchEnv a(cfg, 2, 5);
+  BatchStep out;
+  std::vector<float> zero(2 * kActionDim, 0.0f);
+  for (int k = 0; k < 30; ++k) a.step(zero, out);
+  ASSERT_GT(a.state(0).time, 0.5);
+  const auto saved = a.save_state();
+  BatchEnv b(cfg, 2, 99);
+  b.restore_state(saved);
+  std::vector<float> obs(static_cast<std::size_t>(b.obs_dim()));
+  for (std::size_t i = 0; i < 2; ++i) {
+    ASSERT_TRUE(b.state(i).print) << i;
+    EXPECT_EQ(b.state(i).time, 0.0);
+    EXPECT_EQ(b.state(i).track_steps, 0);
+    b.model().observe_true(b.state(i), obs);
+    const auto got = b.observations().subspan(i * obs.size(), obs.size());
+    const int dz = b.model().obs_index(kObsDz);
+    EXPECT_NEAR(got[static_cast<std::size_t>(dz)], obs[static_cast<std::size_t>(dz)], 0.05);  // observed, with noise
+  }
+  b.step(zero, out);
+  EXPECT_GT(b.state(0).time, 0.0);
 }
 
 }  // namespace
