@@ -1,7 +1,9 @@
 // EnvState <-> EnvRecord (checkpoints). One visit() walks every field of an episode's state in
 // a fixed order; saving and loading are the same walk with a writer or a reader, so the two
-// can never disagree about the layout. Adding a field to EnvState means adding it here (and
-// bumping kCheckpointSchemaVersion when the layout changes).
+// can never disagree about the layout. Adding a field to EnvState means adding it here; a state
+// of another layout is refused by its length ("shorter/longer than this build's layout": the
+// printing task's fields and its larger observation made the layout longer). The schema version
+// is shared with policy files, which did not change, so it stays.
 #include <cmath>
 #include <string>
 

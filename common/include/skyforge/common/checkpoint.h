@@ -29,7 +29,7 @@
 
 namespace skyforge {
 
-inline constexpr std::uint32_t kCheckpointSchemaVersion = 4;  // 4: the printing task's slots and fields
+inline constexpr std::uint32_t kCheckpointSchemaVersion = 3;
 
 class CheckpointError : public std::runtime_error {
  public:
