@@ -24,8 +24,9 @@
 // and the reservoir full, in the disturbances of print.stage (its wind, gusts and noise), on a
 // plant drawn from sim.plant; it is the environment's printing task (EnvModel::step with the
 // part, a stage's print_task) with the bead recorded. Each step the controller gets the
-// observation: the tip's reference point as the target (d = reference - body position: the
-// controller puts the nozzle offset back itself), the reference's velocity and where it will be
+// observation: the level body's target as the target (d = reference - offset - body position:
+// zero on track when level; the controller accounts for its tilt itself), the reference's
+// velocity and where it will be
 // (env.observe_reference, required); the print runs the reference's duration and ends early on a crash (the
 // tip driven more than print.standoff into the build plate, the body under task.crash_height, the tip farther than
 // task.max_distance from the reference, or a non-finite state). The part stands on a plate at
@@ -92,8 +93,8 @@ DepositionReport evaluate_deposition(const Toolpath& design, const std::vector<B
 
 
 // A controller of the printing task: the raw observation (env.observe_reference: the target is
-// the tip's reference point, with the reference's velocity and look-ahead) to a normalised
-// action. The PIDs (sim/pid.h) and a trained policy both fly from the observation alone.
+// the level body's for the tip's reference point, with the reference's velocity and look-ahead)
+// to a normalised action. The PIDs (sim/pid.h) and a trained policy both fly from the observation alone.
 using PrintPolicy = std::function<std::array<float, kActionDim>(std::span<const float> raw_obs)>;
 
 // One control step of a print (trace.csv).
