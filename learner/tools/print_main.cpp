@@ -69,11 +69,7 @@ void add_options(CLI::App& app, Options& o) {
 // The print stage with the disturbances asked for: wind (steady and gusts) only with --wind,
 // measurement noise only with --noise; asking for one the stage does not have is an error.
 void apply_conditions(skyforge::config::Experiment& cfg, const Options& o) {
-  const std::string& name = cfg.print().stage();
-  int index = static_cast<int>(cfg.curriculum().start_stage());
-  for (int i = 0; i < cfg.curriculum().stage_size(); ++i)
-    if (!name.empty() && cfg.curriculum().stage(i).name() == name) index = i;
-  auto* st = cfg.mutable_curriculum()->mutable_stage(index);
+  auto* st = cfg.mutable_curriculum()->mutable_stage(sim::print_stage(cfg));
   const bool has_wind = st->wind().steady_speed().hi() > 0 || st->wind().gust_std() > 0;
   const bool has_noise = st->noise_position() > 0 || st->noise_velocity() > 0 || st->noise_attitude() > 0 ||
                          st->noise_accel() > 0;

@@ -540,7 +540,7 @@ StepResult EnvModel::print_step(std::span<const float> action, EnvState& s, Rng&
   const double action_rate2 = fly(action, s, rng, fed);
 
   StepResult res;
-  const Vec3 tip = s.vehicle.position + s.vehicle.attitude * ep.offset;
+  const Vec3 tip = nozzle_tip(s.vehicle.position, s.vehicle.attitude, ep.offset);
   const Vec3 e = tip - after.position;
   const double d = e.norm();
   double along = 0.0, cross = d;

@@ -3,8 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <map>
 #include <unordered_map>
+
+#include "skyforge/common/stats.h"
 
 namespace skyforge::sim {
 namespace {
@@ -41,20 +42,6 @@ class PointGrid {
   double cell_;
   std::unordered_map<long long, std::vector<Vec3>> cells_;
 };
-
-double percentile95(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  const std::size_t k = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size()))) - 1;
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
-  return v[k];
-}
-
-int stage_named(const config::Experiment& cfg, const std::string& name) {
-  if (name.empty()) return static_cast<int>(cfg.curriculum().start_stage());
-  for (int i = 0; i < cfg.curriculum().stage_size(); ++i)
-    if (cfg.curriculum().stage(i).name() == name) return i;
-  throw ReferenceError("print.stage: no curriculum stage is named '" + name + "'");
-}
 
 }  // namespace
 
@@ -127,7 +114,7 @@ DepositionReport evaluate_deposition(const Toolpath& design, const std::vector<B
         ld.max_error = std::max(ld.max_error, e);
       }
       ld.mean_error = sum / static_cast<double>(errors[L].size());
-      ld.p95_error = percentile95(errors[L]);
+      ld.p95_error = stats::percentile(errors[L], 0.95);
       all.insert(all.end(), errors[L].begin(), errors[L].end());
     }
     covered_total += covered;
@@ -143,7 +130,7 @@ DepositionReport evaluate_deposition(const Toolpath& design, const std::vector<B
       r.max_error = std::max(r.max_error, e);
     }
     r.mean_error = sum / static_cast<double>(all.size());
-    r.p95_error = percentile95(std::move(all));
+    r.p95_error = stats::percentile(all, 0.95);
   }
   return r;
 }
@@ -151,7 +138,7 @@ DepositionReport evaluate_deposition(const Toolpath& design, const std::vector<B
 PrintJob::PrintJob(const EnvModel& model, const Toolpath& path)
     : model_(model),
       episode_(part_episode(path, model.config().print())),
-      stage_(stage_named(model.config(), model.config().print().stage())) {
+      stage_(print_stage(model.config())) {
   if (!model.flight().observe_reference)
     throw ReferenceError("print: the config does not observe the moving reference (env.observe_reference: true, as "
                          "deploy/configs/print.pbtxt does)");

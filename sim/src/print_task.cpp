@@ -44,6 +44,14 @@ struct Gcode {
 
 }  // namespace
 
+int print_stage(const config::Experiment& cfg) {
+  const std::string& name = cfg.print().stage();
+  if (name.empty()) return static_cast<int>(cfg.curriculum().start_stage());
+  for (int i = 0; i < cfg.curriculum().stage_size(); ++i)
+    if (cfg.curriculum().stage(i).name() == name) return i;
+  throw ReferenceError("print.stage: no curriculum stage is named '" + name + "'");
+}
+
 PrintEpisode::PrintEpisode(Toolpath design, const ReferenceLimits& limits, double kg, const Vec3& nozzle_offset)
     : path(std::move(design)), reference(path, limits), kg_per_e(kg), offset(nozzle_offset) {}
 

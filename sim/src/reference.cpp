@@ -24,7 +24,6 @@ void check_limits(const ReferenceLimits& l) {
   positive(l.junction_deviation, "junction_deviation");
   positive(l.time_step, "time_step");
   positive(l.arc_step, "arc_step");
-  positive(l.accel_window, "accel_window");
   if (l.min_print_speed > l.max_print_speed) throw ReferenceError("reference: min_print_speed must be <= max_print_speed");
   if (!(l.approach_height >= 0) || !std::isfinite(l.approach_height)) throw ReferenceError("reference: approach_height must be >= 0");
   if (!(l.start_hold >= 0) || !std::isfinite(l.start_hold)) throw ReferenceError("reference: start_hold must be >= 0");
@@ -192,7 +191,7 @@ void Reference::plan(Run& run) const {
   for (std::size_t k = 0; k + 1 < m; ++k) run.a[k] = (run.v[k + 1] - run.v[k]) / dt;
 }
 
-ReferenceSample Reference::sample_at(double t) const {
+ReferenceSample Reference::at(double t) const {
   t = std::clamp(t - hold_, 0.0, duration_ - hold_);  // the hold: the first point, at rest
   // The last run starting at or before t (the first starts at 0), and in it the last segment
   // starting at or before s (the first starts at 0).
@@ -218,14 +217,6 @@ ReferenceSample Reference::sample_at(double t) const {
   out.extruding = run.extruding;
   out.segment = sg.index;
   out.layer = sg.layer;
-  return out;
-}
-
-ReferenceSample Reference::at(double t) const {
-  ReferenceSample out = sample_at(t);
-  const double h = 0.5 * limits_.accel_window;
-  const double lo = std::max(0.0, t - h), hi = std::min(duration_, t + h);
-  if (hi > lo) out.acceleration = (sample_at(hi).velocity - sample_at(lo).velocity) / (hi - lo);
   return out;
 }
 

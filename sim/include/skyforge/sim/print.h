@@ -48,10 +48,6 @@
 
 namespace skyforge::sim {
 
-inline Vec3 nozzle_tip(const Vec3& body_position, const Quat& attitude, const Vec3& offset) {
-  return body_position + attitude * offset;
-}
-
 // Distance from p to the segment [a, b].
 double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b);
 

@@ -23,6 +23,15 @@ struct PrintEpisode {
   Vec3 offset;          // the nozzle tip in the body frame, m
 };
 
+// The nozzle tip: tip = p + R(q) offset (offset in the body frame).
+inline Vec3 nozzle_tip(const Vec3& body_position, const Quat& attitude, const Vec3& offset) {
+  return body_position + attitude * offset;
+}
+
+// The curriculum stage a print flies in: the one named print.stage (empty: the start stage).
+// Throws ReferenceError for a name no stage has.
+int print_stage(const config::Experiment& cfg);
+
 // The reference limits of config.print (the approach and the hold included).
 ReferenceLimits reference_limits(const config::Print& p);
 

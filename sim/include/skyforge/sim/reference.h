@@ -24,9 +24,7 @@
 // The position is always on the designed path: the time law is smoothed, not the geometry. A
 // corner turns the velocity's direction at once (at the corner speed, as a printer does).
 //
-// at(t) gives the point, the velocity (speed times the segment's direction), the acceleration
-// (the velocity's central difference over +-accel_window / 2: the tangential part plus the
-// centripetal part of arcs and corners, smoothed; what a feed-forward can use), the tangential
+// at(t) gives the point, the velocity (speed times the segment's direction), the tangential
 // speed and acceleration, whether the nozzle extrudes, the segment and the layer.
 #pragma once
 
@@ -55,7 +53,6 @@ struct ReferenceLimits {
   double junction_deviation = 0.002;  // m
   double time_step = 0.005;        // s, the time grid of the profile
   double arc_step = 0.0005;        // m, the arc-length grid of the passes
-  double accel_window = 0.08;      // s, the central difference of at().acceleration
   // The approach: the reference first holds still start_hold seconds at approach_height above
   // the first extrusion's start, then descends onto it as travel (a run of its own).
   double approach_height = 0.0;    // m, >= 0 (0: none)
@@ -65,7 +62,6 @@ struct ReferenceLimits {
 struct ReferenceSample {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();      // m
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();      // m/s
-  Eigen::Vector3d acceleration = Eigen::Vector3d::Zero();  // m/s^2 (see above)
   double speed = 0.0;                  // m/s along the path
   double tangential_acceleration = 0.0;  // m/s^2
   double arc_length = 0.0;             // m along the whole reference (travel included)
@@ -113,7 +109,6 @@ class Reference {
     std::vector<double> s, v, a;  // on the time grid from t0, step limits_.time_step
   };
   void plan(Run& run) const;
-  ReferenceSample sample_at(double t) const;  // without the acceleration
 
   ReferenceLimits limits_;
   std::vector<Run> runs_;
