@@ -105,6 +105,11 @@ set_tests_properties(e2e_distributed PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_sh
 # BUILD_DIR/dashboard/), a port in use refused. Skipped (exit 77) without a working chromium.
 add_test(NAME dds_dashboard COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/dashboard_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(dds_dashboard PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+# Its print view on a short run of the printing recipe: the evaluation arrives as a print (the
+# nozzle tip, its reference, where the bead was laid) and the page draws it (screenshot in
+# BUILD_DIR/dashboard/dashboard_print.png). Skipped (exit 77) without a working chromium.
+add_test(NAME dds_dashboard_print COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/dashboard_print_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(dds_dashboard_print PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 add_test(NAME e2e_learn_c1_vs_single
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/learn_compare_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_learn_c1_vs_single PROPERTIES TIMEOUT 600 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
@@ -208,7 +213,8 @@ if(SKYFORGE_BUILD_BENCHMARKS)
   skyforge_benchmark(bench_dds SOURCES bench/bench_dds.cpp DEPS skyforge::dds Threads::Threads)
   target_compile_definitions(bench_dds PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml")
   skyforge_benchmark(bench_replay SOURCES bench/bench_replay.cpp DEPS skyforge::replay_core)
-  skyforge_benchmark(bench_sim SOURCES bench/bench_sim.cpp bench/bench_sim_rotor.cpp DEPS skyforge::sim)
+  skyforge_benchmark(bench_sim SOURCES bench/bench_sim.cpp bench/bench_sim_rotor.cpp bench/bench_sim_print.cpp DEPS skyforge::sim)
+  target_compile_definitions(bench_sim PRIVATE SKYFORGE_PRINT_CONFIG="${PROJECT_SOURCE_DIR}/deploy/configs/print.pbtxt")
 endif()
 add_subdirectory(rogue)
 add_subdirectory(security)

@@ -447,6 +447,10 @@ std::string export_c_header(const config::PolicySnapshot& s, const std::string& 
     throw std::invalid_argument(
         "the snapshot observes a moving reference (env.observe_reference: a printing policy); the exported "
         "controller has no reference input yet, so it is not exported");
+  if (s.residual_base() != 0)
+    throw std::invalid_argument(
+        "the snapshot is a residual policy (env.residual_base: a correction to a PID's command); the exported "
+        "controller has no base PID, so it is not exported");
   if (commands && skyforge_fc_obs_dim(&flight) != net.inputs())
     throw std::invalid_argument("the snapshot's flight command observes " + std::to_string(skyforge_fc_obs_dim(&flight)) +
                                 " values but its network takes " + std::to_string(net.inputs()));

@@ -86,6 +86,13 @@ void check_snapshot_fits(const config::PolicySnapshot& s, const config::Experime
     mismatch("env.thrust_map HOVER_CENTERED", b(s.thrust_hover_centered()), b(env.thrust_map() == config::Env::HOVER_CENTERED));
   if (s.has_tilt_disc() && s.tilt_disc() != (env.tilt_limit() == config::Env::DISC))
     mismatch("env.tilt_limit DISC", b(s.tilt_disc()), b(env.tilt_limit() == config::Env::DISC));
+  if (s.residual_base() != static_cast<int>(env.residual_base()))
+    mismatch("env.residual_base", config::Env::ResidualBase_Name(static_cast<config::Env::ResidualBase>(s.residual_base())),
+             config::Env::ResidualBase_Name(env.residual_base()));
+  if (s.residual_base() != 0 && std::abs(s.residual_scale() - env.residual_scale()) > 1e-12)
+    mismatch("env.residual_scale", std::to_string(s.residual_scale()), std::to_string(env.residual_scale()));
+  if (s.residual_base() != 0 && s.residual_gains() != residual_gains(cfg))
+    mismatch("the residual's base PID gains", "{" + s.residual_gains() + "}", "{" + residual_gains(cfg) + "}");
   if (s.has_flight()) {
     const skyforge_fc_params trained = from_proto(s.flight()), now = flight_params(cfg);
     const std::string field = first_difference(trained, now);
@@ -115,6 +122,13 @@ void check_known_fields(const config::PolicySnapshot& s, const std::string& path
 
 }  // namespace
 
+std::string residual_gains(const config::Experiment& cfg) {
+  if (cfg.env().residual_base() == config::Env::NO_BASE) return "";
+  config::Pid g = cfg.env().residual_base() == config::Env::BASE_PID_PAYLOAD ? cfg.pid_payload() : cfg.pid();
+  g.clear_label();
+  return to_text(g);
+}
+
 void set_env_fields(const config::Experiment& cfg, config::PolicySnapshot& s) {
   const config::Env& env = cfg.env();
   s.set_observe_acceleration(env.observe_acceleration());
@@ -133,6 +147,15 @@ void set_env_fields(const config::Experiment& cfg, config::PolicySnapshot& s) {
   s.set_drag_quadratic(cfg.sim().airframe().drag_quadratic());
   s.set_governor_dt(cfg.sim().dt());
   *s.mutable_flight() = to_proto(flight_params(cfg));
+  if (env.residual_base() != config::Env::NO_BASE) {
+    s.set_residual_base(env.residual_base());
+    s.set_residual_scale(env.residual_scale());
+    s.set_residual_gains(residual_gains(cfg));
+  } else {
+    s.clear_residual_base();
+    s.clear_residual_scale();
+    s.clear_residual_gains();
+  }
 }
 
 skyforge_fc_params snapshot_flight(const config::PolicySnapshot& s) {

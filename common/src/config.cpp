@@ -283,6 +283,12 @@ void validate_plant(const config::Experiment& e, std::vector<std::string>& error
 
 }  // namespace
 
+config::Experiment without_residual(const config::Experiment& e) {
+  config::Experiment c = e;
+  c.mutable_env()->clear_residual_base();
+  return c;
+}
+
 config::Plant nominal_plant(const config::Experiment& e) {
   const auto& r = e.sim().airframe().rotor();
   config::Plant p;
@@ -372,6 +378,14 @@ std::vector<std::string> validate_experiment(const config::Experiment& e) {
       (pr.nozzle_offset().x() != 0 || pr.nozzle_offset().y() != 0))
     errors.push_back("agent.mirror_augmentation: a nozzle off the body's z axis (print.nozzle_offset x, y) breaks "
                      "the mirror symmetry");
+  if (e.env().residual_base() != config::Env::NO_BASE) {
+    const bool payload = e.env().residual_base() == config::Env::BASE_PID_PAYLOAD;
+    const config::Pid& g = payload ? e.pid_payload() : e.pid();
+    if (g.vel_ki() != 0 || g.vel_kd() != 0)
+      errors.push_back(std::string("env.residual_base: the base runs without memory, so ") +
+                       (payload ? "pid_payload" : "pid") + " needs vel_ki = 0 and vel_kd = 0 (has " +
+                       std::to_string(g.vel_ki()) + ", " + std::to_string(g.vel_kd()) + ")");
+  }
   if (pr.train_speed().lo() <= 0 || pr.train_speed().lo() > pr.train_speed().hi())
     errors.push_back("print.train_speed: needs 0 < lo <= hi");
   if (pr.min_print_speed() > pr.max_print_speed())

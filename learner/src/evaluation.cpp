@@ -10,7 +10,9 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "skyforge/common/config.h"
 #include "skyforge/common/csv.h"
+#include "skyforge/sim/print_task.h"
 #include "skyforge/learner/run_recorder.h"
 #include "skyforge/common/rng.h"
 #include "skyforge/common/stats.h"
@@ -172,7 +174,7 @@ namespace {
 // trials are still flying.
 struct TrialRollout {
   TrialRollout(const config::Experiment& cfg, Controller& controller, const EvalSpec& spec)
-      : ecfg(evaluation_config(cfg, spec, stage)),
+      : ecfg(evaluation_config(controller.learned() ? cfg : without_residual(cfg), spec, stage)),
         model(ecfg),
         disc(ecfg.env().tilt_limit() == config::Env::DISC),
         keep(static_cast<std::size_t>(std::clamp(spec.keep_trajectories, 0, spec.trials))) {
@@ -201,8 +203,9 @@ struct TrialRollout {
   bool step(std::size_t i, std::span<const float> a) {
     auto& s = states[i];
     auto& t = report.trials[i];
+    const auto flown = model.flown_action(a, s);  // a residual policy's correction on its base
     const sim::StepResult res = model.step(a, s, rngs[i]);
-    const auto c = model.clamp_action(a);
+    const auto c = model.clamp_action(flown);
     for (double x : c) t.effort += x * x * model.dt();
     ++t.steps;
     t.saturated_steps += saturated(c, disc);
@@ -214,7 +217,7 @@ struct TrialRollout {
       t.waypoint_times.push_back(s.time);
       t.settled_errors.push_back(res.settled_error);
     }
-    if (i < keep) report.trajectories[i].push_back(point(s, a, res.reward));
+    if (i < keep) report.trajectories[i].push_back(point(s, flown, res.reward, ecfg.print().standoff()));
     if (res.done()) finish(t, s, res);
     return res.done();
   }
@@ -223,7 +226,7 @@ struct TrialRollout {
     return s.cond.waypoints[std::min(s.waypoint_index, s.cond.waypoints.size() - 1)];
   }
 
-  static TrajectoryPoint point(const sim::EnvState& s, std::span<const float> a, double reward) {
+  static TrajectoryPoint point(const sim::EnvState& s, std::span<const float> a, double reward, double standoff) {
     TrajectoryPoint p;
     p.t = s.time;
     p.position = s.vehicle.position;
@@ -234,6 +237,14 @@ struct TrialRollout {
     p.waypoint_index = s.waypoint_index;
     std::copy(a.begin(), a.end(), p.action.begin());
     p.reward = reward;
+    if (s.print) {
+      const sim::ReferenceSample r = s.print->reference.at(s.time);
+      p.print = true;
+      p.tip = sim::nozzle_tip(s.vehicle.position, s.vehicle.attitude, s.print->offset);
+      p.reference = r.position;
+      p.extruding = r.extruding;
+      p.laying = r.extruding && sim::lays_bead(*s.print, r.layer, p.tip, standoff);
+    }
     return p;
   }
 

@@ -151,7 +151,7 @@ HoverSwing hover_swing(const config::Experiment& point_cfg, int stage, Controlle
                        std::uint64_t seed) {
   HoverSwing out;
   if (trials <= 0) return out;
-  config::Experiment hc = point_cfg;
+  config::Experiment hc = controller.learned() ? point_cfg : without_residual(point_cfg);
   config::Task* task = hc.mutable_env()->mutable_task();
   task->set_time_limit_per_waypoint(kHoverTime);
   task->set_dwell_time(2.0 * kHoverTime);  // never arrives: the whole episode is the hold

@@ -191,7 +191,8 @@ void Dashboard::on_evaluation(const msg::Evaluation& e, Clock::time_point t) {
     if constexpr (std::is_arithmetic_v<std::decay_t<decltype(v)>> || std::is_same_v<std::decay_t<decltype(v)>, std::string>)
       summary.field(name, v);
   });
-  // The flight as columns, for the 3-D view: t, x, y, z and the target's x, y, z.
+  // The flight as columns, for the 3-D view: t, x, y, z and the target's x, y, z (a print: the
+  // nozzle tip and its reference, and bead: 0 nozzle off, 1 material lost, 2 laid; the print view).
   static constexpr const char* kColumns[7] = {"t", "x", "y", "z", "target_x", "target_y", "target_z"};
   std::vector<std::vector<float>> cols(7);
   for (std::size_t i = 0; i + 7 <= e.trajectory().size(); i += 7)
@@ -199,6 +200,8 @@ void Dashboard::on_evaluation(const msg::Evaluation& e, Clock::time_point t) {
   JsonObject flight(true);
   flight.field("env_steps", e.env_steps()).field("stage_name", e.stage_name());
   for (std::size_t c = 0; c < 7; ++c) flight.field(kColumns[c], cols[c]);
+  flight.field("print", e.print());
+  if (e.print()) flight.field("bead", e.bead());
   std::lock_guard<std::mutex> lock(mu_);
   evaluations_.push_back(summary.str());
   trajectory_ = flight.str();

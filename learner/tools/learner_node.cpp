@@ -170,15 +170,22 @@ void LearnerNode::publish_evaluation(const sl::InRunEvaluation& e) {
   // Every k-th point, so at most kMaxEvaluationPoints, and the last one (where it ended).
   const auto& pts = e.first_trial;
   const std::size_t k = std::max<std::size_t>(1, (pts.size() + dds::kMaxEvaluationPoints - 1) / dds::kMaxEvaluationPoints);
+  // A print's points are the nozzle tip and its reference, with where the bead was laid.
+  const bool print = !pts.empty() && pts.front().print;
   std::vector<float> flat;
+  std::vector<std::uint8_t> bead;
   std::uint32_t n = 0;
   for (std::size_t i = 0; i < pts.size() && n < dds::kMaxEvaluationPoints; i += k, ++n) {
     const auto& p = i + k >= pts.size() ? pts.back() : pts[i];
-    for (double v : {p.t, p.position.x(), p.position.y(), p.position.z(), p.target.x(), p.target.y(), p.target.z()})
-      flat.push_back(static_cast<float>(v));
+    const sim::Vec3& a = print ? p.tip : p.position;
+    const sim::Vec3& b = print ? p.reference : p.target;
+    for (double v : {p.t, a.x(), a.y(), a.z(), b.x(), b.y(), b.z()}) flat.push_back(static_cast<float>(v));
+    if (print) bead.push_back(p.extruding ? (p.laying ? 2 : 1) : 0);
   }
   m.trajectory_points(n);
   m.trajectory(std::move(flat));
+  m.print(print);
+  m.bead(std::move(bead));
   if (eval_writer_->write(m) != dds::WriteResult::kOk) spdlog::warn("learner: the evaluation could not be published");
 }
 

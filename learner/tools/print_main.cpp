@@ -94,6 +94,7 @@ int run(const Options& o, bool scale_given) {
   skyforge::config::Experiment cfg = skyforge::load_experiment(o.config, o.sets);
   apply_conditions(cfg, o);
   if (o.plant == "nominal") *cfg.mutable_sim()->mutable_plant() = skyforge::nominal_plant(cfg);
+  if (o.checkpoint.empty()) cfg = skyforge::without_residual(cfg);  // a PID flies without a base
   sim::ToolpathOptions topt;
   topt.scale = o.scale;
   topt.print_speed = o.speed;

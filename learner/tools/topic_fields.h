@@ -160,6 +160,8 @@ void fields(const msg::Evaluation& s, F&& f) {
   f("wall_s", s.wall_s());
   f("trajectory_points", s.trajectory_points());
   f("trajectory", s.trajectory());
+  f("print", s.print());
+  f("bead", s.bead());
 }
 
 // Every message type, in the order of the README's topic table.

@@ -2,6 +2,7 @@
 
 #include "skyforge/common/config.h"
 #include "skyforge/flight/flight_params.h"
+#include "skyforge/sim/pid.h"
 
 #include <algorithm>
 #include <cmath>
@@ -497,8 +498,29 @@ double EnvModel::fly(std::span<const float> action, EnvState& s, Rng& rng, std::
   return action_rate2;
 }
 
+std::array<float, kActionDim> EnvModel::flown_action(std::span<const float> action, const EnvState& s) const {
+  std::array<float, kActionDim> out{};
+  const auto base_kind = cfg_.env().residual_base();
+  if (base_kind == config::Env::NO_BASE) {
+    std::copy_n(action.begin(), kActionDim, out.begin());
+    return out;
+  }
+  // A fresh controller is the PID without memory (validate_experiment: vel_ki = vel_kd = 0).
+  PidController base(base_kind == config::Env::BASE_PID_PAYLOAD ? cfg_.pid_payload() : cfg_.pid(), *this);
+  const auto b = base.act(std::span<const float>(s.obs.data(), static_cast<std::size_t>(obs_dim_)));
+  const auto scale = static_cast<float>(cfg_.env().residual_scale());
+  for (int i = 0; i < kActionDim; ++i)  // a NaN stays NaN: the flight command's own handling
+    out[i] = std::clamp(b[i] + scale * action[i], -1.0f, 1.0f);
+  return out;
+}
+
 StepResult EnvModel::step(std::span<const float> action, EnvState& s, Rng& rng) const {
   if (s.end != EpisodeEnd::kNone) throw std::logic_error("EnvModel::step on an ended episode: reset first");
+  std::array<float, kActionDim> flown;
+  if (cfg_.env().residual_base() != config::Env::NO_BASE) {
+    flown = flown_action(action, s);
+    action = flown;
+  }
   if (s.print) return print_step(action, s, rng);
   const config::Stage& st = stage(s.stage);
   const Vec3 p_prev = s.vehicle.position;

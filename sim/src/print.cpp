@@ -184,8 +184,7 @@ PrintResult PrintJob::fly(const PrintPolicy& policy, std::uint64_t seed) const {
     st.extruding = ref.extruding;
     out.fed_kg += left_kg;
     if (left_kg > 0) {
-      const double layer_z = ref.layer >= 0 ? design.layers[static_cast<std::size_t>(ref.layer)].z : tip.z();
-      if (std::fabs(tip.z() - layer_z) <= pc.standoff()) {
+      if (lays_bead(*episode_, ref.layer, tip, pc.standoff())) {
         BeadSegment b;
         b.a = tip_prev;
         b.b = tip;

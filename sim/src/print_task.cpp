@@ -44,6 +44,11 @@ struct Gcode {
 
 }  // namespace
 
+bool lays_bead(const PrintEpisode& ep, int layer, const Vec3& tip, double standoff) {
+  if (layer < 0 || static_cast<std::size_t>(layer) >= ep.path.layers.size()) return layer < 0;
+  return std::fabs(tip.z() - ep.path.layers[static_cast<std::size_t>(layer)].z) <= standoff;
+}
+
 int print_stage(const config::Experiment& cfg) {
   const std::string& name = cfg.print().stage();
   if (name.empty()) return static_cast<int>(cfg.curriculum().start_stage());

@@ -206,11 +206,13 @@ skyforge::sim::ResetOptions reset_options(const Options& o) {
 int run(Options o) {
   skyforge::init_logging(o.log_level);
   if (!o.model.empty()) o.sets.push_back(std::string("sim { model: ") + (o.model == "rotor" ? "ROTOR" : "GUIDANCE") + " }");
-  const skyforge::config::Experiment cfg = skyforge::load_experiment(o.config_path, o.sets);
+  const skyforge::config::Experiment loaded = skyforge::load_experiment(o.config_path, o.sets);
   if (o.print_config) {
-    std::cout << skyforge::to_text(cfg);
+    std::cout << skyforge::to_text(loaded);
     return 0;
   }
+  // Every controller here commands the vehicle itself: none flies through env.residual_base.
+  const skyforge::config::Experiment cfg = skyforge::without_residual(loaded);
   if (o.controller == "actions" && o.actions_path.empty()) throw UsageError("--controller actions needs --actions FILE");
   if (o.controller != "actions" && !o.actions_path.empty()) throw UsageError("--actions is only used with --controller actions");
   const std::uint64_t seed = o.seed_given ? o.seed : cfg.seed();

@@ -79,6 +79,33 @@ TEST(Bridge, SampleBatchSplitsIntoItsMiniBatches) {
   EXPECT_EQ(b.obs[0], static_cast<float>(4 * 13));
 }
 
+// An evaluation's flight: 7 finite floats per point; a print's bead, one entry of 0-2 per point,
+// and none on a flight that is not a print.
+TEST(Validate, EvaluationsAndTheirPrints) {
+  msg::Evaluation e;
+  e.schema_version(msg::TYPES_VERSION);
+  e.stage_name("P");
+  e.trials(2);
+  e.trajectory_points(3);
+  e.trajectory(std::vector<float>(21, 0.5f));
+  EXPECT_FALSE(validate(e).has_value());
+  e.bead({0, 1, 2});
+  EXPECT_TRUE(validate(e).has_value());  // a bead on a flight that is not a print
+  e.print(true);
+  EXPECT_FALSE(validate(e).has_value()) << *validate(e);
+  e.bead({0, 2});
+  ASSERT_TRUE(validate(e).has_value());  // one entry short
+  EXPECT_NE(validate(e)->find("bead of 2 entries"), std::string::npos) << *validate(e);
+  e.bead({0, 3, 2});
+  ASSERT_TRUE(validate(e).has_value());
+  EXPECT_NE(validate(e)->find("bead entry 3"), std::string::npos) << *validate(e);
+  e.bead({});
+  EXPECT_TRUE(validate(e).has_value());  // a print without its bead
+  e.bead({2, 2, 2});
+  e.trajectory()[4] = std::nanf("");
+  EXPECT_TRUE(validate(e).has_value());
+}
+
 TEST(Validate, ControlMessages) {
   msg::SampleRequest r;
   r.schema_version(msg::TYPES_VERSION);

@@ -677,6 +677,45 @@ TEST(Export, RejectsInvalidSnapshots) {
   expect_rejected(s, "schema_version");
 }
 
+// A residual policy (env.residual_base) is a correction to a PID's command: it is exported
+// by nobody (the header has no base PID) and flies only under the same base, scale and gains.
+TEST(Export, ResidualPoliciesAreRefusedAndFlyOnlyOnTheirBase) {
+  config::Experiment res = load_experiment("", {"env { residual_base: BASE_PID_PAYLOAD residual_scale: 0.3 }"});
+  config::PolicySnapshot s = random_snapshot({observation_dim(res.env()), {16}, 3, nn::Output::kTanh}, 5, "res");
+  set_env_fields(res, s);
+  EXPECT_EQ(s.residual_base(), static_cast<int>(config::Env::BASE_PID_PAYLOAD));
+  try {
+    export_c_header(s, kPrefix);
+    ADD_FAILURE() << "a residual policy was exported";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("residual policy"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(check_snapshot_fits(s, res, "p"));
+  auto refused = [](const config::PolicySnapshot& snap, const config::Experiment& c, const std::string& why) {
+    try {
+      check_snapshot_fits(snap, c, "p");
+      ADD_FAILURE() << "fits: " << why;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
+  refused(s, without_residual(res), "env.residual_base");
+  config::Experiment c = res;
+  c.mutable_env()->set_residual_scale(0.5);
+  refused(s, c, "env.residual_scale");
+  c = res;
+  c.mutable_pid_payload()->set_pos_kp(2.0);
+  refused(s, c, "base PID gains");
+  c = res;
+  c.mutable_pid_payload()->set_label("another name");  // the label is not a gain
+  EXPECT_NO_THROW(check_snapshot_fits(s, c, "p"));
+  // And a plain policy does not fly on a base.
+  config::PolicySnapshot plain = s;
+  set_env_fields(without_residual(res), plain);
+  EXPECT_FALSE(plain.has_residual_base());
+  refused(plain, res, "env.residual_base");
+}
+
 TEST_F(ExportTest, CliWritesTheHeaderAndRejectsBadInput) {
   const std::string bin = SKYFORGE_EXPORT_BIN;
   const config::PolicySnapshot s = random_snapshot({13, {64, 48}, 3, nn::Output::kTanh}, 19, kHostileName);

@@ -177,5 +177,8 @@ std::vector<std::string> skyforge_fuzz_seeds() {
   ev.trajectory_points(2);
   ev.trajectory(std::vector<float>(14, 0.5f));
   seeds.push_back(encode<msg::EvaluationPubSubType>(8, ev));
+  ev.print(true);  // a print: the tip, its reference and the bead
+  ev.bead({0, 2});
+  seeds.push_back(encode<msg::EvaluationPubSubType>(8, ev));
   return seeds;
 }

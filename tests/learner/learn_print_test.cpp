@@ -2,10 +2,11 @@
 // nozzle: after a short training (300k environment steps, single process, about 90 s here) its
 // policy flies 20 random training-like parts that no training episode flew, on the model's own
 // plant in calm air, to the end of the reference in at least 18 (measured: 20, none crashed or
-// lost the reference) and at least half with the tip's mean error within 5 cm (measured: 15 of
-// 20), where the untrained policy (which holds still while the reference leaves) loses the
-// reference on every one. (Before the mirror augmentation reflected the reference's slots the
-// same training gave 3 of 20.)
+// lost the reference), at least half with the tip's mean error within 5 cm (measured: 20 of 20;
+// 15 of 20 with the reference's earlier 0.5 m/s^2 and 5 m/s^3) and those within 3 cm on average
+// (measured: 1.9 cm), where the untrained policy (which holds still while the reference leaves)
+// loses the reference on every one. (Before the mirror augmentation reflected the reference's
+// slots the same training gave 3 of 20.)
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -49,6 +50,7 @@ TEST(LearnPrint, ShortTrainingTracksTheReference) {
   EXPECT_EQ(before.out_of_range + before.crashes, 20);
   EXPECT_LE(after.crashes + after.out_of_range, 2);
   EXPECT_GE(after.success_rate, 0.5);
+  EXPECT_LT(after.mean_error, 0.03);
 }
 
 }  // namespace

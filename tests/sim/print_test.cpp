@@ -282,6 +282,69 @@ TEST(PrintTask, EnvironmentObservesTheReferenceAndEndsOnIt) {
   EXPECT_NE(r2.end, EpisodeEnd::kSuccess);
 }
 
+// Residual control (env.residual_base): the action corrects the memoryless base PID. A zero
+// correction flies the PID's own print, bit for bit; a correction moves the flown command by
+// residual_scale times itself, clamped; the PID's gains must need no memory.
+TEST(Residual, ZeroCorrectionFliesThePidAndACorrectionAddsItsScale) {
+  config::Experiment plain = print_config(false);
+  config::Experiment res = plain;
+  res.mutable_env()->set_residual_base(config::Env::BASE_PID_PAYLOAD);
+  res.mutable_env()->set_residual_scale(0.3);
+  ASSERT_TRUE(validate_experiment(res).empty());
+  const EnvModel pm(plain), rm(res);
+  Rng ra(21), rb(21);
+  EnvState a, b;
+  pm.reset(0, {}, a, ra);
+  rm.reset(0, {}, b, rb);
+  std::vector<float> oa(static_cast<std::size_t>(pm.obs_dim())), ob(oa.size());
+  PidController pid(plain.pid_payload(), pm);
+  pid.reset();
+  const std::array<float, kActionDim> zero{};
+  StepResult sa, sb;
+  int steps = 0;
+  do {
+    pm.observe(a, ra, oa);
+    rm.observe(b, rb, ob);
+    const auto u = pid.act(oa);
+    const auto flown = rm.flown_action(zero, b);
+    for (int k = 0; k < kActionDim; ++k) ASSERT_EQ(flown[k], u[k]) << "step " << steps;
+    sa = pm.step(u, a, ra);
+    sb = rm.step(zero, b, rb);
+    ++steps;
+  } while (!sa.done() && !sb.done());
+  EXPECT_EQ(sa.end, sb.end);
+  EXPECT_EQ(a.vehicle.position, b.vehicle.position);
+  EXPECT_EQ(a.episode_return, b.episode_return);
+  EXPECT_GT(steps, 100);
+
+  // A correction: base + 0.3 a, each component clamped to [-1, 1].
+  EnvState c;
+  Rng rc(4);
+  rm.reset(0, {}, c, rc);
+  rm.observe(c, rc, ob);
+  const auto base = rm.flown_action(zero, c);
+  const std::array<float, kActionDim> push{0.5f, -1.0f, 1.0f};
+  const auto moved = rm.flown_action(push, c);
+  for (int k = 0; k < kActionDim; ++k)
+    EXPECT_FLOAT_EQ(moved[k], std::clamp(base[k] + 0.3f * push[k], -1.0f, 1.0f)) << k;
+  // Without a base the action is flown as it is.
+  EnvState d;
+  Rng rd(4);
+  pm.reset(0, {}, d, rd);
+  pm.observe(d, rd, oa);
+  const auto same = pm.flown_action(push, d);
+  for (int k = 0; k < kActionDim; ++k) EXPECT_EQ(same[k], push[k]);
+
+  // Gains with memory are refused, by name; without_residual takes the base away.
+  config::Experiment memory = res;
+  memory.mutable_pid_payload()->set_vel_ki(1.0);
+  const auto errors = validate_experiment(memory);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_NE(errors[0].find("env.residual_base"), std::string::npos) << errors[0];
+  EXPECT_NE(errors[0].find("vel_ki"), std::string::npos) << errors[0];
+  EXPECT_EQ(without_residual(res).env().residual_base(), config::Env::NO_BASE);
+}
+
 // A checkpoint of a batch mid-print: the parts are not stored, so a restored batch starts each
 // printing episode over with a new part (at its start, observed), and steps on.
 TEST(PrintTask, ARestoredBatchStartsItsPrintsOver) {

@@ -158,6 +158,11 @@ std::optional<std::string> validate(const msg::Evaluation& e) {
     return "trajectory of " + str(e.trajectory().size()) + " floats for " + str(e.trajectory_points()) + " points";
   for (float v : e.trajectory())
     if (!std::isfinite(v)) return std::string("trajectory value not finite");
+  if (e.bead().size() != (e.print() ? std::size_t{e.trajectory_points()} : 0))
+    return "bead of " + str(e.bead().size()) + " entries for " + (e.print() ? "a print of " : "a flight (not a print) of ") +
+           str(e.trajectory_points()) + " points";
+  for (std::uint8_t v : e.bead())
+    if (v > 2) return "bead entry " + str(v) + " (0 nozzle off, 1 material lost, 2 laid)";
   return std::nullopt;
 }
 

@@ -28,6 +28,9 @@ Policy policy_from_snapshot(const config::PolicySnapshot& s);
 // Records what the experiment's env makes of the policy's input and output (the observation
 // flags, the action scaling, the speed governor and what it computes with), so that flight
 // code and skyforge_export can use the snapshot without the config.
+// The base PID's gains of env.residual_base in text format, the label left out ("" without a
+// base): what a residual snapshot records and check_snapshot_fits compares.
+std::string residual_gains(const config::Experiment& cfg);
 void set_env_fields(const config::Experiment& cfg, config::PolicySnapshot& s);
 void check_snapshot_fits(const config::PolicySnapshot& s, const config::Experiment& cfg, const std::string& what);
 // The flight command the snapshot's policy was trained with (its `flight` field, or for older

@@ -66,6 +66,10 @@ int observation_dim(const config::Env& env);
 // robustness sweep's nominal point; skyforge_print --plant nominal.
 config::Plant nominal_plant(const config::Experiment& e);
 
+// The experiment with env.residual_base cleared: what a controller that is not the residual's
+// policy (the PIDs) flies, so that no base is added under its own command.
+config::Experiment without_residual(const config::Experiment& e);
+
 // Text-format dump (for run directories and --print-config).
 std::string to_text(const google::protobuf::Message& m);
 

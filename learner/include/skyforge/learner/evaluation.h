@@ -38,12 +38,16 @@ class Controller {
   virtual void reset(std::size_t slot) = 0;
   virtual void act(std::span<const float> obs, std::size_t n, std::span<const std::size_t> slots,
                    std::span<float> actions) = 0;
+  // Whether the actions are a learned policy's: under env.residual_base they are corrections
+  // to the base PID's. Every other controller flies without_residual(cfg).
+  virtual bool learned() const { return false; }
 };
 
 class PolicyController final : public Controller {
  public:
   PolicyController(actor::Policy policy, std::string name) : policy_(std::move(policy)), name_(std::move(name)) {}
   std::string name() const override { return name_; }
+  bool learned() const override { return true; }
   void reset(std::size_t) override {}
   void act(std::span<const float> obs, std::size_t n, std::span<const std::size_t>, std::span<float> actions) override {
     policy_.act(obs, n, actions);
@@ -115,6 +119,11 @@ struct TrajectoryPoint {
   std::size_t waypoint_index = 0;
   std::array<float, sim::kActionDim> action{};
   double reward = 0.0;
+  // A printing episode: the nozzle tip, the reference it tracks, whether the reference extrudes
+  // and whether the bead is being laid (extruding, the tip within the standoff of its layer).
+  bool print = false;
+  sim::Vec3 tip = sim::Vec3::Zero(), reference = sim::Vec3::Zero();
+  bool extruding = false, laying = false;
 };
 
 struct EvalSummary {

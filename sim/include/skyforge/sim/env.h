@@ -179,7 +179,11 @@ class EnvModel {
   // Samples the episode's conditions and plant for `stage` (respecting overrides) and resets `s`.
   void reset(int stage, const ResetOptions& opt, EnvState& s, Rng& rng) const;
   // One sample time: applies the action, steps the physics, computes reward and termination.
+  // Under env.residual_base the action is a correction: flown_action() is what is flown.
   StepResult step(std::span<const float> action, EnvState& s, Rng& rng) const;
+  // What step() flies for `action` in state `s`: the action itself, or under env.residual_base
+  // clamp(base(s.obs) + residual_scale * action, -1, 1) with the memoryless base PID.
+  std::array<float, kActionDim> flown_action(std::span<const float> action, const EnvState& s) const;
   // The flight part of step() alone: the command, its latency, the gusts, the deposition and the
   // physics; no reward, no arrival, no termination (the printing task, sim/print.h, judges its
   // own). With extrude_kg, that much payload leaves during the step (with its reaction force)

@@ -28,6 +28,11 @@ inline Vec3 nozzle_tip(const Vec3& body_position, const Quat& attitude, const Ve
   return body_position + attitude * offset;
 }
 
+// Whether material fed with the reference on `layer` lands as bead at tip `tip`: the tip within
+// `standoff` of the layer's height (a layer < 0, the approach, has no height: always). The
+// rule of PrintJob's bead and the dashboard's print view.
+bool lays_bead(const PrintEpisode& ep, int layer, const Vec3& tip, double standoff);
+
 // The curriculum stage a print flies in: the one named print.stage (empty: the start stage).
 // Throws ReferenceError for a name no stage has.
 int print_stage(const config::Experiment& cfg);

@@ -33,7 +33,8 @@ std::optional<std::string> validate(const msg::EpisodeBatch& e, std::uint32_t nu
 std::optional<std::string> validate(const msg::ReplayFlow& f);
 std::optional<std::string> validate(const msg::CurriculumStage& s, std::uint32_t num_stages);
 // An in-run evaluation: rates in [0, 1], finite errors >= 0, a trajectory of
-// trajectory_points x 7 finite floats (at most kMaxEvaluationPoints).
+// trajectory_points x 7 finite floats (at most kMaxEvaluationPoints); a print's bead, one entry
+// of 0-2 per point (none otherwise).
 inline constexpr std::uint32_t kMaxEvaluationPoints = 2000;
 std::optional<std::string> validate(const msg::Evaluation& e);
 
