@@ -6,16 +6,20 @@
 #   deploy/print_parts.sh [-o DIR] [--slicer slic3r|prusa-slicer] [--seeds "7777 7778 7779"]
 #                         [--controllers "pid pid_payload"] [--conditions "noise wind,noise"]
 #                         [--plant family|nominal] [--speed 0.2] [-c CONFIG] [--checkpoint FILE]
+#                         [--set TEXT]...
 # A controller is pid, pid_payload or policy (the printing policy of --checkpoint, flown with
 # -c, the run's config.pbtxt).
 # A condition is a comma list of skyforge_print flags without dashes ("noise", "wind,noise",
-# "calm" for none). Needs the build (deploy/build.sh) and the slicer (deploy/install_deps.sh
-# --test-tools installs both); exits 2 on bad arguments, 1 when a slicer or a print fails.
+# "calm" for none). --set passes a config snippet to skyforge_print (repeatable; with --plant
+# nominal a sim.plant snippet moves one factor of the model's own plant). Needs the build
+# (deploy/build.sh) and the slicer (deploy/install_deps.sh --test-tools installs both); exits 2
+# on bad arguments, 1 when a slicer or a print fails.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 out="runs/print" slicer="slic3r" seeds="7777 7778 7779" controllers="pid pid_payload"
 conditions="noise wind,noise" plant="family" speed="0.2" config="$root/deploy/configs/print.pbtxt" checkpoint=""
+sets=()
 die() { echo "print_parts.sh: $*" >&2; exit 2; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -28,7 +32,8 @@ while [[ $# -gt 0 ]]; do
     --speed) speed="${2:?}"; shift 2 ;;
     -c) config="${2:?}"; shift 2 ;;
     --checkpoint) checkpoint="${2:?}"; shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    --set) sets+=(--set "${2:?}"); shift 2 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) die "unknown argument '$1' (--help)" ;;
   esac
 done
@@ -57,7 +62,7 @@ for part in box_wall cylinder_wall; do
         who=(--controller "$c")
         [[ "$c" == policy ]] && who=(--checkpoint "$checkpoint")
         "$bin/learner/skyforge_print" --gcode "$out/$part.gcode" --scale 10 --speed "$speed" "${who[@]}" --plant "$plant" \
-          -c "$config" --seed "$seed" "${flags[@]}" -o "$dir" --log-level warn | head -1
+          -c "$config" --seed "$seed" "${flags[@]}" "${sets[@]}" -o "$dir" --log-level warn | head -1
       done
     done
   done

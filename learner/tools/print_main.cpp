@@ -7,6 +7,7 @@
 // Bad input (a malformed G-code line, a missing file, a bad option or config) exits 2 with a
 // message naming it.
 #include <CLI/CLI.hpp>
+#include <google/protobuf/text_format.h>
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -57,7 +58,8 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--seed", o.seed, "Seed of the plant, the wind and the noise");
   app.add_option("--plant", o.plant,
                  "family: a vehicle drawn from the config's sim.plant with the seed; nominal: the model's own "
-                 "(the robustness sweep's nominal point)")
+                 "(the robustness sweep's nominal point), with any sim.plant field of --set on top (one factor "
+                 "moved: --set 'sim { plant { command_latency { lo: 2 hi: 2 } } }')")
       ->check(CLI::IsMember({"family", "nominal"}));
   app.add_option("-c,--config", o.config, "Experiment config (protobuf text format)");
   app.add_option("--set", o.sets, "Config snippet laid over the file, e.g. 'print { material: 0.03 }' (repeatable)");
@@ -93,7 +95,14 @@ int run(const Options& o, bool scale_given) {
   if (!std::filesystem::exists(o.config)) throw UsageError("config " + o.config + " not found (-c FILE)");
   skyforge::config::Experiment cfg = skyforge::load_experiment(o.config, o.sets);
   apply_conditions(cfg, o);
-  if (o.plant == "nominal") *cfg.mutable_sim()->mutable_plant() = skyforge::nominal_plant(cfg);
+  if (o.plant == "nominal") {
+    skyforge::config::Plant plant = skyforge::nominal_plant(cfg);
+    for (const auto& s : o.sets) {  // load_experiment has parsed each already
+      skyforge::config::Experiment e;
+      if (google::protobuf::TextFormat::ParseFromString(s, &e) && e.sim().has_plant()) plant.MergeFrom(e.sim().plant());
+    }
+    *cfg.mutable_sim()->mutable_plant() = plant;
+  }
   if (o.checkpoint.empty()) cfg = skyforge::without_residual(cfg);  // a PID flies without a base
   sim::ToolpathOptions topt;
   topt.scale = o.scale;

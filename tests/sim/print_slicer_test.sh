@@ -5,6 +5,7 @@
 # stays within 2 cm of the design on average (the PID measures 6-7 mm here) and covers more
 # than half of it, and every output is written (print.json with its fields, bead.csv, trace.csv,
 # layers.csv, a top view per layer, the 3-D view). prusa-slicer's G-code of the box prints too.
+# A sim.plant --set on the model's own plant moves that factor (80 ms of latency: a worse bead).
 # Bad input exits 2 with a message. Exit 77 (skipped) when slic3r is not installed.
 #   print_slicer_test.sh BIN_DIR SOURCE_DIR
 set -euo pipefail
@@ -52,6 +53,19 @@ if command -v prusa-slicer >/dev/null && timeout 300 prusa-slicer --export-gcode
 else
   echo "prusa-slicer not installed or not working here: only slic3r's G-code printed"
 fi
+
+# One factor of the model's own plant moved (--plant nominal with a sim.plant --set): two periods
+# of command latency, calm, a worse bead than the model's own, deterministically.
+one() {  # one NAME [ARGS...]: the box, calm, payload-tuned PID, model's plant; prints the mean error
+  local name="$1"; shift
+  "$p" --gcode "$tmp/p/box_wall.gcode" --scale 10 --speed 0.2 --plant nominal --no-figures -o "$tmp/$name" "$@" > "$tmp/$name.log" 2>&1 ||
+    fail "$name: $(cat "$tmp/$name.log")"
+  python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["mean_deposition_error_m"])' "$tmp/$name/print.json"
+}
+own=$(one own) late=$(one late --set 'sim { plant { command_latency { lo: 2 hi: 2 } } }') again=$(one again)
+python3 -c "import sys; own, late, again = map(float, sys.argv[1:]); assert late > 2 * own and own == again, (own, late, again)" \
+  "$own" "$late" "$again" || fail "nominal plant $own m, with 80 ms latency $late m, again $again m"
+echo "one factor moved: the model's plant $own m, with 80 ms of command latency $late m"
 
 # Bad input: exit 2 and a message naming it.
 bad() {  # bad WHAT PATTERN ARGS...
