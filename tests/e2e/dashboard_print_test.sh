@@ -12,19 +12,11 @@
 set -uo pipefail
 bin="$1" src="$2"
 source "$(dirname "${BASH_SOURCE[0]}")/run_lib.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/dashboard_lib.sh"
 setup_run 37
 t_start=$SECONDS
-skip() { echo "SKIP: $*"; exit 77; }
-chrome_left() { grep -l -a -P "user-data-dir=$tmp/chrome\x00" /proc/[0-9]*/cmdline 2>/dev/null | cut -d/ -f3 || true; }
-chrome() {
-  timeout -k 5 60 chromium --headless --no-sandbox --disable-gpu --no-first-run --no-default-browser-check \
-    --disable-extensions --disable-background-networking --user-data-dir="$tmp/chrome" "$@" 2>>"$tmp/chrome.log"
-}
-command -v chromium >/dev/null 2>&1 || skip "chromium is not installed (deploy/install_deps.sh installs it)"
-chrome --dump-dom about:blank > "$tmp/probe.html" || skip "chromium cannot start: $(tail -n 3 "$tmp/chrome.log")"
-
-port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
-url="http://127.0.0.1:$port/"
+need_chrome
+dashboard_port
 # Evaluations of 2 trials early and often; the trials are whole training parts (up to a minute
 # of flight each). The policy flies as a residual on the payload-tuned PID (env.residual_base)
 # scaled to 1 %, so that the prints are the PID's whatever the young policy does: bead is laid.
@@ -34,12 +26,7 @@ sets=(--set 'trainer { total_steps: 100000000 eval_interval_steps: 3000 eval_epi
 SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/print.pbtxt" \
   --actors 1 --domain "$domain" --run-dir "$run" --dashboard "$port" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
-for (( i = 0; i < 100; i++ )); do
-  grep -q "dashboard at $url" "$tmp/launch.log" && break
-  kill -0 "$launcher_pid" 2>/dev/null || fail "launcher exited early: $(cat "$tmp/launch.log")"
-  sleep 0.1
-done
-grep -q "dashboard at $url" "$tmp/launch.log" || fail "launch.sh did not print the dashboard URL: $(cat "$tmp/launch.log")"
+wait_dashboard_url
 
 # Until the first evaluation has arrived.
 ready() {

@@ -12,23 +12,11 @@
 set -uo pipefail
 bin="$1" src="$2"
 source "$(dirname "${BASH_SOURCE[0]}")/run_lib.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/dashboard_lib.sh"
 setup_run 31
 t_start=$SECONDS
-skip() { echo "SKIP: $*"; exit 77; }
-
-# Chromium, in a profile of its own under $tmp; `timeout` runs it in a process group of its own
-# and kills the whole group (browser, zygote, renderers) if it hangs.
-# (The pattern's \x00 is a NUL byte only in real command lines, so grep never matches itself.)
-chrome_left() { grep -l -a -P "user-data-dir=$tmp/chrome\x00" /proc/[0-9]*/cmdline 2>/dev/null | cut -d/ -f3 || true; }
-chrome() {
-  timeout -k 5 60 chromium --headless --no-sandbox --disable-gpu --no-first-run --no-default-browser-check \
-    --disable-extensions --disable-background-networking --user-data-dir="$tmp/chrome" "$@" 2>>"$tmp/chrome.log"
-}
-command -v chromium >/dev/null 2>&1 || skip "chromium is not installed (deploy/install_deps.sh installs it)"
-chrome --dump-dom about:blank > "$tmp/probe.html" || skip "chromium cannot start: $(tail -n 3 "$tmp/chrome.log")"
-
-port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
-url="http://127.0.0.1:$port/"
+need_chrome
+dashboard_port
 # Promotion on training episodes after every 5, whatever their outcome: stage changes within
 # seconds. Stats 4 times a second, so the series fill quickly.
 sets=(--set 'curriculum { enabled: true gate: TRAINING_EPISODES window: 5 promote_success_rate: 0 }'
@@ -37,14 +25,7 @@ sets=(--set 'curriculum { enabled: true gate: TRAINING_EPISODES window: 5 promot
 SKYFORGE_BIN="$bin" env --default-signal=INT "$src/deploy/launch.sh" -c "$src/deploy/configs/waypoints.pbtxt" \
   --actors 2 --domain "$domain" --run-dir "$run" --dashboard "$port" "${sets[@]}" > "$tmp/launch.log" 2>&1 &
 launcher_pid=$!
-
-# The launcher prints the URL once the monitor serves it.
-for (( i = 0; i < 100; i++ )); do
-  grep -q "dashboard at $url" "$tmp/launch.log" && break
-  kill -0 "$launcher_pid" 2>/dev/null || fail "launcher exited early: $(cat "$tmp/launch.log")"
-  sleep 0.1
-done
-grep -q "dashboard at $url" "$tmp/launch.log" || fail "launch.sh did not print the dashboard URL: $(cat "$tmp/launch.log")"
+wait_dashboard_url  # the launcher prints the URL once the monitor serves it
 
 # Until the run has learner updates, both actors, the replay and a stage change, seen by the API,
 # and 40 learner stats (10 s at 4 Hz) for the curves to have a shape in the screenshot.
