@@ -7,7 +7,6 @@
 // Bad input (a malformed G-code line, a missing file, a bad option or config) exits 2 with a
 // message naming it.
 #include <CLI/CLI.hpp>
-#include <google/protobuf/text_format.h>
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -97,9 +96,10 @@ int run(const Options& o, bool scale_given) {
   apply_conditions(cfg, o);
   if (o.plant == "nominal") {
     skyforge::config::Plant plant = skyforge::nominal_plant(cfg);
-    for (const auto& s : o.sets) {  // load_experiment has parsed each already
+    for (const auto& s : o.sets) {  // laid over as load_experiment lays each --set
       skyforge::config::Experiment e;
-      if (google::protobuf::TextFormat::ParseFromString(s, &e) && e.sim().has_plant()) plant.MergeFrom(e.sim().plant());
+      skyforge::parse_text_config(s, "--set", e);
+      if (e.sim().has_plant()) skyforge::overlay_message(plant, e.sim().plant());
     }
     *cfg.mutable_sim()->mutable_plant() = plant;
   }
