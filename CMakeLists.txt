@@ -35,6 +35,7 @@ find_package(Protobuf REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # CRC-32 of MCAP files (common/src/mcap.cpp)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps 2.9 REQUIRED)
 

@@ -6,7 +6,9 @@
 # slices generated parts with them, skipped without both), Node.js and npm when missing, and ONNX Runtime for Node.js
 # (deploy/install_onnxruntime_node.sh, about 300 MB from the npm registry into ~/.cache/skyforge
 # of the user running this) for the export_onnx test's runtime check; best effort: without it
-# that check is skipped. SKYFORGE_ONNXRUNTIME_NODE=0 leaves it out.
+# that check is skipped. SKYFORGE_ONNXRUNTIME_NODE=0 leaves it out. Also the robotics
+# ecosystem's reference readers from npm (deploy/install_node_tools.sh: @mcap/core, Foxglove's
+# IDL/CDR and WebSocket packages, @foxglove/ros2), best effort; SKYFORGE_NODE_TOOLS=0 leaves them out.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 
@@ -18,6 +20,7 @@ PACKAGES=(
   python3 python3-matplotlib python3-numpy python3-scipy
   libonnx-dev python3-onnx
   libcpp-httplib-dev  # skyforge_monitor --http (the dashboard)
+  zlib1g-dev  # CRC-32 of MCAP recordings
 )
 TEST_PACKAGES=(chromium curl slic3r prusa-slicer)
 
@@ -46,15 +49,24 @@ test_tools=0
 [ "${1:-}" = "--test-tools" ] && test_tools=1 && PACKAGES+=("${TEST_PACKAGES[@]}")
 install_packages
 # Node.js and npm from Debian where there are none (a fresh machine), best effort: Debian's npm
-# brings a few hundred small packages, and only this one check needs it.
-if [ $test_tools -eq 1 ] && [ "${SKYFORGE_ONNXRUNTIME_NODE:-1}" != 0 ] && ! { command -v npm >/dev/null && command -v node >/dev/null; }; then
+# brings a few hundred small packages, and only the checks below need it.
+want_node=0
+[ "${SKYFORGE_ONNXRUNTIME_NODE:-1}" != 0 ] || [ "${SKYFORGE_NODE_TOOLS:-1}" != 0 ] && want_node=1
+if [ $test_tools -eq 1 ] && [ $want_node -eq 1 ] && ! { command -v npm >/dev/null && command -v node >/dev/null; }; then
   SUDO=""
   [ "$(id -u)" -ne 0 ] && SUDO=sudo
-  echo "install_deps: installing nodejs npm (for onnxruntime-node)"
+  echo "install_deps: installing nodejs npm (for onnxruntime-node and the ecosystem's reference readers)"
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends nodejs npm ||
-    echo "install_deps: warning: nodejs/npm not installed; export_onnx skips its ONNX Runtime check" >&2
+    echo "install_deps: warning: nodejs/npm not installed; the checks that need them skip" >&2
 fi
 if [ $test_tools -eq 1 ] && [ "${SKYFORGE_ONNXRUNTIME_NODE:-1}" != 0 ] && command -v npm >/dev/null && command -v node >/dev/null; then
   timeout 600 "$here/install_onnxruntime_node.sh" ||
     echo "install_deps: warning: onnxruntime-node not installed; export_onnx skips its ONNX Runtime check" >&2
+fi
+# The MCAP, Foxglove and ROS 2 reference readers (deploy/install_node_tools.sh, about 10 MB from
+# npm into ~/.cache/skyforge/node-tools); without them dds_topic_tools skips its reference-reader
+# checks. SKYFORGE_NODE_TOOLS=0 leaves them out.
+if [ $test_tools -eq 1 ] && [ "${SKYFORGE_NODE_TOOLS:-1}" != 0 ] && command -v npm >/dev/null && command -v node >/dev/null; then
+  timeout 300 "$here/install_node_tools.sh" ||
+    echo "install_deps: warning: the npm reference readers are not installed; their checks skip" >&2
 fi

@@ -33,10 +33,16 @@
 # unless HOST says otherwise: the page has no authentication). Its URL is printed once it serves;
 # a port already in use is an error (exit status 2) before anything starts.
 #
+# --record [TOPICS]: record the run to RUN_DIR/recording.mcap (skyforge_monitor --record, a
+# process of the run named recorder: MCAP, which Foxglove opens; README "Look at a run").
+# TOPICS: comma-separated topic names or 'all' (default: the stats topics, the stage and the
+# evaluations). A restarted recorder writes recording.1.mcap, .2, ...; --resume adds files too.
+#
 #   deploy/launch.sh -c deploy/configs/td3_small.pbtxt [--actors N] [--domain D] [--run-dir DIR]
 #                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
 #                    [--grace SECONDS] [--max-restarts N] [--restart-delay S] [--secure DIR] [--insecure]
 #                    [--resume | --overwrite] [--watchdog SECONDS] [--dashboard [PORT|HOST:PORT]]
+#                    [--record [TOPICS]]
 #
 # --secure DIR: DDS Security for every process (authentication, access control, encryption)
 # with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode"); actor <id> uses
@@ -53,7 +59,7 @@ set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15 max_restarts=10
-secure="" resume=0 overwrite=0 restart_delay=0 insecure=0 watchdog=300 dashboard=""
+secure="" resume=0 overwrite=0 restart_delay=0 insecure=0 watchdog=300 dashboard="" record=""
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
@@ -80,6 +86,8 @@ while [[ $# -gt 0 ]]; do
     --watchdog) watchdog="${2:?}"; shift 2 ;;
     --dashboard)  # an optional value: a port, or host:port
       if [[ $# -ge 2 && "$2" =~ ^([^-][^[:space:]]*:)?[0-9]+$ ]]; then dashboard="$2"; shift 2; else dashboard=8080; shift; fi ;;
+    --record)  # an optional value: topics (names, commas) or 'all'
+      if [[ $# -ge 2 && "$2" =~ ^[a-z_/]+(,[a-z_/]+)*$ ]]; then record="$2"; shift 2; else record=default; shift; fi ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
@@ -181,7 +189,7 @@ elif [[ -n "$run_dir" ]]; then
     [[ $overwrite -eq 1 ]] || die "run directory $run_dir already holds a run ($held): pass --resume to continue it, --overwrite to replace it, or another --run-dir"
     echo "skyforge: --overwrite: removing the run in $run_dir ($held)"
     rm -rf "${run_dir:?}"/{checkpoints,replay,monitor,logs,eval} || die "--overwrite: cannot clear $run_dir"
-    rm -f "$run_dir"/{config.pbtxt,metrics.csv,episodes.csv,eval.csv}
+    rm -f "$run_dir"/{config.pbtxt,metrics.csv,episodes.csv,eval.csv} "$run_dir"/recording*.mcap
   fi
 else  # a fresh directory; mkdir is atomic, so two launches in one second get two names
   mkdir -p "$fresh_base" || die "cannot create $fresh_base"
@@ -252,6 +260,12 @@ for (( a = 0; a < n_actors; a++ )); do
 done
 start monitor "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} \
   --csv-dir "$run_dir/monitor" --quiet ${dashboard:+--http "$dashboard"}
+if [[ -n "$record" ]]; then
+  record_topics=(); [[ "$record" != default ]] && record_topics=(--topics "$record")
+  start recorder "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" \
+    ${secure:+--security "$secure"} --record "$run_dir/recording.mcap" "${record_topics[@]}"
+  echo "skyforge: recording to $run_dir/recording.mcap (MCAP: open it in Foxglove, or replay it with skyforge_monitor --replay)"
+fi
 if [[ -n "$dash_url" ]]; then  # the URL once the monitor serves it (if it fails, the loop below says why)
   for (( i = 0; i < 100; i++ )); do
     grep -q "dashboard at" "$logs/monitor.log" 2>/dev/null && { echo "skyforge: dashboard at $dash_url (JSON: ${dash_url}api/state, ${dash_url}api/history)"; break; }

@@ -9,7 +9,7 @@ skyforge_executable(skyforge_learner SOURCES tools/learner_main.cpp tools/learne
 skyforge_executable(skyforge_eval SOURCES tools/eval_main.cpp DEPS skyforge::learner_core CLI11::CLI11)
 skyforge_executable(skyforge_print SOURCES tools/print_main.cpp tools/print_report.cpp DEPS skyforge::learner_core CLI11::CLI11)
 # The live monitor: reads the stats topics and discovery, so it needs the DDS layer and no core.
-skyforge_executable(skyforge_monitor SOURCES tools/monitor_main.cpp tools/monitor_node.cpp tools/monitor_state.cpp tools/topic_tools.cpp DEPS skyforge::dds skyforge::common CLI11::CLI11)
+skyforge_executable(skyforge_monitor SOURCES tools/monitor_main.cpp tools/monitor_node.cpp tools/monitor_state.cpp tools/topic_tools.cpp tools/recording.cpp DEPS skyforge::dds skyforge::common CLI11::CLI11)
 
 # The monitor's dashboard (--http): cpp-httplib serves a page and its assets embedded in the
 # binary (the vendored uPlot charts among them), so it works from any directory. Debian's

@@ -1,9 +1,10 @@
 // skyforge_monitor's topic tools: read any Skyforge topic without writing code.
 //   --echo TOPIC [--count N] [--full]   each sample as one JSON line (topic_fields.h)
 //   --list                              the topics, their types, and the writers and readers seen
-//   --record FILE [--topics T,...|all]  samples with their arrival times, to a file (default:
-//                                       the stats topics and the stage)
+//   --record FILE [--topics T,...|all]  samples with their arrival times, to an MCAP file
+//                                       (default: the stats topics, the stage, the evaluations)
 //   --replay FILE [--speed X]           those samples published again, with their timing
+//   (recording.h: the file format, and what replay does with damaged files)
 // TOPIC is a topic name (skyforge/actor_stats) or its last part (actor_stats). The monitor's
 // --domain, --qos, --profile, --security and --duration (a time limit) apply.
 //
@@ -11,13 +12,6 @@
 // requests and batches, priorities) echo and record read best effort (QoS profile
 // observer_reader), so they may miss samples under load; on the latched topics (weights,
 // stage) they get the current sample at once, as the actors do.
-//
-// Record file: the 8-byte magic "SKYREC01", then TYPES_VERSION (u32, little endian) and 4
-// reserved bytes; then one record per sample: u32 length of the body, u32 CRC-32C of the body,
-// body = u64 nanoseconds since the recording started, u16 topic name length, the name, and the
-// sample's CDR encoding (as on the wire). --replay refuses a file of another TYPES_VERSION,
-// skips and counts a record whose CRC or encoding is wrong, and stops at a record cut short
-// (a recorder that was killed), keeping everything before it.
 #pragma once
 
 #include <CLI/CLI.hpp>

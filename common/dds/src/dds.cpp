@@ -1,4 +1,5 @@
 #include "skyforge/dds/dds.h"
+#include "skyforge/dds/topics.h"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/log/Log.hpp>
@@ -9,6 +10,10 @@
 #include <fstream>
 #include <mutex>
 #include <set>
+
+namespace skyforge::embedded {
+extern const char* const skyforge_idl;  // idl/skyforge.idl (common/dds/CMakeLists.txt)
+}
 
 namespace skyforge::dds {
 
@@ -160,6 +165,26 @@ Participant::~Participant() {
   if (!participant_) return;
   participant_->delete_contained_entities();
   fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+const char* idl_source() { return embedded::skyforge_idl; }
+
+std::map<std::string, std::string> describe_writer_qos(Participant& p, const std::string& profile) {
+  namespace fdds = eprosima::fastdds::dds;
+  fdds::DataWriterQos q;
+  if (p.publisher()->get_datawriter_qos_from_profile(profile, q) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+    return {};
+  const auto& h = q.history();
+  const auto d = q.durability().kind;
+  return {
+      {"qos_profile", profile},
+      {"reliability", q.reliability().kind == fdds::RELIABLE_RELIABILITY_QOS ? "reliable" : "best_effort"},
+      {"durability", d == fdds::TRANSIENT_LOCAL_DURABILITY_QOS ? "transient_local"
+                     : d == fdds::VOLATILE_DURABILITY_QOS      ? "volatile"
+                     : d == fdds::TRANSIENT_DURABILITY_QOS     ? "transient"
+                                                               : "persistent"},
+      {"history", h.kind == fdds::KEEP_ALL_HISTORY_QOS ? "keep_all" : "keep_last " + std::to_string(h.depth)},
+  };
 }
 
 }  // namespace skyforge::dds

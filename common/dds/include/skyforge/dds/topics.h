@@ -48,4 +48,12 @@ class TopicReader : public Reader<T, typename TopicOf<T>::PubSub> {
   explicit TopicReader(Participant& p) : Reader<T, typename TopicOf<T>::PubSub>(p, TopicOf<T>::name, TopicOf<T>::reader_profile) {}
 };
 
+// The text of idl/skyforge.idl (embedded at build time): one self-contained OMG IDL file that
+// defines every message type, the schema an MCAP recording stores for each (encoding omgidl).
+const char* idl_source();
+
+// The QoS a writer of `profile` offers, as text for a recording's channel metadata:
+// reliability, durability and history (kind and depth). Empty when the profile is unknown.
+std::map<std::string, std::string> describe_writer_qos(Participant& p, const std::string& profile);
+
 }  // namespace skyforge::dds
