@@ -21,6 +21,7 @@ PACKAGES=(
   libonnx-dev python3-onnx
   libcpp-httplib-dev  # skyforge_monitor --http (the dashboard)
   zlib1g-dev  # CRC-32 of MCAP recordings
+  libboost-dev  # Boost.Beast: skyforge_monitor --foxglove (the Foxglove WebSocket server)
 )
 TEST_PACKAGES=(chromium curl slic3r prusa-slicer)
 

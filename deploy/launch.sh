@@ -33,6 +33,11 @@
 # unless HOST says otherwise: the page has no authentication). Its URL is printed once it serves;
 # a port already in use is an error (exit status 2) before anything starts.
 #
+# --foxglove [PORT|HOST:PORT]: the run's monitor also serves the run to Foxglove (skyforge_monitor
+# --foxglove: the Foxglove WebSocket protocol, every topic plus 3-D and plot channels) at
+# ws://127.0.0.1:PORT (default port 8765; only this machine unless HOST says otherwise). In
+# Foxglove: Open connection, Foxglove WebSocket, that URL (printed once it serves).
+#
 # --record [TOPICS]: record the run to RUN_DIR/recording.mcap (skyforge_monitor --record, a
 # process of the run named recorder: MCAP, which Foxglove opens; README "Look at a run").
 # TOPICS: comma-separated topic names or 'all' (default: the stats topics, the stage and the
@@ -42,7 +47,7 @@
 #                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
 #                    [--grace SECONDS] [--max-restarts N] [--restart-delay S] [--secure DIR] [--insecure]
 #                    [--resume | --overwrite] [--watchdog SECONDS] [--dashboard [PORT|HOST:PORT]]
-#                    [--record [TOPICS]]
+#                    [--foxglove [PORT|HOST:PORT]] [--record [TOPICS]]
 #
 # --secure DIR: DDS Security for every process (authentication, access control, encryption)
 # with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode"); actor <id> uses
@@ -59,7 +64,7 @@ set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15 max_restarts=10
-secure="" resume=0 overwrite=0 restart_delay=0 insecure=0 watchdog=300 dashboard="" record=""
+secure="" resume=0 overwrite=0 restart_delay=0 insecure=0 watchdog=300 dashboard="" record="" foxglove=""
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
@@ -86,6 +91,8 @@ while [[ $# -gt 0 ]]; do
     --watchdog) watchdog="${2:?}"; shift 2 ;;
     --dashboard)  # an optional value: a port, or host:port
       if [[ $# -ge 2 && "$2" =~ ^([^-][^[:space:]]*:)?[0-9]+$ ]]; then dashboard="$2"; shift 2; else dashboard=8080; shift; fi ;;
+    --foxglove)  # an optional value: a port, or host:port
+      if [[ $# -ge 2 && "$2" =~ ^([^-][^[:space:]]*:)?[0-9]+$ ]]; then foxglove="$2"; shift 2; else foxglove=8765; shift; fi ;;
     --record)  # an optional value: topics (names, commas) or 'all'
       if [[ $# -ge 2 && "$2" =~ ^[a-z_/]+(,[a-z_/]+)*$ ]]; then record="$2"; shift 2; else record=default; shift; fi ;;
     -h|--help) usage; exit 0 ;;
@@ -110,19 +117,27 @@ if [[ -z "$domain" ]]; then domain=$(( 10 + RANDOM % 200 )); fi
 [[ "$restart_delay" =~ ^[0-9]+([.][0-9]+)?$ ]] || die "--restart-delay must be seconds >= 0, got '$restart_delay'"
 [[ "$domain" =~ ^[0-9]+$ && "$domain" -le 232 ]] || die "--domain must be 0..232, got '$domain'"
 [[ "$watchdog" =~ ^[0-9]+$ ]] || die "--watchdog must be whole seconds >= 0, got '$watchdog'"
-dash_url=""
-if [[ -n "$dashboard" ]]; then
-  [[ "$dashboard" == *:* ]] || dashboard="127.0.0.1:$dashboard"
-  dash_host="${dashboard%:*}" dash_port="${dashboard##*:}"
-  [[ "$dash_port" =~ ^[0-9]+$ && "$dash_port" -ge 1 && "$dash_port" -le 65535 ]] ||
-    die "--dashboard: port must be 1..65535, got '$dash_port'"
-  # Something already answering there: say so now rather than after the run has started (the
-  # monitor itself refuses a port it cannot bind, which stops the run).
-  probe_host="$dash_host"; [[ "$probe_host" == 0.0.0.0 || "$probe_host" == "[::]" ]] && probe_host=127.0.0.1
-  if (exec 3<>"/dev/tcp/${probe_host#[}/$dash_port") 2>/dev/null; then
-    die "--dashboard: port $dash_port on $dash_host is already in use (choose another: --dashboard PORT)"
+# listen_address OPTION VALUE: VALUE as HOST:PORT (host 127.0.0.1 by default) in $listen, checked
+# and probed: something already answering there is an error now rather than after the run has
+# started (the monitor itself refuses a port it cannot bind, which stops the run).
+listen_address() {
+  local option="$1" value="$2" host port probe
+  [[ "$value" == *:* ]] || value="127.0.0.1:$value"
+  host="${value%:*}" port="${value##*:}"
+  [[ "$port" =~ ^[0-9]+$ && "$port" -ge 1 && "$port" -le 65535 ]] || die "$option: port must be 1..65535, got '$port'"
+  probe="$host"; [[ "$probe" == 0.0.0.0 || "$probe" == "[::]" ]] && probe=127.0.0.1
+  if (exec 3<>"/dev/tcp/${probe#[}/$port") 2>/dev/null; then
+    die "$option: port $port on $host is already in use (choose another: $option PORT)"
   fi
-  dash_url="http://$dashboard/"
+  listen="$value"
+}
+dash_url="" fox_url=""
+if [[ -n "$dashboard" ]]; then
+  listen_address --dashboard "$dashboard"; dashboard="$listen"; dash_url="http://$dashboard/"
+fi
+if [[ -n "$foxglove" ]]; then
+  listen_address --foxglove "$foxglove"; foxglove="$listen"; fox_url="ws://$foxglove"
+  [[ "$foxglove" != "$dashboard" ]] || die "--foxglove and --dashboard need two ports"
 fi
 
 common=(--domain "$domain" --qos "$qos" --profile "$profile")
@@ -259,7 +274,8 @@ for (( a = 0; a < n_actors; a++ )); do
   start "actor_$a" "$bin/actor/skyforge_actor" "${common[@]}" --actor-id "$a"
 done
 start monitor "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} \
-  --csv-dir "$run_dir/monitor" --quiet ${dashboard:+--http "$dashboard"}
+  --csv-dir "$run_dir/monitor" --quiet ${dashboard:+--http "$dashboard"} ${foxglove:+--foxglove "$foxglove"}
+monitor_pid="${pids[-1]}"
 if [[ -n "$record" ]]; then
   record_topics=(); [[ "$record" != default ]] && record_topics=(--topics "$record")
   start recorder "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" \
@@ -269,7 +285,14 @@ fi
 if [[ -n "$dash_url" ]]; then  # the URL once the monitor serves it (if it fails, the loop below says why)
   for (( i = 0; i < 100; i++ )); do
     grep -q "dashboard at" "$logs/monitor.log" 2>/dev/null && { echo "skyforge: dashboard at $dash_url (JSON: ${dash_url}api/state, ${dash_url}api/history)"; break; }
-    kill -0 "${pids[-1]}" 2>/dev/null || break
+    kill -0 "$monitor_pid" 2>/dev/null || break
+    sleep 0.1
+  done
+fi
+if [[ -n "$fox_url" ]]; then
+  for (( i = 0; i < 100; i++ )); do
+    grep -q "foxglove: serving" "$logs/monitor.log" 2>/dev/null && { echo "skyforge: Foxglove at $fox_url (in Foxglove: Open connection, Foxglove WebSocket, $fox_url)"; break; }
+    kill -0 "$monitor_pid" 2>/dev/null || break
     sleep 0.1
   done
 fi

@@ -35,6 +35,12 @@ skyforge_embed_text(EMBED_DASHBOARD_HTML ${DASHBOARD_DIR}/index.html dashboard_i
 skyforge_embed_text(EMBED_UPLOT_JS ${DASHBOARD_DIR}/vendor/uplot/uPlot.iife.min.js uplot_min_js)
 skyforge_embed_text(EMBED_UPLOT_CSS ${DASHBOARD_DIR}/vendor/uplot/uPlot.min.css uplot_min_css)
 skyforge_embed_text(EMBED_UPLOT_LICENSE ${DASHBOARD_DIR}/vendor/uplot/LICENSE uplot_license)
-target_sources(skyforge_monitor PRIVATE tools/dashboard.cpp tools/monitor_history.cpp ${EMBED_DASHBOARD_HTML}
+target_sources(skyforge_monitor PRIVATE tools/dashboard.cpp tools/foxglove_bridge.cpp tools/foxglove_scene.cpp
+                                        tools/foxglove_server.cpp tools/listen_address.cpp tools/monitor_history.cpp ${EMBED_DASHBOARD_HTML}
                                         ${EMBED_UPLOT_JS} ${EMBED_UPLOT_CSS} ${EMBED_UPLOT_LICENSE})
-target_link_libraries(skyforge_monitor PRIVATE skyforge_httplib)
+# The Foxglove WebSocket server (--foxglove): Boost.Beast, header-only (Debian libboost-dev).
+find_package(Boost 1.74 REQUIRED)
+target_link_libraries(skyforge_monitor PRIVATE skyforge_httplib Boost::headers)
+# GCC 12 reports a "potential null pointer dereference" inside Boost.Asio's scheduler once it is
+# inlined into the server (not in our code; -isystem does not silence warnings from inlining).
+set_source_files_properties(tools/foxglove_server.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)

@@ -85,6 +85,17 @@ target_compile_definitions(dds_topic_json PRIVATE SKYFORGE_IDL_FILE="${PROJECT_S
 # --list/--echo/--record/--replay on a live run (deploy/launch.sh).
 add_test(NAME dds_topic_tools COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dds/topic_tools_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(dds_topic_tools PROPERTIES TIMEOUT 180 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
+# The Foxglove messages and frames (pure).
+find_package(Boost 1.74 REQUIRED)
+skyforge_test(dds_foxglove_scene SOURCES dds/foxglove_scene_test.cpp ${PROJECT_SOURCE_DIR}/learner/tools/foxglove_scene.cpp
+              ${PROJECT_SOURCE_DIR}/learner/tools/foxglove_server.cpp ${PROJECT_SOURCE_DIR}/learner/tools/listen_address.cpp
+              DEPS skyforge::dds Boost::headers)
+target_include_directories(dds_foxglove_scene PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools)
+set_source_files_properties(${PROJECT_SOURCE_DIR}/learner/tools/foxglove_server.cpp TARGET_DIRECTORY dds_foxglove_scene
+                            PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+# A live run in Foxglove: --foxglove with the protocol's reference client (skips without npm's).
+add_test(NAME dds_foxglove COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dds/foxglove_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(dds_foxglove PROPERTIES TIMEOUT 180 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
 # The dashboard's pure core (history tables, events, the JSON of /api/history and /api/state;
 # the JSON is checked with protobuf's parser).
 skyforge_test(dds_monitor_history SOURCES dds/monitor_history_test.cpp ${PROJECT_SOURCE_DIR}/learner/tools/monitor_history.cpp

@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "listen_address.h"
 #include "monitor_history.h"
 #include "monitor_observer.h"
 #include "monitor_state.h"
@@ -23,14 +24,6 @@ class Server;
 }
 
 namespace skyforge::monitor {
-
-struct HostPort {
-  std::string host;
-  int port = 0;
-};
-// "PORT", ":PORT", "HOST:PORT" or "[V6ADDR]:PORT"; the host defaults to 127.0.0.1 (only this
-// machine: the page has no authentication); port 0 takes any free port. Throws UsageError.
-HostPort parse_host_port(const std::string& text);
 
 class Dashboard : public StatsObserver {
  public:

@@ -2,10 +2,12 @@
 // tools --echo, --list, --record, --replay (learner/tools/topic_tools.h). The monitor prints a
 // one-line summary on exit, which scripts grep:
 //   monitor: participants=<distinct names> actors=<n> replay=<yes|no> learner=<yes|no> rejected=<n>
-// With --http [HOST:]PORT it also serves the live dashboard (learner/tools/dashboard.h).
+// With --http [HOST:]PORT it also serves the live dashboard (learner/tools/dashboard.h), with
+// --foxglove [HOST:]PORT the run to Foxglove (learner/tools/foxglove_bridge.h).
 #include <cstdio>
 
 #include "dashboard.h"
+#include "foxglove_bridge.h"
 #include "monitor_node.h"
 #include "topic_tools.h"
 #include "skyforge/common/log.h"
@@ -35,6 +37,8 @@ int main(int argc, char** argv) {
       // declared before it, so it outlives the node that feeds it.
       std::unique_ptr<sm::Dashboard> dashboard;
       if (!opt.http.empty()) dashboard = std::make_unique<sm::Dashboard>(opt.http, opt.domain);
+      std::unique_ptr<sm::FoxgloveBridge> foxglove;
+      if (!opt.foxglove.empty()) foxglove = std::make_unique<sm::FoxgloveBridge>(opt, opt.foxglove);
       sm::MonitorNode node(opt);  // the readers and the participant are deleted before the summary
       if (dashboard) node.set_observer(dashboard.get());
       rc = node.run();

@@ -85,6 +85,9 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--http", o.http,
                  "Serve the live dashboard (a web page, /api/state, /api/history) at [HOST:]PORT; "
                  "HOST defaults to 127.0.0.1, PORT 0 takes a free one (default: off)");
+  app.add_option("--foxglove", o.foxglove,
+                 "Serve the run to Foxglove (Foxglove WebSocket protocol: every topic, plus 3-D and plot channels) at "
+                 "[HOST:]PORT; HOST defaults to 127.0.0.1, PORT 0 takes a free one (default: off)");
   app.add_option("--rejoin-after", o.rejoin_after_s,
                  "Leave and rejoin the domain when a run member discovered this many seconds ago has sent no "
                  "stats (a Fast DDS 2.9 secure-discovery race; at most " + std::to_string(kMaxRejoins) +

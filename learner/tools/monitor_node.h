@@ -51,6 +51,7 @@ struct Options {
   double duration_s = 0.0;  // 0: until SIGINT/SIGTERM
   bool quiet = false;
   std::string http;  // --http [HOST:]PORT: the dashboard (learner/tools/dashboard.h); empty = off
+  std::string foxglove;  // --foxglove [HOST:]PORT: Foxglove WebSocket (learner/tools/foxglove_bridge.h); empty = off
   // A run member discovered this long ago whose stats never came: leave and rejoin the domain
   // (at most kMaxRejoins times). 0: never.
   double rejoin_after_s = 20.0;
