@@ -23,7 +23,7 @@ PACKAGES=(
   zlib1g-dev  # CRC-32 of MCAP recordings
   libboost-dev  # Boost.Beast: skyforge_monitor --foxglove (the Foxglove WebSocket server)
 )
-TEST_PACKAGES=(chromium curl slic3r prusa-slicer)
+TEST_PACKAGES=(chromium curl slic3r prusa-slicer python3-rosidl)  # python3-rosidl: dds_ros2 checks skyforge_msgs with ROS 2's parser
 
 install_packages() {
   local missing=() p

@@ -13,7 +13,8 @@
 set -euo pipefail
 dir="${1:-${SKYFORGE_NODE_TOOLS_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/skyforge/node-tools}}"
 packages=(@mcap/core@2.2.2 @foxglove/omgidl-parser@1.1.0 @foxglove/omgidl-serialization@1.0.3
-          @foxglove/ws-protocol@0.8.0 ws@8.23.4 @foxglove/ros2@1.0.8)
+          @foxglove/ws-protocol@0.8.0 ws@8.23.4 @foxglove/ros2@1.0.8
+          avl@1.5.3)  # @foxglove/rtps needs avl <1.6 (1.6.0 dropped the CommonJS default export it uses)
 
 command -v node >/dev/null || { echo "install_node_tools: node not found" >&2; exit 1; }
 command -v npm >/dev/null || { echo "install_node_tools: npm not found" >&2; exit 1; }

@@ -38,6 +38,10 @@
 # ws://127.0.0.1:PORT (default port 8765; only this machine unless HOST says otherwise). In
 # Foxglove: Open connection, Foxglove WebSocket, that URL (printed once it serves).
 #
+# --ros2: every process also publishes its topics under ROS 2's names (rt/skyforge/<topic>, type
+# skyforge_msgs::msg::dds_::<Type>_, the skyforge_msgs package generated in BUILD/idl/), so
+# ROS 2 tools on the same domain see /skyforge/<topic> (README "Look at a run").
+#
 # --record [TOPICS]: record the run to RUN_DIR/recording.mcap (skyforge_monitor --record, a
 # process of the run named recorder: MCAP, which Foxglove opens; README "Look at a run").
 # TOPICS: comma-separated topic names or 'all' (default: the stats topics, the stage and the
@@ -47,7 +51,7 @@
 #                    [--set SNIPPET]... [--profile skyforge_local|skyforge_udp_only] [--watch]
 #                    [--grace SECONDS] [--max-restarts N] [--restart-delay S] [--secure DIR] [--insecure]
 #                    [--resume | --overwrite] [--watchdog SECONDS] [--dashboard [PORT|HOST:PORT]]
-#                    [--foxglove [PORT|HOST:PORT]] [--record [TOPICS]]
+#                    [--foxglove [PORT|HOST:PORT]] [--record [TOPICS]] [--ros2]
 #
 # --secure DIR: DDS Security for every process (authentication, access control, encryption)
 # with the files deploy/security.sh made in DIR (docs/DEPLOY.md "Secure mode"); actor <id> uses
@@ -64,7 +68,7 @@ set -uo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${SKYFORGE_BIN:-$root/build/release}"
 config="" domain="${SKYFORGE_DOMAIN:-}" run_dir="" actors="" profile="skyforge_local" watch=0 grace=15 max_restarts=10
-secure="" resume=0 overwrite=0 restart_delay=0 insecure=0 watchdog=300 dashboard="" record="" foxglove=""
+secure="" resume=0 overwrite=0 restart_delay=0 insecure=0 watchdog=300 dashboard="" record="" foxglove="" ros2=0
 sets=()
 qos="${SKYFORGE_QOS_FILE:-$root/deploy/qos/skyforge_qos.xml}"
 
@@ -87,6 +91,7 @@ while [[ $# -gt 0 ]]; do
     --resume) resume=1; shift ;;
     --overwrite) overwrite=1; shift ;;
     --insecure) insecure=1; shift ;;
+    --ros2) ros2=1; shift ;;
     --restart-delay) restart_delay="${2:?}"; shift 2 ;;
     --watchdog) watchdog="${2:?}"; shift 2 ;;
     --dashboard)  # an optional value: a port, or host:port
@@ -148,6 +153,7 @@ for s in "${sets[@]}"; do common+=(--set "$s"); done
 resolved="$("$bin/learner/skyforge_train" "${common[@]:6}" --print-config 2>&1)" || { echo "$resolved" >&2; exit 2; }
 [[ -n "$secure" ]] && common+=(--security "$secure")  # after the slice above: skyforge_train has no DDS
 [[ $insecure -eq 1 ]] && common+=(--insecure)
+[[ $ros2 -eq 1 ]] && common+=(--ros2)
 n_actors=$(awk '/^distributed \{/{d=1} d && /num_actors:/{print $2; exit}' <<<"$resolved")
 n_actors="${n_actors:-2}"
 name=$(awk -F'"' '/^name:/{print $2; exit}' <<<"$resolved")
@@ -255,6 +261,7 @@ trap 'interrupted=1' INT TERM
 
 echo "skyforge: domain $domain, $n_actors actors, profile $profile, run dir $run_dir"
 [[ -n "$secure" ]] && echo "skyforge: secure mode (DDS Security), files in $secure"
+[[ $ros2 -eq 1 ]] && echo "skyforge: ROS 2 names on: /skyforge/<topic> on ROS_DOMAIN_ID=$domain (types: the skyforge_msgs package in $bin/idl/skyforge_msgs)"
 # The learner resumes from its newest checkpoint when there is one (a restart, or --resume).
 learner_resume() { compgen -G "$run_dir/checkpoints/learner_*.ckpt" >/dev/null && printf ' --resume %q' "$run_dir"; }
 if [[ $resume -eq 1 ]]; then

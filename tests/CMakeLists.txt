@@ -96,6 +96,9 @@ set_source_files_properties(${PROJECT_SOURCE_DIR}/learner/tools/foxglove_server.
 # A live run in Foxglove: --foxglove with the protocol's reference client (skips without npm's).
 add_test(NAME dds_foxglove COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dds/foxglove_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(dds_foxglove PROPERTIES TIMEOUT 180 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+# ROS 2 names and types (--ros2, the generated skyforge_msgs) with a ROS 2 participant from npm.
+add_test(NAME dds_ros2 COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dds/ros2_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(dds_ros2 PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
 # The dashboard's pure core (history tables, events, the JSON of /api/history and /api/state;
 # the JSON is checked with protobuf's parser).
 skyforge_test(dds_monitor_history SOURCES dds/monitor_history_test.cpp ${PROJECT_SOURCE_DIR}/learner/tools/monitor_history.cpp

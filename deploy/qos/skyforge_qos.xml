@@ -228,6 +228,37 @@
       </qos>
     </data_reader>
 
+    <!-- The ROS 2 mirrors (ros2 option: rt/skyforge/<topic>, common/dds/include/skyforge/dds/topics.h):
+         reliable and transient local, which every ROS 2 subscription matches (a volatile
+         writer would not match @foxglove/ros2's transient-local readers), keep last 10; the
+         latched topics keep the newest sample only, as their originals. Written only while a
+         reader is matched; KEEP_LAST never blocks the writer. -->
+    <data_writer profile_name="ros2_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos>
+      </topic>
+      <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_writer>
+    <data_writer profile_name="ros2_latched_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_writer>
     <data_writer profile_name="stats_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>

@@ -104,3 +104,26 @@ TEST(TopicJson, FieldListsMatchTheIdl) {
     EXPECT_EQ(listed, want) << "the field list of " << name << " differs from idl/skyforge.idl";
   });
 }
+
+// The ROS 2 mirrors' names (--ros2) and their type support: ROS 2's names, no key, and the
+// same bytes as the original type (a keyed one included).
+TEST(Ros2Mirror, NamesAndTypeSupport) {
+  EXPECT_EQ(skyforge::dds::ros2_topic("skyforge/learner_stats"), "rt/skyforge/learner_stats");
+  EXPECT_EQ(skyforge::dds::ros2_type("skyforge::msg::ActorStats"), "skyforge_msgs::msg::dds_::ActorStats_");
+  using PubSub = skyforge::msg::ActorStatsPubSubType;
+  skyforge::dds::Ros2Type<PubSub> mirror;
+  PubSub original;
+  EXPECT_EQ(std::string(mirror.getName()), "skyforge_msgs::msg::dds_::ActorStats_");
+  EXPECT_TRUE(original.m_isGetKeyDefined);
+  EXPECT_FALSE(mirror.m_isGetKeyDefined);
+  skyforge::msg::ActorStats s;
+  s.schema_version(skyforge::msg::TYPES_VERSION);
+  s.actor_id(7);
+  s.mean_return(-12.5);
+  eprosima::fastrtps::rtps::SerializedPayload_t a(original.getSerializedSizeProvider(&s)()),
+      b(mirror.getSerializedSizeProvider(&s)());
+  ASSERT_TRUE(original.serialize(&s, &a));
+  ASSERT_TRUE(mirror.serialize(&s, &b));
+  ASSERT_EQ(a.length, b.length);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(a.data), a.length), std::string(reinterpret_cast<const char*>(b.data), b.length));
+}

@@ -123,7 +123,7 @@ void apply_fastdds_log_level() {
 
 }  // namespace
 
-Participant::Participant(const DomainOptions& opt) {
+Participant::Participant(const DomainOptions& opt) : ros2_(opt.ros2) {
   apply_fastdds_log_level();
   if (opt.domain_id < 0 || opt.domain_id > 232)
     throw DdsError("DDS domain id must be in [0, 232], got " + std::to_string(opt.domain_id));

@@ -65,6 +65,9 @@ struct DomainOptions {
   std::string security_dir;
   std::string role;
   std::string identity;
+  // ROS 2 names too (--ros2): every TopicWriter also writes its samples, while a reader is
+  // matched, to rt/<topic> as type skyforge_msgs::msg::dds_::<Type>_ (topics.h).
+  bool ros2 = false;
 };
 
 // The roles deploy/security.sh makes identities and permissions for.
@@ -162,6 +165,8 @@ class Participant {
     counters_.emplace(name, counter);
     return t;
   }
+  // Whether this participant also writes the ROS 2 mirrors (DomainOptions::ros2).
+  bool ros2() const { return ros2_; }
   // The decode-failure counter of topic `name`'s type in this participant (after topic()).
   const DecodeCounter* decode_counter(const std::string& name) const {
     auto it = counters_.find(name);
@@ -174,6 +179,7 @@ class Participant {
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
   std::map<std::string, const DecodeCounter*> counters_;
+  bool ros2_ = false;
 };
 
 enum class WriteResult { kOk, kTimeout, kError };

@@ -65,9 +65,11 @@ struct ProcessOptions {
     return env && std::string(env) == "1";
   }();
 
+  bool ros2 = false;  // --ros2: also write every topic under ROS 2's names (topics.h)
   DomainOptions domain_options(const std::string& participant_name) const {
     DomainOptions o;
     o.domain_id = domain;
+    o.ros2 = ros2;
     o.profiles_file = qos_file;
     o.participant_profile = profile;
     o.name = participant_name;
@@ -90,6 +92,9 @@ inline void add_process_options(CLI::App& app, ProcessOptions& o) {
   app.add_option("--security", o.security_dir,
                  "Secure mode: DDS Security files made by deploy/security.sh (default: $SKYFORGE_SECURITY_DIR; "
                  "empty = off)");
+  app.add_flag("--ros2", o.ros2,
+               "Also publish every topic under ROS 2's names (rt/skyforge/<topic>, type "
+               "skyforge_msgs::msg::dds_::<Type>_; the skyforge_msgs package is generated in the build)");
   app.add_flag("--insecure", o.insecure,
                "Allow plain mode (no --security) on a participant profile that reaches other hosts");
 }
