@@ -33,6 +33,6 @@ target_include_directories(skyforge_config_proto PUBLIC ${PROTO_OUT})
 target_link_libraries(skyforge_config_proto PUBLIC protobuf::libprotobuf)
 
 skyforge_library(common
-  SOURCES src/checkpoint.cpp src/config.cpp src/flight_params.cpp src/csv.cpp src/log.cpp src/mcap.cpp src/parallel.cpp src/peer_binding.cpp src/stats.cpp src/nn/mlp.cpp src/nn/policy_check.cpp src/nn/optim.cpp src/nn/normalizer.cpp ${EMBED_DEFAULTS} ${EMBED_PAPER} ${EMBED_CF2} ${EMBED_PRINTER} ${EMBED_ARM_SKYFORGE} ${EMBED_ARM_PAPER} ${EMBED_FLIGHT_COMMAND}
-  DEPS skyforge_config_proto spdlog::spdlog Eigen3::Eigen Threads::Threads ZLIB::ZLIB)
+  SOURCES src/checkpoint.cpp src/config.cpp src/flight_params.cpp src/csv.cpp src/log.cpp src/parallel.cpp src/peer_binding.cpp src/stats.cpp src/nn/mlp.cpp src/nn/policy_check.cpp src/nn/optim.cpp src/nn/normalizer.cpp ${EMBED_DEFAULTS} ${EMBED_PAPER} ${EMBED_CF2} ${EMBED_PRINTER} ${EMBED_ARM_SKYFORGE} ${EMBED_ARM_PAPER} ${EMBED_FLIGHT_COMMAND}
+  DEPS skyforge_config_proto spdlog::spdlog Eigen3::Eigen Threads::Threads)
 add_subdirectory(dds)

@@ -138,7 +138,7 @@ for b in learner/skyforge_train learner/skyforge_eval; do
   [[ -x "$bin/$b" ]] || die "missing $bin/$b: build it (cmake --build build/release --target skyforge_train skyforge_eval) or set SKYFORGE_BIN"
 done
 if [[ $distributed -eq 1 ]]; then
-  for b in replay/skyforge_replay learner/skyforge_learner actor/skyforge_actor learner/skyforge_monitor; do
+  for b in replay/skyforge_replay learner/skyforge_learner actor/skyforge_actor monitor/skyforge_monitor; do
     [[ -x "$bin/$b" ]] || die "--distributed: missing $bin/$b (build the distributed system first)"
   done
 fi

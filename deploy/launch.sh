@@ -105,7 +105,7 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 
-for b in replay/skyforge_replay learner/skyforge_learner actor/skyforge_actor learner/skyforge_monitor learner/skyforge_train; do
+for b in replay/skyforge_replay learner/skyforge_learner actor/skyforge_actor monitor/skyforge_monitor learner/skyforge_train; do
   [[ -x "$bin/$b" ]] || die "missing $bin/$b: build first (deploy/build.sh) or set SKYFORGE_BIN"
 done
 [[ -z "$config" || -f "$config" ]] || die "config file '$config' not found"
@@ -280,12 +280,12 @@ fi
 for (( a = 0; a < n_actors; a++ )); do
   start "actor_$a" "$bin/actor/skyforge_actor" "${common[@]}" --actor-id "$a"
 done
-start monitor "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} \
+start monitor "$bin/monitor/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} \
   --csv-dir "$run_dir/monitor" --quiet ${dashboard:+--http "$dashboard"} ${foxglove:+--foxglove "$foxglove"}
 monitor_pid="${pids[-1]}"
 if [[ -n "$record" ]]; then
   record_topics=(); [[ "$record" != default ]] && record_topics=(--topics "$record")
-  start recorder "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" \
+  start recorder "$bin/monitor/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" \
     ${secure:+--security "$secure"} --record "$run_dir/recording.mcap" "${record_topics[@]}"
   echo "skyforge: recording to $run_dir/recording.mcap (MCAP: open it in Foxglove, or replay it with skyforge_monitor --replay)"
 fi
@@ -305,7 +305,7 @@ if [[ -n "$fox_url" ]]; then
 fi
 view_pid=""
 if [[ $watch -eq 1 ]]; then
-  "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} &
+  "$bin/monitor/skyforge_monitor" --domain "$domain" --qos "$qos" --profile "$profile" ${secure:+--security "$secure"} &
   view_pid=$!
 else
   tail -n +1 -F "$logs/learner.log" 2>/dev/null &

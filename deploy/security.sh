@@ -274,7 +274,7 @@ EOF
 } | write_signed "$out/governance"
 
 # Permissions per role: what each process publishes and subscribes (the TopicWriter and
-# TopicReader declarations in actor/, learner/, replay/ tools and learner/tools/monitor_main.cpp).
+# TopicReader declarations in actor/, learner/, replay/ tools and monitor/tools/monitor_main.cpp).
 # A process that declares an endpoint not listed here fails at start ("cannot create reader on
 # skyforge/X", Fast DDS: "topic not found in allow rule"): add it here with the endpoint.
 # Actors read learner_stats as the learner's heartbeat.

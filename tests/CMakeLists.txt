@@ -4,7 +4,6 @@ skyforge_test(common_rng SOURCES common/rng_test.cpp DEPS skyforge::common)
 skyforge_test(common_liveness SOURCES common/liveness_test.cpp DEPS skyforge::common)
 skyforge_test(common_stats SOURCES common/stats_test.cpp DEPS skyforge::common)
 skyforge_test(common_csv SOURCES common/csv_test.cpp DEPS skyforge::common)
-skyforge_test(common_mcap SOURCES common/mcap_test.cpp DEPS skyforge::common ZLIB::ZLIB)
 skyforge_test(common_shipped_configs SOURCES common/shipped_configs_test.cpp DEPS skyforge::common)
 skyforge_test(security_peer_binding SOURCES common/peer_binding_test.cpp DEPS skyforge::common)
 target_compile_definitions(common_shipped_configs PRIVATE SKYFORGE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/deploy/configs")
@@ -74,25 +73,18 @@ skyforge_test(dds_replay_server SOURCES dds/replay_server_test.cpp DEPS skyforge
 add_dependencies(dds_replay_server skyforge_replay)
 target_compile_definitions(dds_replay_server PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
                            SKYFORGE_REPLAY_BIN="$<TARGET_FILE:skyforge_replay>")
-# The monitor's pure core, compiled from its tools directory (it is part of that executable).
-skyforge_test(dds_monitor_state SOURCES dds/monitor_state_test.cpp ${PROJECT_SOURCE_DIR}/learner/tools/monitor_state.cpp
-              DEPS skyforge_idl_types)
-target_include_directories(dds_monitor_state PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools)
+# The monitor's library (monitor/): its pure state, the topic JSON, MCAP files, the Foxglove
+# messages and the dashboard's history, each linked from skyforge::monitor_core.
+skyforge_test(dds_monitor_state SOURCES dds/monitor_state_test.cpp DEPS skyforge::monitor_core)
 # skyforge_monitor --echo's JSON and field lists (pure, but the topic table needs the DDS layer).
-skyforge_test(dds_topic_json SOURCES dds/topic_json_test.cpp DEPS skyforge::dds)
-target_include_directories(dds_topic_json PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools)
+skyforge_test(dds_topic_json SOURCES dds/topic_json_test.cpp DEPS skyforge::monitor_core)
 target_compile_definitions(dds_topic_json PRIVATE SKYFORGE_IDL_FILE="${PROJECT_SOURCE_DIR}/idl/skyforge.idl")
 # --list/--echo/--record/--replay on a live run (deploy/launch.sh).
 add_test(NAME dds_topic_tools COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dds/topic_tools_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(dds_topic_tools PROPERTIES TIMEOUT 180 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
-# The Foxglove messages and frames (pure).
-find_package(Boost 1.74 REQUIRED)
-skyforge_test(dds_foxglove_scene SOURCES dds/foxglove_scene_test.cpp ${PROJECT_SOURCE_DIR}/learner/tools/foxglove_scene.cpp
-              ${PROJECT_SOURCE_DIR}/learner/tools/foxglove_server.cpp ${PROJECT_SOURCE_DIR}/learner/tools/listen_address.cpp
-              DEPS skyforge::dds Boost::headers)
-target_include_directories(dds_foxglove_scene PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools)
-set_source_files_properties(${PROJECT_SOURCE_DIR}/learner/tools/foxglove_server.cpp TARGET_DIRECTORY dds_foxglove_scene
-                            PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+# The Foxglove messages and frames (pure); MCAP's writer and reader.
+skyforge_test(dds_foxglove_scene SOURCES dds/foxglove_scene_test.cpp DEPS skyforge::monitor_core)
+skyforge_test(dds_mcap SOURCES dds/mcap_test.cpp DEPS skyforge::monitor_core ZLIB::ZLIB)
 # A live run in Foxglove: --foxglove with the protocol's reference client (skips without npm's).
 add_test(NAME dds_foxglove COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dds/foxglove_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(dds_foxglove PROPERTIES TIMEOUT 180 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
@@ -101,9 +93,7 @@ add_test(NAME dds_ros2 COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dds/ros2_test.sh ${PR
 set_tests_properties(dds_ros2 PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
 # The dashboard's pure core (history tables, events, the JSON of /api/history and /api/state;
 # the JSON is checked with protobuf's parser).
-skyforge_test(dds_monitor_history SOURCES dds/monitor_history_test.cpp ${PROJECT_SOURCE_DIR}/learner/tools/monitor_history.cpp
-              ${PROJECT_SOURCE_DIR}/learner/tools/monitor_state.cpp DEPS skyforge_idl_types protobuf::libprotobuf)
-target_include_directories(dds_monitor_history PRIVATE ${PROJECT_SOURCE_DIR}/learner/tools ${PROJECT_SOURCE_DIR}/common/include)
+skyforge_test(dds_monitor_history SOURCES dds/monitor_history_test.cpp DEPS skyforge::monitor_core protobuf::libprotobuf)
 skyforge_test(dds_monitor SOURCES dds/monitor_test.cpp DEPS skyforge::dds TIMEOUT 60)
 add_dependencies(dds_monitor skyforge_monitor)
 target_compile_definitions(dds_monitor PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml"
@@ -228,7 +218,7 @@ if(SKYFORGE_BUILD_BENCHMARKS)
   skyforge_benchmark(bench_dds SOURCES bench/bench_dds.cpp DEPS skyforge::dds Threads::Threads)
   target_compile_definitions(bench_dds PRIVATE SKYFORGE_QOS_FILE="${PROJECT_SOURCE_DIR}/deploy/qos/skyforge_qos.xml")
   skyforge_benchmark(bench_replay SOURCES bench/bench_replay.cpp DEPS skyforge::replay_core)
-  skyforge_benchmark(bench_mcap SOURCES bench/bench_mcap.cpp DEPS skyforge::common)
+  skyforge_benchmark(bench_mcap SOURCES bench/bench_mcap.cpp DEPS skyforge::monitor_core)
   skyforge_benchmark(bench_sim SOURCES bench/bench_sim.cpp bench/bench_sim_rotor.cpp bench/bench_sim_print.cpp DEPS skyforge::sim)
   target_compile_definitions(bench_sim PRIVATE SKYFORGE_PRINT_CONFIG="${PROJECT_SOURCE_DIR}/deploy/configs/print.pbtxt")
 endif()

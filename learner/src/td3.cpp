@@ -208,13 +208,6 @@ UpdateStats Td3::update(const replay::Batch& b, std::vector<double>* td_error) {
   return st;
 }
 
-std::vector<float> Td3::q_values(const replay::Batch& b) {
-  act_ = nn::ConstMatrixMap(b.action.data(), action_dim_, static_cast<Eigen::Index>(b.size));
-  build_critic_input(b.obs, act_, b.size, q_in_);
-  critics_[0].forward(q_in_, work_[0].ws);
-  return {work_[0].ws.output().data(), work_[0].ws.output().data() + work_[0].ws.output().size()};
-}
-
 config::AgentState Td3::save_state() const {
   config::AgentState s;
   s.set_algorithm(twin_ ? "TD3" : "DDPG");

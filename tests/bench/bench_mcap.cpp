@@ -1,4 +1,4 @@
-// bench_mcap: the MCAP writer and reader (common/include/skyforge/common/mcap.h), the cost of
+// bench_mcap: the MCAP writer and reader (monitor/include/skyforge/monitor/mcap.h), the cost of
 // `skyforge_monitor --record` and `--replay` per message, on tmpfs-like files (the page cache):
 // messages of the stats topics' size (~300 B) and of a transition batch's (~10 KB).
 #include <benchmark/benchmark.h>
@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <string>
 
-#include "skyforge/common/mcap.h"
+#include "skyforge/monitor/mcap.h"
 
 namespace {
 

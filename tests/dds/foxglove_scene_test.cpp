@@ -1,4 +1,4 @@
-// dds_foxglove_scene: the monitor's Foxglove messages (learner/tools/foxglove_scene.h and the
+// dds_foxglove_scene: the monitor's Foxglove messages (monitor/include/skyforge/monitor/foxglove_scene.h and the
 // protocol frames of foxglove_server.h) parse as JSON with the fields Foxglove's schemas name:
 // a print's design, bead (one colour per vertex, green on the reference, red at 10 mm) and lost
 // material; a flight's path and its targets once each; the numbers channels; the messageData
@@ -7,7 +7,7 @@
 #include <google/protobuf/util/json_util.h>
 #include <gtest/gtest.h>
 
-#include "foxglove_scene.h"
+#include "skyforge/monitor/foxglove_scene.h"
 
 namespace skyforge::monitor {
 namespace {

@@ -15,7 +15,7 @@ here="$(dirname "${BASH_SOURCE[0]}")"
 source "$here/../e2e/run_lib.sh"
 source "$here/../e2e/node_tools_lib.sh"
 setup_run 43
-mon="$bin/learner/skyforge_monitor"
+mon="$bin/monitor/skyforge_monitor"
 qos=(--qos "$src/deploy/qos/skyforge_qos.xml")
 port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 

@@ -1,4 +1,4 @@
-// The dashboard's pure core (learner/tools/monitor_history.h), driven with explicit times: a
+// The dashboard's pure core (monitor/include/skyforge/monitor/monitor_history.h), driven with explicit times: a
 // table keeps every sample up to its capacity, then halves its resolution (evenly spaced rows from
 // the run's first sample, the newest sample always reported); the history tells stage changes,
 // restarts and the run's env steps; /api/history and /api/state are valid JSON (parsed here
@@ -9,7 +9,7 @@
 
 #include <cmath>
 
-#include "monitor_history.h"
+#include "skyforge/monitor/monitor_history.h"
 
 namespace skyforge::monitor {
 namespace {

@@ -1,10 +1,10 @@
-// The monitor's pure core (learner/tools/monitor_state.h), driven with explicit times: samples
+// The monitor's pure core (monitor/include/skyforge/monitor/monitor_state.h), driven with explicit times: samples
 // of another schema version are rejected and counted without replacing what is known, the
 // latest sample per actor is kept, a foreign-writer warning fires once per rise of the count,
 // the view marks a process silent for more than 3 s as STALE, one CSV column per field.
 #include <gtest/gtest.h>
 
-#include "monitor_state.h"
+#include "skyforge/monitor/monitor_state.h"
 
 namespace skyforge::monitor {
 namespace {

@@ -22,7 +22,7 @@ source "$here/../e2e/run_lib.sh"
 source "$here/../e2e/node_tools_lib.sh"
 setup_run 47
 msgs="$bin/idl/skyforge_msgs"
-mon="$bin/learner/skyforge_monitor"
+mon="$bin/monitor/skyforge_monitor"
 qos=(--qos "$src/deploy/qos/skyforge_qos.xml")
 skipped=""
 [[ -f "$msgs/package.xml" && -f "$msgs/CMakeLists.txt" && -f "$msgs/msg/LearnerStats.msg" ]] || fail "no generated skyforge_msgs in $msgs"

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Writes the samples of an (uncompressed) MCAP recording as a SKYREC01 file, the recording
-format of Skyforge before MCAP (learner/tools/recording.h), so that dds_topic_tools can check
+format of Skyforge before MCAP (monitor/include/skyforge/monitor/recording.h), so that dds_topic_tools can check
 that --replay still reads it. A test helper, written from the two formats' definitions.
   skyrec01_from_mcap.py IN.mcap OUT.bin TYPES_VERSION"""
 import struct

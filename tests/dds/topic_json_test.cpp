@@ -1,7 +1,7 @@
-// skyforge_monitor --echo's JSON (learner/tools/topic_fields.h): every field of every type,
+// skyforge_monitor --echo's JSON (monitor/include/skyforge/monitor/topic_fields.h): every field of every type,
 // strings escaped, non-finite numbers as null, 64-bit integers exact, long arrays summarised
 // unless --full. Parsed back with a strict reader so a malformed line cannot pass.
-#include "topic_fields.h"
+#include "skyforge/monitor/topic_fields.h"
 
 #include <gtest/gtest.h>
 

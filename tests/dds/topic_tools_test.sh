@@ -14,7 +14,7 @@ set -uo pipefail
 bin="$1" src="$2"
 source "$(dirname "${BASH_SOURCE[0]}")/../e2e/run_lib.sh"
 setup_run 37
-mon="$bin/learner/skyforge_monitor"
+mon="$bin/monitor/skyforge_monitor"
 qos=(--qos "$src/deploy/qos/skyforge_qos.xml")
 json_ok() {  # every line of $1 parses as JSON with the envelope keys
   /usr/bin/python3 - "$1" <<'PY'

@@ -142,7 +142,7 @@ left=$(chrome_left)
 
 # Refusals, exit status 2: the port in use (the monitor; the launcher before it starts anything),
 # a malformed address.
-"$bin/learner/skyforge_monitor" --domain "$domain" --http "127.0.0.1:$port" --duration 1 > "$tmp/busy.log" 2>&1
+"$bin/monitor/skyforge_monitor" --domain "$domain" --http "127.0.0.1:$port" --duration 1 > "$tmp/busy.log" 2>&1
 rc=$?
 [[ $rc -eq 2 ]] && grep -q "Address already in use" "$tmp/busy.log" || fail "monitor on a port in use: exit $rc, $(cat "$tmp/busy.log")"
 SKYFORGE_BIN="$bin" "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pbtxt" --domain "$domain" \
@@ -150,7 +150,7 @@ SKYFORGE_BIN="$bin" "$src/deploy/launch.sh" -c "$src/deploy/configs/td3_small.pb
 rc=$?
 [[ $rc -eq 2 ]] && grep -q "already in use" "$tmp/busy_launch.log" && [[ ! -d "$tmp/run2" ]] ||
   fail "launch.sh --dashboard on a port in use: exit $rc, $(cat "$tmp/busy_launch.log")"
-"$bin/learner/skyforge_monitor" --http "localhost:http" --duration 1 > "$tmp/bad.log" 2>&1
+"$bin/monitor/skyforge_monitor" --http "localhost:http" --duration 1 > "$tmp/bad.log" 2>&1
 rc=$?
 [[ $rc -eq 2 ]] && grep -q "expected \[HOST:\]PORT" "$tmp/bad.log" || fail "--http localhost:http: exit $rc, $(cat "$tmp/bad.log")"
 

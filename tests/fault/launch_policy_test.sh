@@ -22,7 +22,7 @@ setup_run 11
 fake_bin() {
   local d="$1" b
   mkdir -p "$d"/{replay,learner,actor}
-  for b in replay/skyforge_replay learner/skyforge_learner learner/skyforge_train actor/skyforge_actor learner/skyforge_monitor; do
+  for b in replay/skyforge_replay learner/skyforge_learner learner/skyforge_train actor/skyforge_actor monitor/skyforge_monitor; do
     ln -s "$bin/$b" "$d/$b"
   done
 }

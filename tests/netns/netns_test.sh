@@ -23,7 +23,7 @@ command -v ip >/dev/null 2>&1 || skip "no 'ip' command (iproute2): cannot create
 [[ $(id -u) -eq 0 ]] || skip "not root: creating network namespaces needs CAP_NET_ADMIN"
 command -v fast-discovery-server >/dev/null 2>&1 || command -v fastdds >/dev/null 2>&1 ||
   skip "no Fast DDS discovery server (apt-get install fastdds-tools)"
-for b in replay/skyforge_replay learner/skyforge_learner actor/skyforge_actor learner/skyforge_monitor; do
+for b in replay/skyforge_replay learner/skyforge_learner actor/skyforge_actor monitor/skyforge_monitor; do
   [[ -x "$bin/$b" ]] || { echo "FAIL: missing $bin/$b (build it first)"; exit 1; }
 done
 
@@ -137,7 +137,7 @@ b_env=(env -u ROS_DISCOVERY_SERVER)
 start replay "$ns_a" "${a_env[@]}" "$bin/replay/skyforge_replay" "${cfg[@]}" --qos "$qos_a" --profile skyforge_lan --insecure
 start learner "$ns_a" "${a_env[@]}" "$bin/learner/skyforge_learner" "${cfg[@]}" --qos "$qos_a" --profile skyforge_lan --insecure --run-dir "$run"
 t0=$(now_ms)
-start monitor "$ns_b" "${b_env[@]}" "$bin/learner/skyforge_monitor" --domain "$domain" --qos "$qos_b" --profile skyforge_ds_client \
+start monitor "$ns_b" "${b_env[@]}" "$bin/monitor/skyforge_monitor" --domain "$domain" --qos "$qos_b" --profile skyforge_ds_client \
   --csv-dir "$run/monitor" --quiet
 for a in 0 1; do
   start "actor_$a" "$ns_b" "${b_env[@]}" "$bin/actor/skyforge_actor" "${cfg[@]}" --qos "$qos_b" --profile skyforge_ds_client --insecure --actor-id "$a"

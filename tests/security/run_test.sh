@@ -60,7 +60,7 @@ done
 [[ $n_all -eq 5 && $n_secure -eq 5 ]] || fail "$n_secure of $n_all processes (expected 5) run with --security $sec"
 # A monitor without security on the same domain gets no stats at all. (It does list the
 # participants: DDS Security sends the participant announcement, SPDP, in the clear.)
-"$bin/learner/skyforge_monitor" --domain "$domain" --qos "$src/deploy/qos/skyforge_qos.xml" --duration 4 --quiet \
+"$bin/monitor/skyforge_monitor" --domain "$domain" --qos "$src/deploy/qos/skyforge_qos.xml" --duration 4 --quiet \
   --security "" > "$tmp/plain_monitor.log" 2>&1 || fail "plain monitor failed: $(cat "$tmp/plain_monitor.log")"
 plain=$(grep -o "monitor: participants=.*" "$tmp/plain_monitor.log")
 [[ "$plain" =~ actors=0\ replay=no\ learner=no\ rejected=0 ]] || fail "a monitor without security got stats of the secure run: $plain"

@@ -70,8 +70,6 @@ class Td3 {
   int num_critics() const { return static_cast<int>(critics_.size()); }
   const nn::Mlp& critic(int i) const { return critics_[static_cast<std::size_t>(i)]; }
   const nn::Mlp& critic_target(int i) const { return critic_targets_[static_cast<std::size_t>(i)]; }
-  // Q_1(s, a) for a normalised batch (diagnostics and tests).
-  std::vector<float> q_values(const replay::Batch& batch);
 
   // Checkpoints: networks, targets, optimizer moments, the smoothing RNG and the counters.
   // restore_state() checks the algorithm and every size against this agent's config and
