@@ -11,20 +11,30 @@ add_custom_command(
   COMMAND ${FASTDDSGEN} -replace -d ${GEN_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/skyforge.idl
   DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/skyforge.idl
   COMMENT "fastddsgen skyforge.idl")
+# The field table of every type (for_each_field), generated from the same IDL: what the
+# monitor's JSON, CSVs and dashboard list (idl/gen_fields.py, idl/idl_subset.py).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_custom_command(
+  OUTPUT ${GEN_DIR}/skyforge_fields.h
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/gen_fields.py ${CMAKE_CURRENT_SOURCE_DIR}/skyforge.idl
+          ${GEN_DIR}/skyforge_fields.h
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/skyforge.idl ${CMAKE_CURRENT_SOURCE_DIR}/gen_fields.py
+          ${CMAKE_CURRENT_SOURCE_DIR}/idl_subset.py
+  COMMENT "gen_fields.py skyforge.idl")
 # Generated code: not ours, so outside -Werror.
-add_library(skyforge_idl_types STATIC ${GEN_SRCS})
+add_library(skyforge_idl_types STATIC ${GEN_SRCS} ${GEN_DIR}/skyforge_fields.h)
 target_include_directories(skyforge_idl_types SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(skyforge_idl_types PUBLIC fastrtps fastcdr)
 
 # The ROS 2 message package skyforge_msgs, generated from the same IDL (gen_ros2_msgs.py) into
 # BUILD/idl/skyforge_msgs: copy it into a ROS 2 workspace's src/ and colcon build it to decode
 # the rt/skyforge/* mirrors that --ros2 writes (README "Look at a run").
-find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(ROS2_MSGS_DIR ${CMAKE_CURRENT_BINARY_DIR}/skyforge_msgs)
 add_custom_command(
   OUTPUT ${ROS2_MSGS_DIR}/package.xml
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/gen_ros2_msgs.py ${CMAKE_CURRENT_SOURCE_DIR}/skyforge.idl
           ${ROS2_MSGS_DIR} ${PROJECT_VERSION}
   DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/skyforge.idl ${CMAKE_CURRENT_SOURCE_DIR}/gen_ros2_msgs.py
+          ${CMAKE_CURRENT_SOURCE_DIR}/idl_subset.py
   COMMENT "gen_ros2_msgs.py skyforge.idl -> skyforge_msgs")
 add_custom_target(skyforge_msgs ALL DEPENDS ${ROS2_MSGS_DIR}/package.xml)

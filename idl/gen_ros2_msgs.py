@@ -6,71 +6,13 @@ with colcon and `ros2 topic echo /skyforge/<topic>` can decode the mirrors that 
 
 For these final, flat types Fast DDS's CDR is ROS 2's CDR field for field, so the mirrors carry
 the same bytes; a key (@key) has no ROS 2 counterpart and is left out of the type (the mirror
-types are unkeyed). The subset of IDL parsed is what skyforge.idl uses: modules, structs,
-constants, fields of the types below, sequence<T>, string, // comments; anything else is an
-error naming the line, so a new IDL construct cannot be mistranslated silently.
+types are unkeyed). The IDL is read by idl_subset.py, which refuses what it cannot translate.
   gen_ros2_msgs.py IDL OUT_DIR [VERSION]"""
 import os
-import re
 import sys
 
-TYPES = {
-    "boolean": "bool", "octet": "uint8", "char": "char",
-    "short": "int16", "unsigned short": "uint16",
-    "long": "int32", "unsigned long": "uint32",
-    "long long": "int64", "unsigned long long": "uint64",
-    "float": "float32", "double": "float64", "string": "string",
-}
-TYPE_RE = "|".join(sorted((re.escape(t) for t in TYPES), key=len, reverse=True))
-FIELD = re.compile(rf"^(@key\s+)?(sequence<\s*({TYPE_RE})\s*>|{TYPE_RE})\s+([a-z][a-z0-9_]*)\s*;\s*(//\s?(.*))?$")
-CONST = re.compile(rf"^const\s+({TYPE_RE})\s+([A-Z][A-Z0-9_]*)\s*=\s*([^;]+);\s*(//\s?(.*))?$")
-
-
-def fail(path, n, msg):
-    sys.exit(f"gen_ros2_msgs: {path}:{n}: {msg}")
-
-
-def parse(path):
-    """[(struct name, [fields]), ...] and [constants]; a field is (ros type, name, comment lines,
-    trailing comment); comments above a field or struct are kept."""
-    structs, consts, pending = [], [], []
-    current = None
-    for n, raw in enumerate(open(path, encoding="utf-8"), 1):
-        line = raw.strip()
-        if not line:
-            pending = [] if current is None else pending
-            continue
-        if line.startswith("//"):
-            pending.append(line[2:].strip())
-            continue
-        if re.match(r"^module\s+\w+\s*\{$", line) or line == "};" and current is None:
-            pending = []
-            continue
-        m = re.match(r"^struct\s+([A-Z][A-Za-z0-9]*)\s*\{$", line)
-        if m:
-            current = (m.group(1), pending, [])
-            pending = []
-            continue
-        if line == "};":
-            structs.append(current)
-            current = None
-            continue
-        m = CONST.match(line)
-        if m and current is None:
-            consts.append((TYPES[m.group(1)], m.group(2), m.group(3).strip(), m.group(5) or ""))
-            pending = []
-            continue
-        m = FIELD.match(line)
-        if m and current is not None:
-            base = m.group(3) or m.group(2)
-            ros = TYPES[base] + ("[]" if m.group(3) else "")
-            current[2].append((ros, m.group(4), pending, m.group(6) or "", bool(m.group(1))))
-            pending = []
-            continue
-        fail(path, n, f"not in the IDL subset this generator translates: {line}")
-    if current is not None:
-        fail(path, n, f"struct {current[0]} is not closed")
-    return structs, consts
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from idl_subset import parse  # noqa: E402  (the IDL subset parser both generators share)
 
 
 def msg_text(name, doc, fields, consts):

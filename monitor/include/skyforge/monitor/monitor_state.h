@@ -1,5 +1,5 @@
 // The monitor's pure core: what it knows about a run (latest stats per process, participants,
-// rejected samples), the field list of each stats message (CSV columns and rows), the warning
+// rejected samples), the field list of each message (CSV columns and rows), the warning
 // rule for foreign writers, and the terminal view. No DDS, no clock of its own: every call is
 // given the time, so tests drive it directly (tests/dds/monitor_state_test.cpp).
 #pragma once
@@ -10,9 +10,11 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "skyforge/idl/skyforge.h"
+#include "skyforge/idl/skyforge_fields.h"
 
 namespace skyforge::monitor {
 
@@ -21,87 +23,13 @@ using Clock = std::chrono::steady_clock;
 // A process whose latest stats are older than this is shown as stale (terminal view, dashboard).
 inline constexpr double kStaleAfterS = 3.0;
 
-// ---- message fields, one list per type: CSV header, CSV rows (f(name, value) per field) ----
+// ---- message fields: CSV header, CSV rows (f(name, value) per field) ----
 
-template <class F>
-void fields(const msg::ActorStats& s, F&& f) {
-  f("schema_version", s.schema_version());
-  f("actor_id", s.actor_id());
-  f("instance", s.instance());  // random per actor process start
-  f("steps_per_second", s.steps_per_second());
-  f("env_steps", s.env_steps());
-  f("episodes", s.episodes());
-  f("mean_return", s.mean_return());
-  f("success_rate", s.success_rate());
-  f("policy_version", s.policy_version());
-  f("stage", s.stage());
-  f("num_envs", s.num_envs());
-  f("weights_received", s.weights_received());
-  f("weights_rejected", s.weights_rejected());
-  f("weights_latency_p50_ms", s.weights_latency_p50_ms());
-  f("weights_latency_p99_ms", s.weights_latency_p99_ms());
-  f("weights_latency_max_ms", s.weights_latency_max_ms());
-  f("flow_wait_fraction", s.flow_wait_fraction());
-  f("uptime_s", s.uptime_s());
-  f("foreign_writers", s.foreign_writers());
-  f("foreign_messages", s.foreign_messages());
-  f("resent_batches", s.resent_batches());
-  f("retained_batches", s.retained_batches());
-  f("unprotected_batches", s.unprotected_batches());
-}
-
-template <class F>
-void fields(const msg::ReplayStats& s, F&& f) {
-  f("schema_version", s.schema_version());
-  f("size", s.size());
-  f("inserted", s.inserted());
-  f("sampled", s.sampled());
-  f("insert_rate", s.insert_rate());
-  f("sample_rate", s.sample_rate());
-  f("rejected", s.rejected());
-  f("insert_waits", s.insert_waits());
-  f("sample_waits", s.sample_waits());
-  f("episodes", s.episodes());
-  f("updates_scheduled", s.updates_scheduled());
-  f("updates_served", s.updates_served());
-  f("accepting", s.accepting());
-  f("actors", s.actors());
-  f("policy_lag_mean", s.policy_lag_mean());
-  f("policy_lag_p50", s.policy_lag_p50());
-  f("policy_lag_p99", s.policy_lag_p99());
-  f("policy_lag_max", s.policy_lag_max());
-  f("uptime_s", s.uptime_s());
-  f("foreign_writers", s.foreign_writers());
-  f("foreign_messages", s.foreign_messages());
-  f("refused", s.refused());
-  f("stale_priorities", s.stale_priorities());
-  f("capped_batches", s.capped_batches());
-  f("duplicate_batches", s.duplicate_batches());
-  f("lost_batches", s.lost_batches());
-}
-
-template <class F>
-void fields(const msg::LearnerStats& s, F&& f) {
-  f("schema_version", s.schema_version());
-  f("updates", s.updates());
-  f("updates_per_second", s.updates_per_second());
-  f("critic_loss", s.critic_loss());
-  f("actor_loss", s.actor_loss());
-  f("mean_q", s.mean_q());
-  f("policy_version", s.policy_version());
-  f("mean_policy_lag", s.mean_policy_lag());
-  f("max_policy_lag", s.max_policy_lag());
-  f("stage", s.stage());
-  f("env_steps", s.env_steps());
-  f("episodes", s.episodes());
-  f("recent_return", s.recent_return());
-  f("recent_success", s.recent_success());
-  f("recent_error", s.recent_error());
-  f("samples_per_second", s.samples_per_second());
-  f("wait_fraction", s.wait_fraction());
-  f("uptime_s", s.uptime_s());
-  f("actors_alive", s.actors_alive());
-  f("actors_silent", s.actors_silent());
+// Every field of a message, in the IDL's order with its names: the table generated from
+// idl/skyforge.idl (skyforge/idl/skyforge_fields.h), for every type.
+template <class T, class F>
+void fields(const T& s, F&& f) {
+  msg::for_each_field(s, std::forward<F>(f));
 }
 
 template <class T>
