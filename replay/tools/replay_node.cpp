@@ -1,9 +1,6 @@
 #include "replay_node.h"
 
-#include <google/protobuf/io/coded_stream.h>
-#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 #include <google/protobuf/text_format.h>
-#include <google/protobuf/wire_format_lite.h>
 #include <spdlog/spdlog.h>
 
 #include <malloc.h>
@@ -14,6 +11,7 @@
 
 #include "skyforge/common/stats.h"
 #include "skyforge/common/config.h"
+#include "skyforge/replay/snapshot_file.h"
 #include "skyforge/replay/wire.h"
 #include "skyforge/sim/env.h"
 
@@ -51,84 +49,6 @@ void check_snapshot_config(const config::ReplaySnapshot& snap, const config::Exp
   } catch (const ConfigMismatch& e) {
     throw ConfigMismatch(path + ": " + e.what() + " (or start the replay with --fresh to discard its snapshots)");
   }
-}
-
-// Streamed snapshots are read in two passes over the file (SealedFileReader), so that a reload
-// never holds the transitions twice: pass 1 takes every field but the chunks (the snapshot,
-// its `replay` holding the header only; a flat snapshot of before 2026-12-18 keeps its arrays
-// there), pass 2 hands each ReplayChunk, in order, to the buffer.
-using google::protobuf::internal::WireFormatLite;
-using google::protobuf::io::CodedInputStream;
-constexpr std::uint32_t kReplayTag = (2 << 3) | 2;  // ReplaySnapshot.replay
-constexpr std::uint32_t kChunkTag = (18 << 3) | 2;  // ReplayState.chunks
-
-// Walks the fields at the stream's current level: each length-delimited field `wanted` is
-// handed to `inside()` with the stream limited to it; any other field is copied to `others`
-// (nullptr: skipped).
-template <class Inside>
-bool for_each_field(CodedInputStream& in, std::uint32_t wanted, google::protobuf::io::CodedOutputStream* others,
-                    Inside&& inside) {
-  for (std::uint32_t tag; (tag = in.ReadTag()) != 0;) {
-    if (tag != wanted) {
-      if (!(others ? WireFormatLite::SkipField(&in, tag, others) : WireFormatLite::SkipField(&in, tag))) return false;
-      continue;
-    }
-    std::uint32_t len = 0;
-    if (!in.ReadVarint32(&len)) return false;
-    const auto limit = in.PushLimit(static_cast<int>(len));
-    if (!inside() || in.BytesUntilLimit() != 0) return false;  // (inside read it all)
-    in.PopLimit(limit);
-  }
-  return true;
-}
-
-bool read_snapshot_small(CodedInputStream& in, config::ReplaySnapshot& small) {
-  std::string rest, head;
-  {
-    google::protobuf::io::StringOutputStream rest_s(&rest), head_s(&head);
-    google::protobuf::io::CodedOutputStream rest_out(&rest_s), head_out(&head_s);
-    const bool ok = for_each_field(in, kReplayTag, &rest_out, [&] {
-      return for_each_field(in, kChunkTag, &head_out, [&] { return in.Skip(in.BytesUntilLimit()); });
-    });
-    if (!ok) return false;
-  }
-  config::ReplayState header;
-  if (!small.ParseFromString(rest) || !header.ParseFromString(head)) return false;
-  *small.mutable_replay() = std::move(header);
-  return true;
-}
-
-template <class Take>
-bool read_snapshot_chunks(CodedInputStream& in, Take&& take) {
-  config::ReplayChunk chunk;  // reused: one chunk in memory at a time
-  return for_each_field(in, kReplayTag, nullptr, [&] {
-    return for_each_field(in, kChunkTag, nullptr, [&] {
-      chunk.Clear();
-      if (!chunk.MergePartialFromCodedStream(&in)) return false;
-      take(chunk);
-      return true;
-    });
-  });
-}
-
-// Reloads one snapshot file into `buffer` (streamed, or flat as written before 2026-12-18) and
-// returns its other fields; CheckpointError (ConfigMismatch for another config) if it cannot.
-config::ReplaySnapshot reload_snapshot(const std::string& path, const config::Experiment& cfg,
-                                       replay::ReplayBuffer& buffer) {
-  const SealedFileReader file(path, "replay");
-  config::ReplaySnapshot snap;
-  file.payload([&](CodedInputStream& in) { return read_snapshot_small(in, snap); });
-  check_snapshot_config(snap, cfg, path);
-  if (snap.replay().obs_size() > 0) {
-    buffer.restore_state(snap.replay());  // flat
-  } else {
-    buffer.restore_begin(snap.replay());
-    file.payload([&](CodedInputStream& in) {
-      return read_snapshot_chunks(in, [&](const config::ReplayChunk& c) { buffer.restore_chunk(c); });
-    });
-    buffer.restore_end();
-  }
-  return snap;
 }
 
 replay::ReplayConfig replay_config_of(const config::Experiment& cfg) {
@@ -318,7 +238,9 @@ std::unique_ptr<CheckpointRotation> ReplayNode::open_snapshots() {
     config::ReplaySnapshot snap;
     try {
       const auto t_load = clock_type::now();
-      snap = reload_snapshot(it->second, cfg_, buffer_);
+      snap = replay::read_snapshot_file(it->second, buffer_, [&](const config::ReplaySnapshot& got) {
+        check_snapshot_config(got, cfg_, it->second);
+      });
       sh_.schedule.restore_state(snap.schedule());
       load_normalizer(snap.normalizer(), sh_.normalizer, "replay normalizer");
       sh_.served = snap.served_updates();
@@ -404,42 +326,14 @@ ReplayNode::Snapshot ReplayNode::take_snapshot() {
   return {snap, positions};
 }
 
-// Streams the snapshot to disk (SealedFileWriter): the small fields, then the buffer's header
+// Streams the snapshot to disk (replay/snapshot_file.h): the small fields, then the buffer's header
 // and its transitions as ReplayChunks of kSnapshotChunkSlots slots, each copied under the
 // buffer's lock and written before the next is copied. Peak memory: the buffer plus one chunk.
 void ReplayNode::write_snapshot(const Snapshot& s) {
-  constexpr std::uint64_t kSnapshotChunkSlots = 8192;
   const auto t_w = clock_type::now();
-  const config::ReplayState& head = s.first->replay();
-  const std::string path = snapshots_->path(head.inserted());
-  config::ReplaySnapshot rest = *s.first;
-  rest.clear_replay();
-  const std::string rest_bytes = rest.SerializeAsString(), head_bytes = head.SerializeAsString();
-  const std::uint64_t n = head.size();
-  std::uint64_t replay_size = head_bytes.size();
-  for (std::uint64_t first = 0; first < n; first += kSnapshotChunkSlots) {
-    const std::uint64_t c = buffer_.chunk_byte_size(first, std::min(kSnapshotChunkSlots, n - first));
-    replay_size += length_delimited_key(18, c).size() + c;
-  }
-  const std::string replay_key = length_delimited_key(2, replay_size);
-  SealedFileWriter out(path, "replay", rest_bytes.size() + replay_key.size() + replay_size);
-  out.write(rest_bytes);
-  out.write(replay_key);
-  out.write(head_bytes);
-  config::ReplayChunk chunk;  // reused: its arrays keep their capacity
-  std::string bytes;
-  for (std::uint64_t first = 0; first < n; first += kSnapshotChunkSlots) {
-    const std::uint64_t count = std::min(kSnapshotChunkSlots, n - first);
-    buffer_.save_chunk(first, count, chunk);
-    bytes.clear();
-    chunk.AppendToString(&bytes);
-    if (bytes.size() != buffer_.chunk_byte_size(first, count))
-      throw CheckpointError("replay snapshot: a chunk of " + std::to_string(bytes.size()) + " bytes, " +
-                            std::to_string(buffer_.chunk_byte_size(first, count)) + " expected");
-    out.write(length_delimited_key(18, bytes.size()));
-    out.write(bytes);
-  }
-  out.commit();
+  const std::uint64_t n = s.first->replay().size();
+  const std::string path = snapshots_->path(s.first->replay().inserted());
+  replay::write_snapshot_file(path, *s.first, buffer_);
   snapshots_->prune();
   {
     std::lock_guard<std::mutex> lock(durable_mu_);

@@ -21,7 +21,7 @@ setup_run 11
 # fake_bin DIR: links to every real binary.
 fake_bin() {
   local d="$1" b
-  mkdir -p "$d"/{replay,learner,actor}
+  mkdir -p "$d"/{replay,learner,actor,monitor}
   for b in replay/skyforge_replay learner/skyforge_learner learner/skyforge_train actor/skyforge_actor monitor/skyforge_monitor; do
     ln -s "$bin/$b" "$d/$b"
   done

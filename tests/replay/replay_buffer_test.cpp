@@ -6,6 +6,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -13,6 +15,7 @@
 
 #include "skyforge/common/checkpoint.h"
 #include "skyforge/replay/replay.h"
+#include "skyforge/replay/snapshot_file.h"
 
 namespace skyforge::replay {
 namespace {
@@ -579,6 +582,47 @@ TEST(ReplaySnapshot, ChunksRestoreTheSameStateAsTheFlatArrays) {
     ASSERT_EQ(from_flat.sample(32, r2, b2, 0ms), Status::kOk);
     EXPECT_EQ(checked_ids(b1), checked_ids(b2));
   }
+}
+
+// The snapshot file (replay/snapshot_file.h): written from the live buffer in chunks and read
+// back in two passes, it restores the same state, with the small fields kept; `check` runs
+// before the buffer is touched, and a refusal there leaves it as it was; a damaged file is a
+// CheckpointError.
+TEST(ReplaySnapshot, FileRoundTripsInChunks) {
+  auto cfg = small_config(50, true);
+  ReplayBuffer a(cfg);
+  ASSERT_EQ(insert_ids(a, 0, 73), Status::kOk);
+  config::ReplaySnapshot snap;
+  snap.set_config("replay { capacity: 50 }");
+  snap.set_served_updates(1234);
+  *snap.mutable_replay() = a.save_header();
+  const std::string path = (std::filesystem::temp_directory_path() / ("replay_snap_" + std::to_string(::getpid()))).string();
+  write_snapshot_file(path, snap, a, 16);  // 4 chunks of <= 16 slots
+  ReplayBuffer b(cfg);
+  int checked = 0;
+  const auto got = read_snapshot_file(path, b, [&](const config::ReplaySnapshot& s) {
+    ++checked;
+    EXPECT_EQ(s.config(), "replay { capacity: 50 }");
+    EXPECT_EQ(b.stats().inserted, 0u);  // not touched yet
+  });
+  EXPECT_EQ(checked, 1);
+  EXPECT_EQ(got.served_updates(), 1234u);
+  EXPECT_EQ(got.replay().chunks_size(), 0);
+  EXPECT_EQ(b.save_state().SerializeAsString(), a.save_state().SerializeAsString());
+
+  ReplayBuffer c(cfg);
+  ASSERT_EQ(insert_ids(c, 500, 3), Status::kOk);
+  EXPECT_THROW(read_snapshot_file(path, c, [](const config::ReplaySnapshot&) { throw CheckpointError("refused"); }),
+               CheckpointError);
+  EXPECT_EQ(c.stats().inserted, 3u);  // refused before the buffer was touched
+  {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(200);
+    f.put('\x7f');
+  }
+  ReplayBuffer d(cfg);
+  EXPECT_THROW(read_snapshot_file(path, d, [](const config::ReplaySnapshot&) {}), CheckpointError);
+  std::filesystem::remove(path);
 }
 
 // Inserts go on between the header and the chunks: a slot overwritten meanwhile is saved with
