@@ -7,6 +7,7 @@
 #include "skyforge/actor/snapshot.h"
 #include "skyforge/common/checkpoint.h"
 #include "skyforge/common/config.h"
+#include "skyforge/learner/update_step.h"
 
 namespace skyforge::learner {
 namespace {
@@ -99,13 +100,9 @@ std::uint64_t Trainer::run_updates(std::uint64_t n) {
   std::uint64_t done = 0;
   for (; done < n; ++done) {
     if (replay_.sample(cfg_.agent().batch_size(), sample_rng_, batch_, kNoWait) != replay::Status::kOk) break;
-    mirror_.apply(batch_, sample_rng_);
-    normalize_batch(batch_, mean, std);
-    counters_.last_update = carry_actor_stats(agent_->update(batch_, prioritized ? &td_error_ : nullptr), counters_.last_update);
-    if (prioritized) {
-      for (double& e : td_error_) e += 1e-6;
-      replay_.update_priorities(batch_.index, td_error_);
-    }
+    counters_.last_update = update_step(*agent_, batch_, mirror_, sample_rng_, mean, std,
+                                        prioritized ? &td_error_ : nullptr, counters_.last_update);
+    if (prioritized) replay_.update_priorities(batch_.index, td_error_);
     ++counters_.updates;
   }
   if (done > 0) sync_policy();

@@ -13,6 +13,7 @@
 #include "skyforge/actor/wire.h"
 #include "skyforge/replay/wire.h"
 #include "skyforge/dds/validate.h"
+#include "skyforge/learner/update_step.h"
 #include "skyforge/learner/evaluation.h"
 #include "skyforge/learner/trainer.h"
 
@@ -400,11 +401,9 @@ void LearnerNode::train_on(const msg::SampleBatch& sb) {
   replay_size_ = sb.replay_size();
   for (std::size_t k = 0; k < sb.num_batches() && !stop_requested(); ++k) {
     replay::extract_minibatch(sb, k, batch_);
-    mirror_.apply(batch_, mirror_rng_);
-    sl::normalize_batch(batch_, norm_mean_, norm_std_);
-    last_update_ = sl::carry_actor_stats(agent_.update(batch_, prioritized_ ? &td_error_ : nullptr), last_update_);
+    last_update_ = sl::update_step(agent_, batch_, mirror_, mirror_rng_, norm_mean_, norm_std_,
+                                   prioritized_ ? &td_error_ : nullptr, last_update_);
     if (prioritized_) {
-      for (double& e : td_error_) e += 1e-6;
       pu_.replay_instance(sb.replay_instance());
       pu_.index(std::vector<std::uint64_t>(batch_.index.begin(), batch_.index.end()));
       pu_.generation(std::vector<std::uint64_t>(batch_.generation.begin(), batch_.generation.end()));
