@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The parts of Skyforge's printing targets (issue 24) as ASCII STL, in slicer millimetres:
+"""The parts of Skyforge's printing targets as ASCII STL, in slicer millimetres:
 box_wall.stl, a 40 x 40 mm square wall, and cylinder_wall.stl, a 30 mm cylinder wall (96 sides),
 both 0.5 mm thick (one perimeter) and 3 mm high (10 layers of 0.3 mm). At --scale 10 they are the
 0.4 m box and the 0.3 m cylinder the targets name.

@@ -1,5 +1,5 @@
 # learner: TD3/DDPG core, curriculum controller and the single-process trainer (pure cores),
-# plus the skyforge_train executable. The DDS learner process (issue 4) wraps the same core.
+# plus the skyforge_train executable. The DDS learner process (tools/learner_node.h) wraps the same core.
 skyforge_library(learner_core
   SOURCES src/td3.cpp src/update_step.cpp src/augment.cpp src/cadence.cpp src/curriculum.cpp src/trainer.cpp src/run_recorder.cpp src/run_dir.cpp src/evaluation.cpp src/sweep.cpp
   DEPS skyforge::common skyforge::replay_core skyforge::actor_core skyforge::sim)

@@ -118,13 +118,13 @@ set_tests_properties(dds_dashboard_print PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE
 add_test(NAME e2e_learn_c1_vs_single
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/learn_compare_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_learn_c1_vs_single PROPERTIES TIMEOUT 600 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
-# Faults (issue 6): an actor killed with SIGKILL mid-run is restarted and rejoins.
+# Faults: an actor killed with SIGKILL mid-run is restarted and rejoins.
 add_test(NAME fault_actor_kill COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/actor_kill_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(fault_actor_kill PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 # launch.sh's restart policy: an error exit (1) is restarted, a configuration error (2) stops the run.
 add_test(NAME fault_launch_policy COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/launch_policy_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(fault_launch_policy PROPERTIES TIMEOUT 240 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
-# Ten seeded random faults of every role in one run (issue 12): it must finish by itself, count
+# Ten seeded random faults of every role in one run: it must finish by itself, count
 # steps once, keep its history and leave no shared-memory files (fault/chaos_test.sh).
 add_test(NAME fault_chaos COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fault/chaos_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(fault_chaos PROPERTIES TIMEOUT 420 RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
@@ -225,7 +225,7 @@ endif()
 add_subdirectory(rogue)
 add_subdirectory(security)
 
-# Checkpoints and --resume (issue 6): resumed runs match uninterrupted ones bit for bit.
+# Checkpoints and --resume: resumed runs match uninterrupted ones bit for bit.
 skyforge_test(resume_trainer_exact SOURCES resume/trainer_resume_test.cpp DEPS skyforge::learner_core TIMEOUT 120)
 add_test(NAME resume_train_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume/train_resume_test.sh $<TARGET_FILE:skyforge_train>
          $<TARGET_FILE:protobuf::protoc> ${PROJECT_SOURCE_DIR}/common/proto)

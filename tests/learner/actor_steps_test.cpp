@@ -1,7 +1,7 @@
 // The distributed learner's per-actor step count (learner/actor_steps.h): an actor restarted
 // under its id adds to the total instead of resetting it, late messages of a retired instance
 // are ignored, and a learner restored from a checkpoint continues the count of an actor that
-// kept flying (the over-count of issue 12: a restored learner added a restarted actor's earlier
+// kept flying (the over-count once found: a restored learner added a restarted actor's earlier
 // steps again) as well as of one that restarted while the learner was away.
 #include <gtest/gtest.h>
 

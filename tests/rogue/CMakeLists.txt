@@ -8,7 +8,7 @@ target_compile_definitions(rogue_publisher PRIVATE SKYFORGE_QOS_FILE="${PROJECT_
                            SKYFORGE_ACTOR_BIN="$<TARGET_FILE:skyforge_actor>")
 set_tests_properties(rogue_publisher PROPERTIES RESOURCE_LOCK dds_shm RUN_SERIAL TRUE)
 
-# The attacks of issue 11 (schedule inflation, weights/stage hijack with the learner's instance
+# The attacks an outsider found (schedule inflation, weights/stage hijack with the learner's instance
 # id, foreign sample requests and priority updates) against a real run that must finish by itself.
 skyforge_test(rogue_hijack SOURCES hijack_test.cpp DEPS skyforge::dds TIMEOUT 300)
 add_dependencies(rogue_hijack skyforge_replay skyforge_actor skyforge_learner)

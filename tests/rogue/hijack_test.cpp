@@ -1,4 +1,4 @@
-// rogue_hijack: the attacks an outsider on the domain found (issue 11), each sent from a
+// rogue_hijack: the attacks an outsider on the domain found, each sent from a
 // separate participant into a real run (skyforge_replay, skyforge_learner, two skyforge_actor
 // processes on an isolated domain, plain mode), which must then finish by itself:
 //   1. schedule inflation: a well-formed TransitionBatch of 64 transitions claiming 100000 ended
