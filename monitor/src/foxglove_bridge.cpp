@@ -21,27 +21,12 @@ std::uint64_t unix_ns() {
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
 }
 
-bool latched_topic(const std::string& topic) {
-  bool latched = false;
-  for_each_type([&](auto tag) {
-    using T = typename decltype(tag)::type;
-    if (topic == dds::TopicOf<T>::name) latched = std::string(dds::TopicOf<T>::writer_profile) == "latched_writer";
-  });
-  return latched;
-}
-
-// Channel i + 1 is topic i of the topic table (all_topics()), with its type's omgidl schema.
+// Channel i + 1 is topic i of the topic table, with its type's omgidl schema.
 std::vector<FoxgloveChannel> topic_channels() {
   std::vector<FoxgloveChannel> out;
-  const auto topics = all_topics();
-  for (std::size_t i = 0; i < topics.size(); ++i) {
-    for_each_type([&](auto tag) {
-      using T = typename decltype(tag)::type;
-      if (topics[i] == dds::TopicOf<T>::name)
-        out.push_back({static_cast<std::uint32_t>(i + 1), topics[i], "cdr", typename dds::TopicOf<T>::PubSub().getName(),
-                       dds::idl_source(), "omgidl"});
-    });
-  }
+  const auto& topics = topic_table();
+  for (std::size_t i = 0; i < topics.size(); ++i)
+    out.push_back({static_cast<std::uint32_t>(i + 1), topics[i].name, "cdr", topics[i].type, dds::idl_source(), "omgidl"});
   return out;
 }
 
@@ -73,7 +58,7 @@ void FoxgloveBridge::run(Options o) {
   try {
     DiscoveryBook book;
     dds::Participant p(tool_domain(o, book, "skyforge_monitor_foxglove"));
-    const auto topics = all_topics();
+    const auto& topics = topic_table();
     dds::TopicReader<msg::Evaluation> evaluations(p);
     dds::TopicReader<msg::LearnerStats> learner(p);
     std::map<std::string, std::unique_ptr<Tap>> taps;
@@ -86,7 +71,7 @@ void FoxgloveBridge::run(Options o) {
       const auto subscribed = server_.subscribed();
       for (std::size_t i = 0; i < topics.size(); ++i) {
         const bool want = subscribed.count(static_cast<std::uint32_t>(i + 1)) > 0;
-        const auto& topic = topics[i];
+        const auto& topic = topics[i].name;
         if (want && !taps.count(topic) && !unreadable.count(topic)) {
           try {
             taps.emplace(topic, make_tap(p, topic));
@@ -100,11 +85,11 @@ void FoxgloveBridge::run(Options o) {
       }
       bool any = false;
       for (std::size_t i = 0; i < topics.size(); ++i) {
-        auto it = taps.find(topics[i]);
+        auto it = taps.find(topics[i].name);
         if (it == taps.end()) continue;
         while (it->second->poll(0ms, false, nullptr, &cdr, nullptr)) {
           any = true;
-          server_.publish(static_cast<std::uint32_t>(i + 1), unix_ns(), cdr, latched_topic(topics[i]));
+          server_.publish(static_cast<std::uint32_t>(i + 1), unix_ns(), cdr, topics[i].latched);
         }
       }
       while (evaluations.take(eval, 0ms)) {

@@ -38,23 +38,6 @@ class LogClock {
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
 };
 
-std::string type_name_of(const std::string& topic) {
-  std::string type;
-  for_each_type([&](auto tag) {
-    using T = typename decltype(tag)::type;
-    if (topic == dds::TopicOf<T>::name) type = typename dds::TopicOf<T>::PubSub().getName();
-  });
-  return type;
-}
-const char* writer_profile_of(const std::string& topic) {
-  const char* profile = nullptr;
-  for_each_type([&](auto tag) {
-    using T = typename decltype(tag)::type;
-    if (topic == dds::TopicOf<T>::name) profile = dds::TopicOf<T>::writer_profile;
-  });
-  return profile;
-}
-
 std::string iso_time_now() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -122,10 +105,11 @@ class McapRecording {
   Channel& channel(const std::string& topic, const PeerId& first_writer) {
     auto it = channels_.find(topic);
     if (it != channels_.end()) return it->second;
-    const std::string type = type_name_of(topic);
+    const TopicInfo& info = *topic_info(topic);  // a tap's topic: always in the table
+    const std::string& type = info.type;
     auto schema = schemas_.find(type);
     if (schema == schemas_.end()) schema = schemas_.emplace(type, writer_.add_schema(type, "omgidl", dds::idl_source())).first;
-    auto meta = dds::describe_writer_qos(p_, writer_profile_of(topic));
+    auto meta = dds::describe_writer_qos(p_, info.writer_profile);
     meta["dds_type"] = type;
     meta["writer"] = book_.name_of(first_writer);
     Channel ch;
@@ -283,9 +267,10 @@ int replay_mcap(const TopicToolOptions& t, const Options& o) {
   for (const auto& [id, ch] : cat.channels) {
     const std::string topic = ch.topic.substr(ch.topic.rfind('/', 0) == 0 ? 1 : 0);  // "/skyforge/x" too
     const auto schema = cat.schemas.find(ch.schema_id);
-    const std::string type = type_name_of(topic);
+    const TopicInfo* info = topic_info(topic);
+    const std::string type = info ? info->type : "";
     std::string why;
-    if (type.empty())
+    if (!info)
       why = "a topic this build does not know";
     else if (ch.message_encoding != "cdr")
       why = "encoded as '" + ch.message_encoding + "', not cdr";

@@ -78,14 +78,10 @@ int list(const Options& o) {
   std::printf("%-28s %-32s %-12s %s\n", "topic", "type", "QoS", "writers | readers");
   for (const auto& topic : topics) {
     std::string type = "?", profile = "-";
-    for_each_type([&](auto tag) {
-      using T = typename decltype(tag)::type;
-      if (topic == dds::TopicOf<T>::name) {
-        type = typename dds::TopicOf<T>::PubSub().getName();
-        profile = dds::TopicOf<T>::writer_profile;
-        profile = profile.substr(0, profile.find('_'));
-      }
-    });
+    if (const TopicInfo* info = topic_info(topic)) {
+      type = info->type;
+      profile = info->writer_profile.substr(0, info->writer_profile.find('_'));
+    }
     auto it = seen.find(topic);
     const std::string writers = it == seen.end() ? "-" : names(it->second.writers);
     const std::string readers = it == seen.end() ? "-" : names(it->second.readers);

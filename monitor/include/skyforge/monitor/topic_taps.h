@@ -144,9 +144,34 @@ inline std::unique_ptr<Tap> make_tap(dds::Participant& p, const std::string& top
   return tap;
 }
 
+// The topic table (dds::TopicOf) as data, in for_each_type's order: each topic's name, its
+// type's DDS name (skyforge::msg::X), its writers' QoS profile, and whether it is latched.
+struct TopicInfo {
+  std::string name, type, writer_profile;
+  bool latched = false;
+};
+inline const std::vector<TopicInfo>& topic_table() {
+  static const std::vector<TopicInfo> table = [] {
+    std::vector<TopicInfo> out;
+    for_each_type([&](auto tag) {
+      using Topic = dds::TopicOf<typename decltype(tag)::type>;
+      const std::string profile = Topic::writer_profile;
+      out.push_back({Topic::name, typename Topic::PubSub().getName(), profile, profile == "latched_writer"});
+    });
+    return out;
+  }();
+  return table;
+}
+// `topic`'s entry, or nullptr when it is no Skyforge topic.
+inline const TopicInfo* topic_info(const std::string& topic) {
+  for (const auto& t : topic_table())
+    if (t.name == topic) return &t;
+  return nullptr;
+}
+
 inline std::vector<std::string> all_topics() {
   std::vector<std::string> out;
-  for_each_type([&](auto tag) { out.emplace_back(dds::TopicOf<typename decltype(tag)::type>::name); });
+  for (const auto& t : topic_table()) out.push_back(t.name);
   return out;
 }
 

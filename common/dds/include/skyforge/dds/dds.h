@@ -65,8 +65,8 @@ struct DomainOptions {
   std::string security_dir;
   std::string role;
   std::string identity;
-  // ROS 2 names too (--ros2): every TopicWriter also writes its samples, while a reader is
-  // matched, to rt/<topic> as type skyforge_msgs::msg::dds_::<Type>_ (topics.h).
+  // ROS 2 names too (--ros2): every TopicWriter also writes its samples to rt/<topic> as type
+  // skyforge_msgs::msg::dds_::<Type>_ (topics.h says when).
   bool ros2 = false;
 };
 

@@ -88,14 +88,17 @@ class TopicWriter : public Writer<T, typename TopicOf<T>::PubSub> {
   WriteResult write(const T& sample) {
     const WriteResult r = Base::write(sample);
     if (!mirror_) return r;
-    const auto now = std::chrono::steady_clock::now();
-    if (mirror_->matched() > 0 || (latched_ && now >= next_unread_)) {
+    if (mirror_->matched() > 0) {
       mirror_->write(sample);
-      next_unread_ = now + std::chrono::seconds(1);
+    } else if (latched_) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now >= next_unread_) {
+        mirror_->write(sample);
+        next_unread_ = now + std::chrono::seconds(1);
+      }
     }
     return r;
   }
-  bool mirrored() const { return mirror_ != nullptr; }
 
  private:
   std::unique_ptr<Mirror> mirror_;
